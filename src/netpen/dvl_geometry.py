@@ -1,0 +1,38 @@
+"""Beam geometry of the forward-looking Janus DVL (SPEC §5, (6.1)).
+
+Shared configuration (the device's data sheet), used by the sensor model to
+cast rays and by the brain to turn ranges into points. {d} is aligned with {b}
+(x along the boresight, y starboard, z down) and sits at ``p_dvl_b_m``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+BEAM_AZIMUTHS_DEG = (45.0, 135.0, 225.0, 315.0)  # beams 1, 4 starboard; 2, 3 port
+
+
+@dataclass(frozen=True)
+class DvlGeometry:
+    beam_angle_rad: float  # gamma: tilt of every beam from the boresight
+    p_dvl_b_m: np.ndarray  # (3,) DVL position in {b}
+    azimuths_rad: tuple[float, ...] = tuple(math.radians(a) for a in BEAM_AZIMUTHS_DEG)
+
+    def beam_vectors_d(self) -> np.ndarray:
+        """(4, 3) beam directions of (6.1) with unit boresight component: [1, tan g cos b, tan g sin b]."""
+        t = math.tan(self.beam_angle_rad)
+        return np.array([[1.0, t * math.cos(b), t * math.sin(b)] for b in self.azimuths_rad])
+
+    def unit_beams_d(self) -> np.ndarray:
+        """(4, 3) unit beam directions in {d}."""
+        v = self.beam_vectors_d()
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+    def points_from_slant_ranges(self, slant_range_m: np.ndarray) -> np.ndarray:
+        """(4, 3) beam hit points in {d}: r_j = a_j [1, tan g cos b_j, tan g sin b_j] (6.1),
+        with the boresight component a_j = slant range * cos(gamma)."""
+        a = np.asarray(slant_range_m, float) * math.cos(self.beam_angle_rad)
+        return a[:, None] * self.beam_vectors_d()

@@ -1,0 +1,110 @@
+"""Columnar run log, written while the run goes.
+
+During a run rows go to ``log.arrows`` (Arrow IPC stream), flushed in small
+batches: every complete batch is on disk, so a crash or a kill -9 loses at
+most the last fraction of a second. When the run ends (normally or by an
+exception) the stream is converted to ``log.parquet`` and removed.
+:func:`read_log` reads either, so a killed run's partial log can still be
+opened.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.ipc as ipc
+import pyarrow.parquet as pq
+
+STREAM_NAME = "log.arrows"
+PARQUET_NAME = "log.parquet"
+
+
+class RunLog:
+    """Collects one row per control tick; streams to disk when given a folder."""
+
+    def __init__(self, out_dir: Path | None, batch_rows: int = 50, flush_interval_s: float = 0.5):
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.batch_rows = batch_rows
+        self.flush_interval_s = flush_interval_s
+        self._columns: list[str] | None = None
+        self._buffer: dict[str, list] = {}
+        self._batches: list[pa.RecordBatch] = []
+        self._schema: pa.Schema | None = None
+        self._sink = None
+        self._writer = None
+        self._last_flush = time.monotonic()
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            for stale in (STREAM_NAME, PARQUET_NAME):
+                (self.out_dir / stale).unlink(missing_ok=True)
+
+    def append(self, row: dict) -> None:
+        if self._columns is None:
+            self._columns = list(row)
+            self._buffer = {k: [] for k in self._columns}
+            self._schema = pa.schema(
+                [pa.field(k, pa.string() if isinstance(v, str) else pa.float64()) for k, v in row.items()]
+            )
+        for k in self._columns:
+            self._buffer[k].append(row[k])
+        n = len(self._buffer[self._columns[0]])
+        if n >= self.batch_rows or time.monotonic() - self._last_flush > self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._columns or not self._buffer[self._columns[0]]:
+            return
+        batch = pa.RecordBatch.from_pydict(self._buffer, schema=self._schema)
+        self._batches.append(batch)
+        self._buffer = {k: [] for k in self._columns}
+        self._last_flush = time.monotonic()
+        if self.out_dir is not None:
+            if self._writer is None:
+                self._sink = open(self.out_dir / STREAM_NAME, "wb")  # noqa: SIM115 - kept open
+                self._writer = ipc.new_stream(self._sink, self._schema)
+            self._writer.write_batch(batch)
+            self._sink.flush()
+
+    def close(self) -> pa.Table:
+        """Flush, write log.parquet (if streaming) and return the whole table."""
+        self.flush()
+        table = (
+            pa.Table.from_batches(self._batches, schema=self._schema)
+            if self._schema is not None
+            else pa.table({})
+        )
+        if self.out_dir is not None:
+            if self._writer is not None:
+                self._writer.close()
+                self._sink.close()
+            pq.write_table(table, self.out_dir / PARQUET_NAME)
+            (self.out_dir / STREAM_NAME).unlink(missing_ok=True)
+        return table
+
+
+def read_log(out_dir: str | Path) -> pa.Table:
+    """The log of a run folder: log.parquet, or what a killed run streamed before it died."""
+    out = Path(out_dir)
+    if (out / PARQUET_NAME).is_file():
+        return pq.read_table(out / PARQUET_NAME)
+    stream = out / STREAM_NAME
+    if not stream.is_file():
+        raise FileNotFoundError(f"no {PARQUET_NAME} or {STREAM_NAME} in {out}")
+    batches = []
+    with open(stream, "rb") as fh:
+        try:
+            reader = ipc.open_stream(fh)
+            for batch in reader:  # a truncated final batch ends the loop with an error
+                batches.append(batch)
+        except (pa.ArrowInvalid, OSError):
+            pass
+    if not batches:
+        raise FileNotFoundError(f"{stream} holds no complete batch")
+    return pa.Table.from_batches(batches)
+
+
+def columns_of(table: pa.Table) -> dict[str, np.ndarray]:
+    return {name: table.column(name).to_numpy() for name in table.column_names}

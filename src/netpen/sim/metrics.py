@@ -1,0 +1,83 @@
+"""Figures of merit of a run, from its log (truth and the brain's values).
+
+Everything except the safety metrics is computed over t >= settle_s; the
+safety metrics (``min_true_distance_m``, ``collided``) cover the whole run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from netpen.scenario import Scenario
+from netpen.world.nets import Net
+
+
+def _rms(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def _max_abs(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.max(np.abs(x))) if x.size else math.nan
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def along_net_distance_m(cols: dict, direction: str, mask: np.ndarray) -> float:
+    """Distance made good along the net in the commanded direction: the track's steps
+    projected on the net tangent (psi* + 90 deg to starboard, - 90 deg to port)."""
+    n, e = cols["north_m"][mask], cols["east_m"][mask]
+    if n.size < 2:
+        return 0.0
+    side = 1.0 if direction == "starboard" else -1.0
+    tangent = _wrap(cols["psi_true_rad"][mask] + side * math.pi / 2)
+    mid = tangent[:-1] + 0.5 * _wrap(tangent[1:] - tangent[:-1])
+    return float(np.sum(np.diff(n) * np.cos(mid) + np.diff(e) * np.sin(mid)))
+
+
+def laps_completed(cols: dict, net: Net, direction: str, mask: np.ndarray) -> float:
+    """Full turns about the cage (or basin) centre in the commanded direction (clockwise
+    from above for starboard travel facing out); 0 for an open wall."""
+    if net.center_ne is None or not net.outline.closed or mask.sum() < 2:
+        return 0.0
+    az = np.unwrap(
+        np.arctan2(cols["east_m"][mask] - net.center_ne[1], cols["north_m"][mask] - net.center_ne[0])
+    )
+    swept = (az[-1] - az[0]) * (1.0 if direction == "starboard" else -1.0)
+    return float(max(swept, 0.0) / (2 * math.pi))
+
+
+def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> dict:
+    t = cols["t_s"]
+    settled = t >= s.metrics.settle_s
+    d_true = cols["d_true_m"]
+    speed = np.hypot(cols["u_mps"], cols["v_mps"])
+    thrust = np.column_stack([cols[k] for k in cols if k.startswith("thrust_")])
+    sim_time = float(t[-1]) if t.size else 0.0
+    min_d = float(np.min(d_true)) if d_true.size else math.nan
+    scale = cols["horizontal_scale"][settled]
+    return {
+        "crosstrack_true_max_abs_m": _max_abs(cols["ye_true_m"][settled]),
+        "crosstrack_true_rms_m": _rms(cols["ye_true_m"][settled]),
+        "crosstrack_est_max_abs_m": _max_abs(cols["ye_est_m"][settled]),
+        "distance_error_max_abs_m": _max_abs((cols["d_est_m"] - d_true)[settled]),
+        "distance_error_rms_m": _rms((cols["d_est_m"] - d_true)[settled]),
+        "heading_error_rms_deg": math.degrees(_rms(_wrap(cols["yaw_rad"] - cols["psi_true_rad"])[settled])),
+        "speed_error_rms_mps": _rms(speed[settled] - s.guidance.speed_mps),
+        "min_true_distance_m": min_d,
+        "collided": bool(min_d < s.metrics.collision_distance_m),
+        "along_net_distance_m": along_net_distance_m(cols, s.guidance.direction, settled),
+        "laps": laps_completed(cols, net, s.guidance.direction, settled),
+        "mean_abs_thrust_n": float(np.mean(np.abs(thrust[settled]))) if settled.any() else math.nan,
+        "thrust_saturation_fraction": float(np.mean(scale[np.isfinite(scale)] < 1.0 - 1e-9))
+        if np.isfinite(scale).any()
+        else 0.0,
+        "sim_time_s": sim_time,
+        "wall_time_s": float(wall_time_s),
+        "realtime_factor": float(sim_time / wall_time_s) if wall_time_s > 0 else math.inf,
+    }

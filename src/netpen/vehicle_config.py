@@ -1,0 +1,139 @@
+"""Vehicle configuration: what is known about a vehicle *before* it dives.
+
+Both halves use it: the world to simulate the vehicle, the brain to allocate
+thrust and to scale feedforward by inertia, exactly as an onboard computer
+carries the vehicle's configuration. It holds no state.
+
+One TOML file per vehicle (``netpen/vehicles/<name>.toml``); a user adds a
+vehicle by writing a file, not code. ``load_vehicle_config`` accepts a preset
+name or a path.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from netpen.frames import skew
+
+GRAVITY_MPS2 = 9.81
+VEHICLE_DIR = Path(__file__).parent / "vehicles"
+
+
+def _readonly(a) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class ThrusterConfig:
+    """Thruster geometry and limits. Arrays are (n_thrusters, 3) in {b}, metres / unit."""
+
+    names: tuple[str, ...]
+    positions_m: np.ndarray
+    directions: np.ndarray
+    max_forward_n: float
+    max_reverse_n: float
+    time_constant_s: float
+
+    @property
+    def count(self) -> int:
+        return len(self.names)
+
+    @property
+    def configuration_matrix(self) -> np.ndarray:
+        """T (6 x n): tau = T @ f, columns [d_i; r_i x d_i] (2.29)."""
+        forces = self.directions
+        moments = np.cross(self.positions_m, self.directions)
+        return np.vstack([forces.T, moments.T])
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Parameters of one vehicle (SPEC §2). Matrices are 6x6 in SNAME order [X Y Z K M N]."""
+
+    name: str
+    description: str
+    mass_kg: float
+    M_RB: np.ndarray
+    M_A: np.ndarray
+    D_linear: np.ndarray  # diag of D, (6,)
+    D_quadratic: np.ndarray  # coefficients of D_n(nu_r), (6,)
+    weight_n: float
+    buoyancy_n: float
+    r_g_m: np.ndarray
+    r_b_m: np.ndarray
+    thrusters: ThrusterConfig
+    p_dvl_b_m: np.ndarray  # DVL position in {b}
+
+    @property
+    def M(self) -> np.ndarray:
+        return self.M_RB + self.M_A
+
+
+def rigid_body_mass_matrix(mass_kg: float, inertia_diag: np.ndarray, r_g: np.ndarray) -> np.ndarray:
+    """M_RB about the CO with the CG at r_g (Fossen (2.13))."""
+    S = skew(np.asarray(r_g, dtype=float))
+    M = np.zeros((6, 6))
+    M[:3, :3] = mass_kg * np.eye(3)
+    M[:3, 3:] = -mass_kg * S
+    M[3:, :3] = mass_kg * S
+    M[3:, 3:] = np.diag(inertia_diag) - mass_kg * S @ S
+    return M
+
+
+def _diag_or_matrix(value) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    return np.diag(arr) if arr.ndim == 1 else arr
+
+
+def available_vehicles() -> list[str]:
+    return sorted(p.stem for p in VEHICLE_DIR.glob("*.toml"))
+
+
+def load_vehicle_config(name_or_path: str | Path) -> VehicleConfig:
+    """Load a vehicle by preset name (``"argus-mini"``) or from a TOML file path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = VEHICLE_DIR / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"vehicle {str(name_or_path)!r} not found (presets: {', '.join(available_vehicles())})"
+        )
+    with path.open("rb") as fh:
+        raw = tomllib.load(fh)
+    rb, hydro, thr = raw["rigid_body"], raw["hydrodynamics"], raw["thrusters"]
+    mass = float(rb["mass_kg"])
+    r_g = np.array(rb.get("r_g_m", [0.0, 0.0, 0.0]), dtype=float)
+    weight = mass * GRAVITY_MPS2
+    buoyancy = weight / float(rb["weight_over_buoyancy"])
+    units = thr["unit"]
+    directions = np.array([u["direction"] for u in units], dtype=float)
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    thrusters = ThrusterConfig(
+        names=tuple(u["name"] for u in units),
+        positions_m=_readonly([u["position_m"] for u in units]),
+        directions=_readonly(directions),
+        max_forward_n=float(thr["max_forward_n"]),
+        max_reverse_n=float(thr["max_reverse_n"]),
+        time_constant_s=float(thr["time_constant_s"]),
+    )
+    return VehicleConfig(
+        name=raw.get("name", path.stem),
+        description=raw.get("description", ""),
+        mass_kg=mass,
+        M_RB=_readonly(rigid_body_mass_matrix(mass, np.array(rb["inertia_kgm2"]), r_g)),
+        M_A=_readonly(_diag_or_matrix(hydro["added_mass"])),
+        D_linear=_readonly(hydro["linear_damping"]),
+        D_quadratic=_readonly(hydro["quadratic_damping"]),
+        weight_n=weight,
+        buoyancy_n=buoyancy,
+        r_g_m=_readonly(r_g),
+        r_b_m=_readonly(rb.get("r_b_m", [0.0, 0.0, 0.0])),
+        thrusters=thrusters,
+        p_dvl_b_m=_readonly(raw["dvl"]["position_m"]),
+    )

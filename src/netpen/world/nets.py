@@ -1,0 +1,315 @@
+"""Net geometry (SPEC §4): ray casting for the DVL, closest points for ground truth.
+
+A net is a *side wall* (a horizontal outline of straight and circular-arc
+segments, extruded vertically from the surface z = 0 down to ``wall_depth_m``)
+plus an optional bottom (a flat floor or a cone). Everything is in {n}.
+
+- ``ray_cast(origin_n, direction_n)``: range along a unit ray to the first
+  surface below the water line, or ``inf`` (no target / beam leaves the water).
+- ``closest_point(p_n)``: nearest point of *the net* (side wall and net
+  bottom). A basin's concrete floor reflects DVL beams but is not net, so it
+  is left out of d* (the quantity the follower regulates).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize
+
+_EPS = 1e-9
+
+
+def _sq_dist(points: np.ndarray, q: np.ndarray) -> np.ndarray:
+    d = points - q
+    return np.einsum("ij,ij->i", d, d)
+
+
+@dataclass(frozen=True)
+class Outline:
+    """Horizontal outline: straight segments and minor circular arcs, all (k, 2) in NE metres.
+
+    An arc runs between ``starts[i]`` and ``ends[i]`` on the circle of centre
+    ``centers[i]`` and radius ``radii[i]``; it is the minor arc on the side of
+    its chord away from the centre. ``radii[i] = inf`` marks a straight segment.
+    """
+
+    starts: np.ndarray
+    ends: np.ndarray
+    centers: np.ndarray
+    radii: np.ndarray
+    closed: bool
+
+    def __post_init__(self):
+        # Derived once: the hot path (4 rays per ping, 1 closest point per tick) reuses them.
+        is_arc = np.isfinite(self.radii)
+        mid = 0.5 * (self.starts + self.ends)
+        n_out = mid - self.centers
+        n_out[is_arc] /= np.linalg.norm(n_out[is_arc], axis=1, keepdims=True)
+        derived = {
+            "is_arc": is_arc,
+            "any_arc": bool(is_arc.any()),
+            "any_line": bool((~is_arc).any()),
+            "_line_A": self.starts[~is_arc],
+            "_line_e": self.ends[~is_arc] - self.starts[~is_arc],
+            "_arc_C": self.centers[is_arc],
+            "_arc_rho": self.radii[is_arc],
+            "_arc_mid": mid[is_arc],
+            "_arc_n_out": n_out[is_arc],
+            "_arc_starts": self.starts[is_arc],
+            "_arc_ends": self.ends[is_arc],
+        }
+        for k, v in derived.items():
+            object.__setattr__(self, k, v)
+
+    def ray_intersect(self, o: np.ndarray, d: np.ndarray) -> float:
+        """Smallest t > 0 with o + t d on the outline (o, d: 2-vectors, d need not be unit)."""
+        best = math.inf
+        if self.any_line:
+            A, e = self._line_A, self._line_e
+            den = d[0] * e[:, 1] - d[1] * e[:, 0]
+            ok = np.abs(den) > _EPS
+            w = A - o
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+                s = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
+            hit = ok & (t > _EPS) & (s >= -_EPS) & (s <= 1 + _EPS)
+            if hit.any():
+                best = min(best, float(t[hit].min()))
+        if self.any_arc:
+            C, rho, n_out, mid = self._arc_C, self._arc_rho, self._arc_n_out, self._arc_mid
+            a = d @ d
+            oc = o - C
+            b = oc @ d
+            c = np.einsum("ij,ij->i", oc, oc) - rho**2
+            disc = b * b - a * c
+            real = disc >= 0
+            sq = np.sqrt(np.where(real, disc, 0.0))
+            for t in ((-b - sq) / a, (-b + sq) / a):
+                q = o + t[:, None] * d
+                on_arc = np.einsum("ij,ij->i", q - mid, n_out) >= -1e-9
+                hit = real & (t > _EPS) & on_arc
+                if hit.any():
+                    best = min(best, float(t[hit].min()))
+        return best
+
+    def closest_point(self, q: np.ndarray) -> np.ndarray:
+        """Nearest outline point to the 2-vector q."""
+        candidates = []
+        if self.any_line:
+            A, e = self._line_A, self._line_e
+            s = np.clip(np.einsum("ij,ij->i", q - A, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+            candidates.append(A + s[:, None] * e)
+        if self.any_arc:
+            C, rho, n_out, mid = self._arc_C, self._arc_rho, self._arc_n_out, self._arc_mid
+            S, E = self._arc_starts, self._arc_ends
+            v = q - C
+            norm = np.sqrt(np.einsum("ij,ij->i", v, v))
+            radial = C + (rho / np.maximum(norm, _EPS))[:, None] * v
+            on_arc = np.einsum("ij,ij->i", radial - mid, n_out) >= 0
+            ds, de = _sq_dist(S, q), _sq_dist(E, q)
+            endpoint = np.where((ds <= de)[:, None], S, E)
+            candidates.append(np.where(on_arc[:, None], radial, endpoint))
+        pts = candidates[0] if len(candidates) == 1 else np.vstack(candidates)
+        return pts[np.argmin(_sq_dist(pts, q))]
+
+    def sample(self, points_per_segment: int = 24) -> np.ndarray:
+        """Points along the outline (m, 2), for plots."""
+        out = []
+        for A, B, C, rho in zip(self.starts, self.ends, self.centers, self.radii, strict=True):
+            if not np.isfinite(rho):
+                out.append(np.linspace(A, B, 2))
+                continue
+            a0 = math.atan2(A[1] - C[1], A[0] - C[0])
+            a1 = math.atan2(B[1] - C[1], B[0] - C[0])
+            da = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi  # minor arc
+            ang = a0 + np.linspace(0.0, da, points_per_segment)
+            out.append(C + rho * np.column_stack([np.cos(ang), np.sin(ang)]))
+        pts = np.vstack(out)
+        return np.vstack([pts, pts[:1]]) if self.closed else pts
+
+
+@dataclass(frozen=True)
+class Net:
+    """A side wall on an outline, an optional bottom, and what the metrics need.
+
+    ``bottom`` is ``None`` (wall reaches ``wall_depth_m``, possibly inf), ``"floor"``
+    (flat, reflects beams, not net) or ``"cone"`` (net cone to ``bottom_depth_m``
+    below ``center_ne``).
+    """
+
+    kind: str
+    outline: Outline
+    wall_depth_m: float
+    bottom: str | None = None
+    bottom_depth_m: float = math.inf
+    center_ne: np.ndarray | None = None
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    # -- DVL ---------------------------------------------------------------------------
+    def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray) -> float:
+        """Range (m) along the unit ray to the first underwater surface; inf if none."""
+        o, d = np.asarray(origin_n, float), np.asarray(direction_n, float)
+        if o[2] < 0.0:
+            return math.inf  # the transducer is out of the water
+        t_surface = -o[2] / d[2] if d[2] < -_EPS else math.inf
+        best = math.inf
+        dh = d[:2]
+        if dh @ dh > 1e-12:
+            t = self.outline.ray_intersect(o[:2], dh)
+            if math.isfinite(t) and o[2] + t * d[2] <= self.wall_depth_m + 1e-9:
+                best = t
+        if self.bottom == "floor" and d[2] > _EPS:
+            best = min(best, (self.wall_depth_m - o[2]) / d[2])
+        elif self.bottom == "cone" and d[2] > _EPS:
+            best = min(best, self._ray_cone(o, d, best))
+        return best if best < t_surface else math.inf
+
+    def _radius_at(self, azimuth_rad: float) -> float:
+        """Distance from the centre to the outline along a compass azimuth."""
+        c = self.center_ne
+        return self.outline.ray_intersect(c, np.array([math.cos(azimuth_rad), math.sin(azimuth_rad)]))
+
+    def _cone_level(self, p: np.ndarray) -> float:
+        """Implicit cone function: < 0 inside the net, 0 on the cone, > 0 outside."""
+        c = self.center_ne
+        h = p[:2] - c
+        s = (self.bottom_depth_m - p[2]) / (self.bottom_depth_m - self.wall_depth_m)
+        return float(np.hypot(*h) - s * self._radius_at(math.atan2(h[1], h[0])))
+
+    def _ray_cone(self, o: np.ndarray, d: np.ndarray, t_max: float) -> float:
+        t0 = max(0.0, (self.wall_depth_m - o[2]) / d[2])
+        t1 = min(t_max, (self.bottom_depth_m - o[2]) / d[2], 200.0)
+        if not t1 > t0:
+            return math.inf
+        ts = np.linspace(t0, t1, max(3, int((t1 - t0) / 0.1) + 1))
+        f_prev = self._cone_level(o + ts[0] * d)
+        for ta, tb in zip(ts[:-1], ts[1:], strict=True):
+            f_next = self._cone_level(o + tb * d)
+            if f_prev <= 0.0 < f_next:
+                return brentq(lambda t: self._cone_level(o + t * d), ta, tb, xtol=1e-10)
+            f_prev = f_next
+        return math.inf
+
+    # -- ground truth ------------------------------------------------------------------
+    def closest_point(self, p_n: np.ndarray) -> np.ndarray:
+        """Nearest point of the net (side wall and a net bottom) to p_n (3,)."""
+        p = np.asarray(p_n, float)
+        q = self.outline.closest_point(p[:2])
+        best = np.array([q[0], q[1], min(max(p[2], 0.0), self.wall_depth_m)])
+        if self.bottom == "cone":
+            d_wall = np.linalg.norm(best - p)
+            if self.wall_depth_m - p[2] < d_wall:  # the cone could be nearer
+                cone_pt = self._closest_on_cone(p)
+                if np.linalg.norm(cone_pt - p) < d_wall:
+                    best = cone_pt
+        return best
+
+    def _cone_point(self, azimuth_rad: float, s: float) -> np.ndarray:
+        c = self.center_ne
+        r = self._radius_at(azimuth_rad) * s
+        z = self.bottom_depth_m - s * (self.bottom_depth_m - self.wall_depth_m)
+        return np.array([c[0] + r * math.cos(azimuth_rad), c[1] + r * math.sin(azimuth_rad), z])
+
+    def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
+        c = self.center_ne
+        az0 = math.atan2(p[1] - c[1], p[0] - c[0])
+        grid = [(az0 + da, s) for da in np.linspace(-0.6, 0.6, 7) for s in np.linspace(0, 1, 11)]
+        x0 = min(grid, key=lambda g: np.linalg.norm(self._cone_point(*g) - p))
+        res = minimize(
+            lambda x: float(np.sum((self._cone_point(x[0], x[1]) - p) ** 2)),
+            np.array(x0),
+            method="L-BFGS-B",
+            bounds=[(az0 - math.pi, az0 + math.pi), (0.0, 1.0)],
+        )
+        return self._cone_point(res.x[0], res.x[1])
+
+    def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
+        """(d*, psi*): distance to the net and the yaw angle of its horizontal direction."""
+        q = self.closest_point(p_n)
+        v = q - np.asarray(p_n, float)
+        return float(np.linalg.norm(v)), math.atan2(v[1], v[0])
+
+
+# -- constructors ------------------------------------------------------------------------
+
+
+def _line_outline(points: np.ndarray, closed: bool) -> Outline:
+    pts = np.asarray(points, float)
+    starts = pts if closed else pts[:-1]
+    ends = np.roll(pts, -1, axis=0) if closed else pts[1:]
+    k = len(starts)
+    return Outline(starts, ends, np.zeros((k, 2)), np.full(k, math.inf), closed)
+
+
+def wall_net(point_ne_m, bearing_deg: float, half_length_m: float = 1.0e4) -> Net:
+    """An (effectively) infinite vertical plane through ``point_ne_m`` running along ``bearing_deg``."""
+    b = math.radians(bearing_deg)
+    t = np.array([math.cos(b), math.sin(b)])
+    p = np.asarray(point_ne_m, float)
+    outline = _line_outline(np.array([p - half_length_m * t, p + half_length_m * t]), False)
+    return Net("wall", outline, wall_depth_m=math.inf)
+
+
+def basin_net(
+    origin_ne_m=(0.0, 0.0),
+    length_m: float = 8.0,
+    width_m: float = 4.0,
+    depth_m: float = 4.0,
+    corner_deg: float = 150.0,
+    corner_at_m: float = 5.0,
+    rotation_deg: float = 0.0,
+) -> Net:
+    """The test basin of Fig. 11.2 as SPEC §4 assumes it (the figure is not available).
+
+    A rectangle ``length_m`` (north) by ``width_m`` (east) whose west wall, followed
+    northward (starboard travel, facing west), has an obtuse corner of interior
+    angle ``corner_deg`` at ``corner_at_m`` from the south-west corner: past it the
+    wall turns toward the basin's inside, as a net does at a mooring point seen from
+    within the cage. Concrete floor at ``depth_m``.
+    """
+    turn = math.radians(180.0 - corner_deg)
+    run = length_m - corner_at_m
+    inset = run * math.tan(turn)
+    if inset >= width_m:
+        raise ValueError("basin corner turns into the opposite wall")
+    local = np.array([[0.0, 0.0], [corner_at_m, 0.0], [length_m, inset], [length_m, width_m], [0.0, width_m]])
+    r = math.radians(rotation_deg)
+    R = np.array([[math.cos(r), -math.sin(r)], [math.sin(r), math.cos(r)]])
+    pts = local @ R.T + np.asarray(origin_ne_m, float)
+    outline = _line_outline(pts, True)
+    return Net("basin", outline, depth_m, bottom="floor", center_ne=pts.mean(axis=0))
+
+
+def cage_net(
+    center_ne_m=(0.0, 0.0),
+    circumference_m: float = 157.0,
+    moorings: int = 8,
+    kink_deg: float = 20.0,
+    wall_depth_m: float = 15.0,
+    bottom_depth_m: float = 25.0,
+) -> Net:
+    """Scalloped cage (SPEC §4): arcs between mooring points with a kink at each."""
+    if moorings < 3:
+        raise ValueError("a cage needs at least 3 mooring points")
+    sector = 2 * math.pi / moorings
+    kink = math.radians(kink_deg)
+    if not 0.0 <= kink <= sector + 1e-12:
+        raise ValueError("kink_deg must lie in [0, 360/moorings]")
+    c = np.asarray(center_ne_m, float)
+    R = circumference_m / (2 * math.pi)
+    bearings = np.arange(moorings) * sector  # first due north, then clockwise
+    P = c + R * np.column_stack([np.cos(bearings), np.sin(bearings)])
+    starts, ends = P, np.roll(P, -1, axis=0)
+    turn = sector - kink
+    if turn < 1e-9:  # flat panels
+        return Net("cage", _line_outline(P, True), wall_depth_m, "cone", bottom_depth_m, center_ne=c)
+    chord = 2 * R * math.sin(sector / 2)
+    rho = chord / (2 * math.sin(turn / 2))
+    mid = 0.5 * (starts + ends)
+    inward = (c - mid) / np.linalg.norm(c - mid, axis=1, keepdims=True)
+    centers = mid + rho * math.cos(turn / 2) * inward
+    outline = Outline(starts, ends, centers, np.full(moorings, rho), True)
+    return Net("cage", outline, wall_depth_m, "cone", bottom_depth_m, center_ne=c)

@@ -1,0 +1,81 @@
+"""The world as one object: plant state, environment, net and sensors.
+
+The world owns and integrates its state; the runner asks it to advance and to
+sample sensors. Truth leaves it only through :meth:`World.truth`, which the
+runner sends to the log and the metrics, never to the brain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netpen.messages import AttitudeMessage, DepthMessage, DvlMessage
+from netpen.vehicle_config import VehicleConfig
+from netpen.world.current import ConstantCurrent
+from netpen.world.dynamics import rk4_advance, thrust_from_spin
+from netpen.world.nets import Net
+from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor
+from netpen.world.vehicle import plant_params_from_config
+
+
+@dataclass
+class World:
+    vehicle: VehicleConfig
+    net: Net
+    current: ConstantCurrent
+    dvl: DvlSensor
+    depth_sensor: DepthSensor
+    attitude_sensor: AttitudeSensor
+    eta0: np.ndarray
+    nu0: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self):
+        self.params = plant_params_from_config(self.vehicle)
+        n_thr = self.vehicle.thrusters.count
+        self.x = np.concatenate([np.asarray(self.eta0, float), np.asarray(self.nu0, float), np.zeros(n_thr)])
+        self._n_cmd = np.zeros(n_thr)
+        self._v_c_n = self.current.velocity_ned()
+
+    # -- actuation and time --------------------------------------------------------------
+    def command(self, normalized: np.ndarray) -> None:
+        """Apply thruster commands; like an ESC, the world clips them to [-1, 1]."""
+        self._n_cmd = np.clip(np.asarray(normalized, float), -1.0, 1.0)
+
+    def advance(self, dt_s: float, steps: int) -> None:
+        if steps > 0:
+            self.x = rk4_advance(self.x, self._n_cmd, self._v_c_n, dt_s, steps, self.params)
+
+    # -- sensing ------------------------------------------------------------------------
+    def sample_dvl(self, t_s: float) -> DvlMessage:
+        return self.dvl.measure(t_s, self.eta, self.nu, self.net)
+
+    def sample_depth(self, t_s: float) -> DepthMessage:
+        return self.depth_sensor.measure(t_s, self.eta)
+
+    def sample_attitude(self, t_s: float) -> AttitudeMessage:
+        return self.attitude_sensor.measure(t_s, self.eta, self.nu)
+
+    # -- truth (for logs and metrics only) -------------------------------------------------
+    @property
+    def eta(self) -> np.ndarray:
+        return self.x[0:6].copy()
+
+    @property
+    def nu(self) -> np.ndarray:
+        return self.x[6:12].copy()
+
+    def thrust_n(self) -> np.ndarray:
+        p = self.params
+        return thrust_from_spin(self.x[12:], p.thrust_forward_n, p.thrust_reverse_n)
+
+    def truth(self) -> dict[str, np.ndarray | float]:
+        d_star, psi_star = self.net.distance_and_bearing(self.x[0:3])
+        return {
+            "eta": self.eta,
+            "nu": self.nu,
+            "thrust_n": self.thrust_n(),
+            "d_true_m": d_star,
+            "psi_true_rad": psi_star,
+        }
