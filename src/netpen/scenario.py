@@ -117,6 +117,9 @@ class GuidanceSpec(_Model):
     depth_m: NonNegFloat = 6.0
     direction: Literal["starboard", "port"] = "starboard"
     lookahead_m: PosFloat = 1.0
+    # Slow the along-net motion while the thrusters saturate, so distance keeping
+    # keeps its thrust (netpen's addition; false = the thesis's plain (7.2)).
+    thrust_limited_speed: bool = True
 
 
 class GainsSpec(_Model):

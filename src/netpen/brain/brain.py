@@ -10,6 +10,9 @@ Decisions documented here:
   kick the yaw thrusters. Net following passes no reference accelerations
   (their finite differences are ping-rate steps); the controllers accept them
   for smooth references.
+- When the thrusters saturate, along-net speed yields to distance keeping
+  (:class:`~netpen.brain.guidance.ThrustLimitedSpeed`); switch it off with
+  ``guidance.thrust_limited_speed = false`` for the thesis's plain (7.2).
 - Velocity for surge/sway control is the DVL's bottom-track velocity moved to
   the CO with the gyro rates: v_CO = v_dvl - omega x r_dvl.
 - Fewer than three valid beams: hold the last net estimate (phase "hold").
@@ -26,7 +29,12 @@ import numpy as np
 
 from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.control import THESIS_PID_GAINS, PidController, PidGains
-from netpen.brain.guidance import GuidanceParams, NetFollowingGuidance
+from netpen.brain.guidance import (
+    GuidanceParams,
+    NetFollowingGuidance,
+    SpeedGovernorParams,
+    ThrustLimitedSpeed,
+)
 from netpen.brain.navigation import NetPlaneEstimator
 from netpen.dvl_geometry import DvlGeometry
 from netpen.frames import cross3, wrap_angle
@@ -50,6 +58,7 @@ class BrainConfig:
     control_hz: float = 10.0
     gains: dict[str, PidGains] = field(default_factory=lambda: dict(THESIS_PID_GAINS))
     net_timeout_s: float = 3.0
+    speed_governor: SpeedGovernorParams = field(default_factory=SpeedGovernorParams)
 
 
 class NetFollowingBrain:
@@ -66,10 +75,12 @@ class NetFollowingBrain:
             "sway": PidController(config.gains["sway"], M[1, 1]),
         }
         self.allocator = ThrustAllocator(config.vehicle.thrusters)
+        self.governor = ThrustLimitedSpeed(config.speed_governor)
         self.reset()
 
     def reset(self) -> None:
         self.estimator.reset()
+        self.governor.reset()
         for c in self.controllers.values():
             c.reset()
         self._attitude: AttitudeMessage | None = None
@@ -118,7 +129,7 @@ class NetFollowingBrain:
             phase, refs = "lost", self.guidance.hover(est.net_heading_rad)
         else:
             phase = "follow" if est.fresh else "hold"
-            refs = self.guidance.step(est.distance_m, est.net_heading_rad, psi)
+            refs = self.guidance.step(est.distance_m, est.net_heading_rad, psi, self.governor.scale)
 
         u, v = self._velocity_b[0], self._velocity_b[1]
         applied = self._tau_achieved
@@ -136,6 +147,7 @@ class NetFollowingBrain:
         )
         alloc = self.allocator.allocate(tau)
         self._tau_achieved = alloc.tau_achieved
+        self.governor.update(alloc.horizontal_scale, dt)
         d_d = self.config.guidance.distance_m
         self.telemetry = {
             "phase": phase,
@@ -154,6 +166,7 @@ class NetFollowingBrain:
             "tau_cmd_z_n": tau[2],
             "tau_cmd_n_nm": tau[3],
             "horizontal_scale": alloc.horizontal_scale,
+            "speed_scale": self.governor.scale,
         }
         return ThrusterCommand(t_s, alloc.commands)
 

@@ -69,14 +69,57 @@ class NetFollowingGuidance:
     def reset(self) -> None:
         pass
 
-    def step(self, distance_m: float, net_heading_rad: float, psi_rad: float) -> References:
+    def step(
+        self, distance_m: float, net_heading_rad: float, psi_rad: float, speed_scale: float = 1.0
+    ) -> References:
+        """References for the current estimate; ``speed_scale`` in [0, 1] scales U_d."""
         p = self.params
         y_e = crosstrack_from_distance(distance_m, p.distance_m, p.direction)
         u_d, v_d = velocity_references(
-            psi_rad, net_heading_rad, y_e, p.speed_mps, p.lookahead_m, self.alpha_rad
+            psi_rad, net_heading_rad, y_e, speed_scale * p.speed_mps, p.lookahead_m, self.alpha_rad
         )
         return References(net_heading_rad, u_d, v_d, p.depth_m, y_e)
 
     def hover(self, psi_d_rad: float) -> References:
         """References with no net in sight: hold heading and depth, no horizontal motion."""
         return References(psi_d_rad, 0.0, 0.0, self.params.depth_m, math.nan)
+
+
+@dataclass(frozen=True)
+class SpeedGovernorParams:
+    enabled: bool = True
+    slowdown_time_s: float = 1.0  # U_d falls at (1 - s) / T per second while saturated
+    recovery_time_s: float = 20.0  # and recovers from 0 to full in this time once not
+
+
+class ThrustLimitedSpeed:
+    """Yields along-net speed to distance keeping when the thrusters run out.
+
+    The allocation keeps the direction of the demanded horizontal force and
+    shrinks it by s < 1 when a thruster saturates. Shrinking it evenly also
+    takes force from the distance-keeping surge demand, so in a strong current
+    the ROV would drift toward (or away from) the net to buy along-net speed.
+    This governor lowers the speed scale gamma (U_d,eff = gamma U_d) while the
+    horizontal demand saturates and lets it recover slowly once it does not,
+    so the distance is held and the ROV makes the headway its thrust allows.
+    It differs from the thesis's speed supervisor (7.14), which reacts to
+    tracking errors; the two compose.
+    """
+
+    def __init__(self, params: SpeedGovernorParams):
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        self.scale = 1.0
+
+    def update(self, horizontal_scale: float, dt_s: float) -> float:
+        p = self.params
+        if not p.enabled:
+            return 1.0
+        if horizontal_scale < 1.0 - 1e-9:
+            self.scale -= dt_s * (1.0 - horizontal_scale) / p.slowdown_time_s
+        else:
+            self.scale += dt_s / p.recovery_time_s
+        self.scale = min(1.0, max(0.0, self.scale))
+        return self.scale

@@ -8,7 +8,7 @@ import numpy as np
 
 from netpen.brain.brain import BrainConfig, NetFollowingBrain
 from netpen.brain.control import THESIS_PID_GAINS
-from netpen.brain.guidance import GuidanceParams
+from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams
 from netpen.dvl_geometry import DvlGeometry
 from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig, load_vehicle_config
@@ -90,5 +90,6 @@ def build_brain(s: Scenario, vehicle: VehicleConfig | None = None) -> NetFollowi
             guidance=GuidanceParams(g.distance_m, g.speed_mps, g.depth_m, g.direction, g.lookahead_m),
             control_hz=s.sim.control_hz,
             gains=gains,
+            speed_governor=SpeedGovernorParams(enabled=g.thrust_limited_speed),
         )
     )

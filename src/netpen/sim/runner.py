@@ -44,6 +44,7 @@ BRAIN_FLOAT_COLUMNS = (
     "tau_cmd_z_n",
     "tau_cmd_n_nm",
     "horizontal_scale",
+    "speed_scale",
 )
 
 

@@ -14,7 +14,7 @@ plus an optional bottom (a flat floor or a cone). Everything is in {n}.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq, minimize
@@ -137,7 +137,8 @@ class Net:
 
     ``bottom`` is ``None`` (wall reaches ``wall_depth_m``, possibly inf), ``"floor"``
     (flat, reflects beams, not net) or ``"cone"`` (net cone to ``bottom_depth_m``
-    below ``center_ne``).
+    below ``center_ne``). ``truth_outline``, when given, is the part of the side
+    wall that ground truth (d*, psi*) refers to; all of the outline reflects beams.
     """
 
     kind: str
@@ -146,7 +147,7 @@ class Net:
     bottom: str | None = None
     bottom_depth_m: float = math.inf
     center_ne: np.ndarray | None = None
-    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+    truth_outline: Outline | None = None
 
     # -- DVL ---------------------------------------------------------------------------
     def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray) -> float:
@@ -197,7 +198,7 @@ class Net:
     def closest_point(self, p_n: np.ndarray) -> np.ndarray:
         """Nearest point of the net (side wall and a net bottom) to p_n (3,)."""
         p = np.asarray(p_n, float)
-        q = self.outline.closest_point(p[:2])
+        q = (self.truth_outline or self.outline).closest_point(p[:2])
         best = np.array([q[0], q[1], min(max(p[2], 0.0), self.wall_depth_m)])
         if self.bottom == "cone":
             d_wall = np.linalg.norm(best - p)
@@ -280,7 +281,8 @@ def basin_net(
     R = np.array([[math.cos(r), -math.sin(r)], [math.sin(r), math.cos(r)]])
     pts = local @ R.T + np.asarray(origin_ne_m, float)
     outline = _line_outline(pts, True)
-    return Net("basin", outline, depth_m, bottom="floor", center_ne=pts.mean(axis=0))
+    followed = _line_outline(pts[:3], False)
+    return Net("basin", outline, depth_m, bottom="floor", center_ne=pts.mean(axis=0), truth_outline=followed)
 
 
 def cage_net(

@@ -1,0 +1,118 @@
+"""The ``netpen`` command line.
+
+    netpen run [SCENARIO.toml] --out DIR     run a scenario (built-in default without a file)
+    netpen check SCENARIO.toml               validate a scenario without running it
+
+Bad input gets one line on stderr naming the field, and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from netpen.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="netpen: autonomous DVL net-pen following for ROVs, and its simulator.",
+)
+console = Console()
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+EXIT_BAD_INPUT = 2
+
+
+def _fail(message: str) -> None:
+    err_console.print(f"error: {message}", markup=False)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load(path: Path | None) -> Scenario:
+    try:
+        return load_scenario(path) if path is not None else default_scenario()
+    except ScenarioError as exc:
+        _fail(str(exc))
+
+
+SUMMARY_ROWS = (
+    ("crosstrack_true_max_abs_m", "max |crosstrack| (true)", "{:.3f} m"),
+    ("crosstrack_true_rms_m", "RMS crosstrack (true)", "{:.3f} m"),
+    ("distance_error_rms_m", "RMS distance-estimate error", "{:.3f} m"),
+    ("heading_error_rms_deg", "RMS heading error (psi - psi*)", "{:.2f} deg"),
+    ("speed_error_rms_mps", "RMS speed error", "{:.3f} m/s"),
+    ("min_true_distance_m", "closest approach to the net", "{:.2f} m"),
+    ("collided", "collided", "{}"),
+    ("along_net_distance_m", "distance along the net", "{:.1f} m"),
+    ("laps", "laps", "{:.2f}"),
+    ("mean_abs_thrust_n", "mean |thrust|", "{:.1f} N"),
+    ("thrust_saturation_fraction", "time in thrust saturation", "{:.1%}"),
+    ("realtime_factor", "real-time factor", "{:.0f}x"),
+)
+
+
+@app.command()
+def run(
+    scenario: Annotated[
+        Path | None, typer.Argument(help="Scenario TOML; the built-in default if omitted.")
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
+    duration_s: Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")] = True,
+) -> None:
+    """Run a net-following scenario; writes log.parquet, metrics.json, scenario.toml and figures."""
+    s = _load(scenario)
+    changes = {k: v for k, v in (("seed", seed), ("duration_s", duration_s)) if v is not None}
+    if changes:
+        try:
+            s = s.with_changes(**changes)
+        except ScenarioError as exc:
+            _fail(str(exc).replace("<with_changes>", "command line"))
+    out_dir = out if out is not None else Path("runs") / s.name
+    from netpen.sim.runner import simulate  # heavy imports only when running
+
+    console.print(f"[bold]netpen run[/] {s.name} (seed {s.seed}, {s.duration_s:g} s) -> {out_dir}")
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:>6.0f}/{task.total:.0f} s sim"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("simulating", total=s.duration_s)
+        try:
+            result = simulate(
+                s, out_dir, progress=lambda done, total: bar.update(task, completed=done), figures=figures
+            )
+        except KeyboardInterrupt:
+            err_console.print(f"interrupted: the log so far is in {out_dir}/log.parquet")
+            raise typer.Exit(130) from None
+    table = Table(title=f"{s.name}: key metrics (scored after {s.metrics.settle_s:g} s)")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, label, fmt in SUMMARY_ROWS:
+        table.add_row(label, fmt.format(result.metrics[key]))
+    console.print(table)
+    written = sorted(p.name for p in out_dir.iterdir())
+    console.print(f"wrote {out_dir}/: {', '.join(written)}")
+
+
+@app.command()
+def check(scenario: Annotated[Path, typer.Argument(help="Scenario TOML to validate.")]) -> None:
+    """Validate a scenario file without running it."""
+    s = _load(scenario)
+    console.print(f"{scenario}: ok ({s.name}, net {s.net.kind}, {s.duration_s:g} s, seed {s.seed})")
+
+
+def main() -> None:  # pragma: no cover - console entry point alternative
+    sys.exit(app())
