@@ -116,3 +116,7 @@ def check(scenario: Annotated[Path, typer.Argument(help="Scenario TOML to valida
 
 def main() -> None:  # pragma: no cover - console entry point alternative
     sys.exit(app())
+
+
+if __name__ == "__main__":  # python -m netpen.cli
+    main()

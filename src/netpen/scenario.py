@@ -177,7 +177,10 @@ class Scenario(_Model):
     metrics: MetricsSpec = MetricsSpec()
 
     def with_changes(self, **dotted: Any) -> Scenario:
-        """A validated copy with fields replaced by dotted path: ``with_changes(**{"current.speed_mps": 0.3})``."""
+        """A validated copy with fields replaced by dotted path.
+
+        ``scenario.with_changes(**{"current.speed_mps": 0.3})``
+        """
         data = self.model_dump()
         for path, value in dotted.items():
             node = data

@@ -89,7 +89,7 @@ class NetPlaneEstimator:
                     fresh=False,
                 )
             return self.estimate
-        points_d = self.geometry.points_from_slant_ranges(np.asarray(msg.slant_range_m)[valid])
+        points_d = self.geometry.points_from_slant_ranges(np.asarray(msg.slant_range_m))[valid]
         fit = fit_plane(points_d)
         R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)  # {d} aligned with {b}
         self.pings_without_fit = 0

@@ -44,10 +44,12 @@ class PlantParams(NamedTuple):
 @njit
 def coriolis_matrix(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """C(nu) from a mass matrix M by the parameterisation (2.15); skew-symmetric."""
-    nu1 = nu[0:3]
-    nu2 = nu[3:6]
-    a = M[0:3, 0:3] @ nu1 + M[0:3, 3:6] @ nu2
-    b = M[3:6, 0:3] @ nu1 + M[3:6, 3:6] @ nu2
+    a = np.zeros(3)
+    b = np.zeros(3)
+    for i in range(3):
+        for j in range(6):
+            a[i] += M[i, j] * nu[j]
+            b[i] += M[3 + i, j] * nu[j]
     C = np.zeros((6, 6))
     # -S(a) and -S(b) written out: -S(v) has entries [0, v3, -v2; -v3, 0, v1; v2, -v1, 0]
     for row_off, col_off, v in ((0, 3, a), (3, 0, a), (3, 3, b)):

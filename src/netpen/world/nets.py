@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize
+from scipy.optimize import brentq, minimize_scalar
 
 _EPS = 1e-9
 
@@ -208,24 +208,43 @@ class Net:
                     best = cone_pt
         return best
 
-    def _cone_point(self, azimuth_rad: float, s: float) -> np.ndarray:
+    def _cone_generators(self, azimuths_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip T (3,) and rim points O (k, 3): the cone is the union of segments T -> O."""
         c = self.center_ne
-        r = self._radius_at(azimuth_rad) * s
-        z = self.bottom_depth_m - s * (self.bottom_depth_m - self.wall_depth_m)
-        return np.array([c[0] + r * math.cos(azimuth_rad), c[1] + r * math.sin(azimuth_rad), z])
+        r = np.array([self._radius_at(a) for a in azimuths_rad])
+        rim = np.column_stack(
+            [
+                c[0] + r * np.cos(azimuths_rad),
+                c[1] + r * np.sin(azimuths_rad),
+                np.full(r.shape, self.wall_depth_m),
+            ]
+        )
+        return np.array([c[0], c[1], self.bottom_depth_m]), rim
+
+    @staticmethod
+    def _closest_on_segments(p: np.ndarray, tip: np.ndarray, rim: np.ndarray) -> np.ndarray:
+        e = rim - tip
+        s = np.clip(((p - tip) @ e.T) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        return tip + s[:, None] * e
 
     def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
-        c = self.center_ne
-        az0 = math.atan2(p[1] - c[1], p[0] - c[0])
-        grid = [(az0 + da, s) for da in np.linspace(-0.6, 0.6, 7) for s in np.linspace(0, 1, 11)]
-        x0 = min(grid, key=lambda g: np.linalg.norm(self._cone_point(*g) - p))
-        res = minimize(
-            lambda x: float(np.sum((self._cone_point(x[0], x[1]) - p) ** 2)),
-            np.array(x0),
-            method="L-BFGS-B",
-            bounds=[(az0 - math.pi, az0 + math.pi), (0.0, 1.0)],
+        if "cone_grid" not in self.__dict__:  # rim sampled once per net
+            az = np.linspace(-math.pi, math.pi, 1441)[:-1]
+            object.__setattr__(self, "cone_grid", (az, *self._cone_generators(az)))
+        az, tip, rim = self.cone_grid
+        pts = self._closest_on_segments(p, tip, rim)
+        k = int(np.argmin(_sq_dist(pts, p)))
+        step = az[1] - az[0]
+
+        def dist2(a: float) -> float:
+            q = self._closest_on_segments(p, *self._cone_generators(np.array([a])))[0]
+            return float(np.sum((q - p) ** 2))
+
+        res = minimize_scalar(
+            dist2, bounds=(az[k] - step, az[k] + step), method="bounded", options={"xatol": 1e-10}
         )
-        return self._cone_point(res.x[0], res.x[1])
+        best = self._closest_on_segments(p, *self._cone_generators(np.array([res.x])))[0]
+        return best if dist2(res.x) <= float(_sq_dist(pts[k : k + 1], p)[0]) else pts[k]
 
     def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
         """(d*, psi*): distance to the net and the yaw angle of its horizontal direction."""

@@ -1,0 +1,44 @@
+"""Thrust allocation (2.29) with saturation that keeps the horizontal direction."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from netpen.brain.allocation import ThrustAllocator
+from netpen.vehicle_config import load_vehicle_config
+
+ALLOC = ThrustAllocator(load_vehicle_config("argus-mini").thrusters)
+
+
+def test_feasible_demand_is_met_exactly():
+    tau = np.array([40.0, -25.0, 10.0, 5.0])
+    a = ALLOC.allocate(tau)
+    np.testing.assert_allclose(a.tau_achieved, tau, atol=1e-9)
+    assert a.horizontal_scale == 1.0
+
+
+def test_commands_reproduce_forces():
+    a = ALLOC.allocate(np.array([60.0, 30.0, -20.0, -8.0]))
+    k = np.where(a.commands >= 0, 100.0, 75.0)
+    np.testing.assert_allclose(k * np.abs(a.commands) * a.commands, a.forces_n, atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-800, 800), min_size=4, max_size=4))
+def test_saturation_respects_limits_and_keeps_horizontal_direction(tau):
+    tau = np.array(tau)
+    a = ALLOC.allocate(tau)
+    assert np.all(a.forces_n <= 100.0 + 1e-9) and np.all(a.forces_n >= -75.0 - 1e-9)
+    horiz, got = tau[[0, 1, 3]], a.tau_achieved[[0, 1, 3]]
+    if np.linalg.norm(horiz) > 1e-6 and a.horizontal_scale > 0:
+        np.testing.assert_allclose(got, a.horizontal_scale * horiz, rtol=1e-9, atol=1e-7)
+    # vertical served first: it is only cut when it alone does not fit
+    if abs(tau[2]) <= 150.0:
+        assert a.tau_achieved[2] == pytest.approx(tau[2])
+
+
+def test_pure_sway_limit_is_set_by_reverse_thrust():
+    """Pure sway uses two thrusters in reverse: 4 * 75 N * cos(45 deg) = 212 N."""
+    a = ALLOC.allocate(np.array([0.0, 1000.0, 0.0, 0.0]))
+    assert a.tau_achieved[1] == pytest.approx(4 * 75.0 * np.cos(np.pi / 4))

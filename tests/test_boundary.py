@@ -1,0 +1,48 @@
+"""The brain sees only what a real ROV would see: it never imports the world or the
+simulator, and what crosses the boundary carries no truth."""
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import netpen
+from netpen import messages
+
+SRC = Path(netpen.__file__).parent
+FORBIDDEN_FOR_BRAIN = ("netpen.world", "netpen.sim", "netpen.report", "netpen.cli", "netpen.scenario")
+SHARED = ("netpen.messages", "netpen.vehicle_config", "netpen.dvl_geometry", "netpen.frames", "netpen._jit")
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
+
+
+def test_brain_never_imports_the_world():
+    offenders = {}
+    for path in (SRC / "brain").rglob("*.py"):
+        bad = {m for m in _imports(path) if m.startswith(FORBIDDEN_FOR_BRAIN)}
+        if bad:
+            offenders[path.name] = bad
+    assert not offenders, offenders
+
+
+def test_what_the_brain_shares_does_not_reach_the_world():
+    """Shared modules (messages, configuration, conventions) import no world/sim code."""
+    for mod in SHARED:
+        path = SRC / (mod.split(".")[1] + ".py")
+        bad = {m for m in _imports(path) if m.startswith(FORBIDDEN_FOR_BRAIN)}
+        assert not bad, (mod, bad)
+
+
+def test_messages_carry_no_truth():
+    truthy = ("true", "truth", "eta", "nu", "psi_star", "d_star")
+    for cls in (messages.DvlMessage, messages.DepthMessage, messages.AttitudeMessage):
+        for f in dataclasses.fields(cls):
+            assert not any(f.name == t or f.name.startswith(t + "_") for t in truthy), (cls, f.name)

@@ -1,0 +1,75 @@
+"""Bad input: one line naming the field, exit code 2, never a traceback."""
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import netpen
+from netpen.cli import app
+
+from .conftest import EXAMPLES
+
+runner = CliRunner()
+
+BAD = {
+    "malformed": ('name = "x"\n[current\nspeed_mps = 0.2\n', "invalid TOML"),
+    "unknown key": ("[current]\nspeed_mps = 0.2\nsped_mps = 0.1\n", "current.sped_mps: unknown key"),
+    "string for a number": ('[guidance]\nspeed_mps = "fast"\n', "guidance.speed_mps"),
+    "negative speed": ("[current]\nspeed_mps = -0.3\n", "current.speed_mps"),
+    "nan": ("[dvl]\nrate_hz = nan\n", "dvl.rate_hz: must be a finite number"),
+    "inf in a list": ("[vehicle]\nposition_ned_m = [0.0, inf, 6.0]\n", "vehicle.position_ned_m[1]"),
+    "wrong net key": ('[net]\nkind = "wall"\nmoorings = 8\n', "net.moorings: unknown key"),
+    "unknown net kind": ('[net]\nkind = "pond"\n', "net.kind"),
+    "bad rate ratio": ("[sim]\ncontrol_hz = 7.0\n", "sim.control_hz"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenario_gives_one_line_and_exit_2(tmp_path, case):
+    text, expected = BAD[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    for command in (["check", str(path)], ["run", str(path), "--out", str(tmp_path / "out")]):
+        result = runner.invoke(app, command)
+        assert result.exit_code == 2, result.output
+        lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1, result.stderr
+        assert expected in lines[0]
+        assert "Traceback" not in result.output
+    with pytest.raises(netpen.ScenarioError, match=expected.split(":")[0].replace("[", r"\[")):
+        netpen.load_scenario(path)
+
+
+def test_missing_file(tmp_path):
+    missing = tmp_path / "nope.toml"
+    result = runner.invoke(app, ["check", str(missing)])
+    assert result.exit_code == 2
+    assert result.stderr.strip().splitlines() == [f"error: {missing}: file not found"]
+    with pytest.raises(netpen.ScenarioError, match="file not found"):
+        netpen.load_scenario(missing)
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.toml")))
+def test_examples_are_valid(example):
+    result = runner.invoke(app, ["check", str(EXAMPLES / example)])
+    assert result.exit_code == 0, result.output
+
+
+def test_default_example_is_the_builtin_default():
+    assert netpen.load_scenario(EXAMPLES / "default-cage.toml") == netpen.default_scenario()
+
+
+def test_run_writes_every_output(tmp_path):
+    short = tmp_path / "short.toml"
+    short.write_text(
+        Path(EXAMPLES / "wall.toml").read_text().replace("duration_s = 180.0", "duration_s = 15.0")
+    )
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(short), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    expected = {"log.parquet", "metrics.json", "scenario.toml"} | {
+        f"{n}.png" for n in ("crosstrack", "heading", "speed", "thrusters", "track_ne", "track_3d")
+    }
+    assert expected <= {p.name for p in out.iterdir()}
+    assert "real-time factor" in result.output
