@@ -96,6 +96,7 @@ def simulate(
     d_d = s.guidance.distance_m
     last_ranges = np.full(4, np.nan)
     progress_every = max(1, total_steps // 200)
+    world.warm_up()  # kernel compile/load is not part of the run's wall time
     wall_start = time.perf_counter()
     k = 0
     try:

@@ -43,6 +43,10 @@ class World:
         """Apply thruster commands; like an ESC, the world clips them to [-1, 1]."""
         self._n_cmd = np.clip(np.asarray(normalized, float), -1.0, 1.0)
 
+    def warm_up(self) -> None:
+        """Load (or compile) the plant kernels without touching the state."""
+        rk4_advance(self.x, self._n_cmd, self._v_c_n, 1e-3, 1, self.params)
+
     def advance(self, dt_s: float, steps: int) -> None:
         if steps > 0:
             self.x = rk4_advance(self.x, self._n_cmd, self._v_c_n, dt_s, steps, self.params)
