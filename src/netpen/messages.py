@@ -19,6 +19,8 @@ class DvlMessage:
     is False: out of range, inside blanking or no target). ``velocity_d_mps`` is
     the DVL's velocity relative to the target ("bottom track" on the net), in
     {d}; NaN unless ``velocity_valid`` (the device needs 3 valid beams).
+    ``water_velocity_d_mps`` is the water-track velocity (relative to the water
+    layer in front of the transducer), NaN when the device does not output it.
     """
 
     t_s: float
@@ -26,6 +28,7 @@ class DvlMessage:
     beam_valid: np.ndarray  # (4,) bool
     velocity_d_mps: np.ndarray  # (3,)
     velocity_valid: bool
+    water_velocity_d_mps: np.ndarray | None = None  # (3,)
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,7 +52,24 @@ class AttitudeMessage:
     r_radps: float
 
 
-SensorMessage = DvlMessage | DepthMessage | AttitudeMessage
+@dataclass(frozen=True, slots=True)
+class VelocityMessage:
+    """Body velocity over ground from a down-looking navigation DVL locked on the seabed, {b}."""
+
+    t_s: float
+    velocity_b_mps: np.ndarray  # (3,)
+
+
+@dataclass(frozen=True, slots=True)
+class PositionMessage:
+    """Horizontal position from an acoustic positioning system (USBL), {n}, metres."""
+
+    t_s: float
+    north_m: float
+    east_m: float
+
+
+SensorMessage = DvlMessage | DepthMessage | AttitudeMessage | VelocityMessage | PositionMessage
 
 
 @dataclass(frozen=True, slots=True)

@@ -91,6 +91,14 @@ class CurrentSpec(_Model):
     toward_deg: float = 0.0
 
 
+class WavesSpec(_Model):
+    hs_m: NonNegFloat = 0.0  # significant wave height; 0 = calm
+    tp_s: PosFloat = 16.0  # peak period
+    gamma: Annotated[float, Field(ge=1, le=10)] = 3.3  # JONSWAP peak enhancement
+    toward_deg: float = 90.0  # compass direction the waves travel toward
+    components: Annotated[int, Field(ge=1, le=2000)] = 100
+
+
 class DvlSpec(_Model):
     rate_hz: PosFloat = 5.0
     beam_angle_deg: Annotated[float, Field(gt=0, lt=60)] = 25.0
@@ -98,6 +106,23 @@ class DvlSpec(_Model):
     blanking_m: NonNegFloat = 0.1
     range_noise_std_m: NonNegFloat = 0.0
     velocity_noise_std_mps: NonNegFloat = 0.0
+    water_track: bool = True  # the device also outputs velocity relative to the water
+
+
+class NavDvlSpec(_Model):
+    """A down-looking navigation DVL locked on the seabed (open-water tests)."""
+
+    enabled: bool = False
+    rate_hz: PosFloat = 5.0
+    velocity_noise_std_mps: NonNegFloat = 0.0
+
+
+class PositioningSpec(_Model):
+    """Acoustic positioning (USBL) for path following."""
+
+    enabled: bool = False
+    rate_hz: PosFloat = 10.0
+    noise_std_m: NonNegFloat = 0.0
 
 
 class DepthSensorSpec(_Model):
@@ -111,6 +136,22 @@ class AttitudeSensorSpec(_Model):
     rate_noise_std_degps: NonNegFloat = 0.0
 
 
+class SpeedSupervisorSpec(_Model):
+    """(7.14). mode "safe" slows only the along-net motion; "thesis" scales all of it."""
+
+    enabled: bool = False
+    mode: Literal["safe", "thesis"] = "safe"
+    e_tol: PosFloat = 0.05
+    e_max: PosFloat = 1.0
+    q: Annotated[list[NonNegFloat], Field(min_length=3, max_length=3)] = [1.0, 1.0, 1.0]
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.e_max <= self.e_tol:
+            raise ValueError("e_max: must be larger than e_tol")
+        return self
+
+
 class GuidanceSpec(_Model):
     distance_m: PosFloat = 3.0
     speed_mps: PosFloat = 0.35
@@ -120,6 +161,80 @@ class GuidanceSpec(_Model):
     # Slow the along-net motion while the thrusters saturate, so distance keeping
     # keeps its thrust (netpen's addition; false = the thesis's plain (7.2)).
     thrust_limited_speed: bool = True
+    # net model: "plane" (one ping, the thesis), "curved" (past/present/future planes,
+    # 6.6), "map" (many pings: corner anticipation, netpen's)
+    net_model: Literal["plane", "curved", "map"] = "plane"
+    feedforward_rho_m: NonNegFloat = 0.0  # rho of (7.12), 0 <= rho <= lookahead (7.13)
+    along_track_gain_m: PosFloat = 0.25  # Lambda of (6.16)
+    map_memory_s: PosFloat = 20.0
+    compare_net_models: bool = False  # log the alternatives' crosstracks too (Fig. 10.1)
+    sigma: NonNegFloat = 0.0  # integral gain of (7.10)
+    relative_velocity: bool = False  # track water-relative velocities (7.10)
+    heading_offset_deg: float = -90.0  # path following: heading relative to the path tangent
+    speed_supervisor: SpeedSupervisorSpec = SpeedSupervisorSpec()
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.feedforward_rho_m > self.lookahead_m:
+            raise ValueError("feedforward_rho_m: must not exceed lookahead_m (7.13)")
+        return self
+
+
+class PathSpec(_Model):
+    waypoints_ne_m: Annotated[list[Vec2], Field(min_length=2)] = [[0.0, 0.0], [100.0, 0.0]]
+    kind: Literal["line", "spline"] = "line"
+
+
+class HeadingSignalSpec(_Model):
+    kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+    offset_deg: float = 0.0
+    amplitude_deg: float = 0.0
+    t0_s: NonNegFloat = 0.0
+    omega_radps: NonNegFloat = 0.0
+    period_s: PosFloat = 60.0
+
+
+class DepthSignalSpec(_Model):
+    kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+    offset_m: float = 6.0
+    amplitude_m: float = 0.0
+    t0_s: NonNegFloat = 0.0
+    omega_radps: NonNegFloat = 0.0
+    period_s: PosFloat = 60.0
+
+
+class VelocitySignalSpec(_Model):
+    kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+    offset_mps: float = 0.0
+    amplitude_mps: float = 0.0
+    t0_s: NonNegFloat = 0.0
+    omega_radps: NonNegFloat = 0.0
+    period_s: PosFloat = 60.0
+
+
+class ReferencesSpec(_Model):
+    heading: HeadingSignalSpec = HeadingSignalSpec()
+    depth: DepthSignalSpec = DepthSignalSpec()
+    surge: VelocitySignalSpec = VelocitySignalSpec()
+    sway: VelocitySignalSpec = VelocitySignalSpec()
+
+
+GAIN_KEYS = {
+    "pid": ("kp", "ki", "kd", "antiwindup_time_s"),
+    "smc": ("lam", "k_s", "k_d", "phi", "antiwindup_time_s", "g_z_n", "mass_estimate_kg"),
+    "sta": ("lam", "epsilon", "gamma", "omega", "alpha_m", "alpha0", "antiwindup_time_s"),
+    "sta-shtessel": (
+        "lam",
+        "epsilon",
+        "gamma",
+        "omega",
+        "alpha_m",
+        "alpha0",
+        "alpha_min",
+        "eta",
+        "antiwindup_time_s",
+    ),
+}
 
 
 class GainsSpec(_Model):
@@ -127,6 +242,22 @@ class GainsSpec(_Model):
     ki: NonNegFloat | None = None
     kd: NonNegFloat | None = None
     antiwindup_time_s: PosFloat | None = None
+    lam: NonNegFloat | None = None
+    k_s: NonNegFloat | None = None
+    k_d: NonNegFloat | None = None
+    phi: PosFloat | None = None
+    g_z_n: float | None = None
+    mass_estimate_kg: PosFloat | None = None
+    epsilon: NonNegFloat | None = None
+    gamma: NonNegFloat | None = None
+    omega: NonNegFloat | None = None
+    alpha_m: NonNegFloat | None = None
+    alpha0: NonNegFloat | None = None
+    alpha_min: NonNegFloat | None = None
+    eta: NonNegFloat | None = None
+
+    def given(self) -> dict:
+        return {k: v for k, v in self.model_dump().items() if v is not None}
 
 
 class ControlGainsSpec(_Model):
@@ -136,12 +267,26 @@ class ControlGainsSpec(_Model):
     sway: GainsSpec = GainsSpec()
 
 
+ControllerName = Literal["pid", "smc", "sta", "sta-shtessel"]
+
+
 class ControlSpec(_Model):
-    heading: Literal["pid"] = "pid"
-    depth: Literal["pid"] = "pid"
-    surge: Literal["pid"] = "pid"
-    sway: Literal["pid"] = "pid"
+    heading: ControllerName = "pid"
+    depth: ControllerName = "pid"
+    surge: ControllerName = "pid"
+    sway: ControllerName = "pid"
     gains: ControlGainsSpec = ControlGainsSpec()
+
+    @model_validator(mode="after")
+    def _check(self):
+        for dof in ("heading", "depth", "surge", "sway"):
+            kind = getattr(self, dof)
+            for key in getattr(self.gains, dof).given():
+                if key not in GAIN_KEYS[kind]:
+                    raise ValueError(
+                        f"gains.{dof}.{key}: not a gain of {kind!r} (its gains: {', '.join(GAIN_KEYS[kind])})"
+                    )
+        return self
 
 
 class SimSpec(_Model):
@@ -165,16 +310,28 @@ class Scenario(_Model):
     name: str = "default-cage"
     seed: Annotated[int, Field(ge=0)] = 1
     duration_s: PosFloat = 600.0
+    task: Literal["net_following", "path_following", "reference_tracking"] = "net_following"
     net: NetSpec = CageNetSpec(kind="cage")
     vehicle: VehicleSpec = VehicleSpec()
     current: CurrentSpec = CurrentSpec()
+    waves: WavesSpec = WavesSpec()
     dvl: DvlSpec = DvlSpec()
+    nav_dvl: NavDvlSpec = NavDvlSpec()
+    positioning: PositioningSpec = PositioningSpec()
     depth_sensor: DepthSensorSpec = DepthSensorSpec()
     attitude_sensor: AttitudeSensorSpec = AttitudeSensorSpec()
     guidance: GuidanceSpec = GuidanceSpec()
+    path: PathSpec = PathSpec()
+    references: ReferencesSpec = ReferencesSpec()
     control: ControlSpec = ControlSpec()
     sim: SimSpec = SimSpec()
     metrics: MetricsSpec = MetricsSpec()
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.task == "path_following" and not self.positioning.enabled:
+            raise ValueError("positioning.enabled: path following needs acoustic positioning")
+        return self
 
     def with_changes(self, **dotted: Any) -> Scenario:
         """A validated copy with fields replaced by dotted path.

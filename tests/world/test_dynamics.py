@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from netpen.frames import rotation_from_euler
 from netpen.vehicle_config import load_vehicle_config
 from netpen.world.dynamics import (
+    EnvParams,
     coriolis_forces,
     coriolis_matrix,
     rk4_advance,
@@ -109,7 +110,8 @@ def test_thruster_first_order_lag():
     x[2] = 5.0
     n_cmd = np.array([0.8, 0, 0, 0, 0, 0.0])
     T = cfg.thrusters.time_constant_s
-    x1 = rk4_advance(x, n_cmd, np.zeros(3), 0.001, int(round(T / 0.001)), P)
+    calm = EnvParams(np.zeros(3), *(np.zeros(0),) * 4, np.array([1.0, 0.0]))
+    x1 = rk4_advance(x, 0.0, n_cmd, calm, 0.001, int(round(T / 0.001)), P)
     assert x1[12] == pytest.approx(0.8 * (1 - math.exp(-1)), rel=1e-6)
 
 

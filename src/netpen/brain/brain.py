@@ -1,23 +1,30 @@
-"""The net-following brain: navigation -> guidance -> control -> allocation.
+"""The brain: navigation -> guidance -> control -> allocation, on messages only.
 
-It receives sensor messages (``handle``) and, once per control period,
-``step`` returns thruster commands. ``telemetry`` exposes its internal values
-for the log. It never sees simulator truth.
+It receives sensor messages (``handle``) and, once per control period, ``step``
+returns thruster commands; ``telemetry`` exposes its internal values for the
+log. It never sees simulator truth. Three tasks share the same navigation,
+controllers and allocation:
+
+- ``net_following``: the thesis's method; the net model is the single-ping
+  plane fit (``plane``), the curved path through the past/present/future planes
+  of (6.16) (``curved``), or the multi-ping hit map that anticipates corners
+  (``map``, :mod:`netpen.brain.net_map`);
+- ``path_following``: a waypoint path (straight lines or a cubic spline) with
+  the heading at a chosen angle to it (10.2), on acoustic positioning;
+- ``reference_tracking``: time-signal references per DOF (control tests, 10.3).
 
 Decisions documented here:
-- Heading derivative is taken on the measurement (x~_dot = r): psi_d comes from
-  a plane fit that changes in steps at every ping, and differentiating it would
-  kick the yaw thrusters. Net following passes no reference accelerations
-  (their finite differences are ping-rate steps); the controllers accept them
-  for smooth references.
-- When the thrusters saturate, along-net speed yields to distance keeping
-  (:class:`~netpen.brain.guidance.ThrustLimitedSpeed`); switch it off with
-  ``guidance.thrust_limited_speed = false`` for the thesis's plain (7.2).
-- Velocity for surge/sway control is the DVL's bottom-track velocity moved to
-  the CO with the gyro rates: v_CO = v_dvl - omega x r_dvl.
-- Fewer than three valid beams: hold the last net estimate (phase "hold").
-  No fit for longer than ``net_timeout_s``: stop along-net motion and hover
-  on the last heading (phase "lost"). No fit yet: hover (phase "wait").
+- Heading error rate is r - psi_d_dot with psi_d_dot from the reference when it
+  is known analytically; net following passes 0 (its psi_d changes in steps at
+  each ping, differentiating it would kick the yaw thrusters).
+- Velocity over ground: the forward DVL's bottom track on the net, moved to the
+  CO with the gyro rates (v_CO = v_dvl - omega x r_dvl), else a navigation DVL.
+  Relative-velocity guidance (7.10) uses the DVL's water track.
+- Depth rate: from the body velocity and attitude; without a velocity, a
+  filtered difference of depth readings.
+- Fewer than three valid beams: hold the last net estimate (phase "hold"). No
+  fit for ``net_timeout_s``: stop along-net motion and hover (phase "lost").
+  No fit yet: hover (phase "wait").
 """
 
 from __future__ import annotations
@@ -28,26 +35,68 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from netpen.brain.allocation import ThrustAllocator
-from netpen.brain.control import THESIS_PID_GAINS, PidController, PidGains
+from netpen.brain.control import DOFS, DofError, SmcController, StaController, make_controller
 from netpen.brain.guidance import (
+    CrabbingLos,
     GuidanceParams,
     NetFollowingGuidance,
     SpeedGovernorParams,
     ThrustLimitedSpeed,
+    crosstrack_from_distance,
+    feedforward_crosstrack,
+    side_angle,
 )
 from netpen.brain.navigation import NetPlaneEstimator
+from netpen.brain.net_map import NetPointMap
+from netpen.brain.paths import Path, curved_path_from_planes
+from netpen.brain.references import References, ReferenceSchedule
 from netpen.dvl_geometry import DvlGeometry
-from netpen.frames import cross3, wrap_angle
+from netpen.frames import cross3, rotation_from_euler, wrap_angle
 from netpen.messages import (
     AttitudeMessage,
     DepthMessage,
     DvlMessage,
+    PositionMessage,
     SensorMessage,
     ThrusterCommand,
+    VelocityMessage,
 )
 from netpen.vehicle_config import VehicleConfig
 
-PHASES = ("init", "wait", "follow", "hold", "lost")
+PHASES = ("init", "wait", "follow", "hold", "lost", "track", "done")
+VELOCITY_TIMEOUT_S = 1.0
+
+# Telemetry keys the brain reports every tick (NaN when not applicable).
+TELEMETRY_KEYS = (
+    "d_est_m",
+    "ye_est_m",
+    "psi_d_rad",
+    "u_d_mps",
+    "v_d_mps",
+    "depth_d_m",
+    "u_est_mps",
+    "v_est_mps",
+    "ur_est_mps",
+    "vr_est_mps",
+    "beams_used",
+    "estimate_age_s",
+    "tau_cmd_x_n",
+    "tau_cmd_y_n",
+    "tau_cmd_z_n",
+    "tau_cmd_n_nm",
+    "horizontal_scale",
+    "speed_scale",
+    "supervisor_gamma",
+    "y_int_m",
+    "ye_path_m",
+    "psi_f_rad",
+    "ye_ff_m",
+    "ye_curved_m",
+    "north_est_m",
+    "east_est_m",
+    *(f"s_{d}" for d in DOFS),
+    *(f"alpha_{d}" for d in DOFS),
+)
 
 
 @dataclass(frozen=True)
@@ -56,23 +105,41 @@ class BrainConfig:
     dvl: DvlGeometry
     guidance: GuidanceParams
     control_hz: float = 10.0
-    gains: dict[str, PidGains] = field(default_factory=lambda: dict(THESIS_PID_GAINS))
+    task: str = "net_following"
+    controllers: dict[str, tuple[str, dict]] = field(default_factory=lambda: {d: ("pid", {}) for d in DOFS})
+    net_model: str = "plane"  # "plane" | "curved" | "map"
+    along_track_gain_m: float = 0.25  # Lambda of (6.16)
+    map_memory_s: float = 20.0
+    compare_net_models: bool = False  # also log the (7.12) and curved crosstracks (Fig. 10.1)
+    path: Path | None = None
+    path_heading_offset_rad: float = -math.pi / 2  # alpha for path following
+    references: ReferenceSchedule | None = None
     net_timeout_s: float = 3.0
     speed_governor: SpeedGovernorParams = field(default_factory=SpeedGovernorParams)
 
 
-class NetFollowingBrain:
+class Brain:
     def __init__(self, config: BrainConfig):
+        if config.task not in ("net_following", "path_following", "reference_tracking"):
+            raise ValueError(f"unknown task {config.task!r}")
+        if config.task == "path_following" and config.path is None:
+            raise ValueError("path following needs a path")
+        if config.task == "reference_tracking" and config.references is None:
+            raise ValueError("reference tracking needs references")
         self.config = config
         self.dt_s = 1.0 / config.control_hz
-        M = config.vehicle.M
-        self.estimator = NetPlaneEstimator(config.dvl)
+        needs_planes = (
+            config.guidance.feedforward_rho_m > 0 or config.net_model == "curved" or config.compare_net_models
+        )
+        self.estimator = NetPlaneEstimator(
+            config.dvl, config.guidance.direction, future_and_past=needs_planes
+        )
+        self.net_map = NetPointMap(config.map_memory_s)
         self.guidance = NetFollowingGuidance(config.guidance)
+        self.path_los = CrabbingLos(config.guidance, config.path_heading_offset_rad)
         self.controllers = {
-            "heading": PidController(config.gains["heading"], M[5, 5]),
-            "depth": PidController(config.gains["depth"], M[2, 2]),
-            "surge": PidController(config.gains["surge"], M[0, 0]),
-            "sway": PidController(config.gains["sway"], M[1, 1]),
+            dof: make_controller(kind, dof, overrides, config.vehicle)
+            for dof, (kind, overrides) in config.controllers.items()
         }
         self.allocator = ThrustAllocator(config.vehicle.thrusters)
         self.governor = ThrustLimitedSpeed(config.speed_governor)
@@ -80,15 +147,24 @@ class NetFollowingBrain:
 
     def reset(self) -> None:
         self.estimator.reset()
+        self.net_map.reset()
+        self.guidance.reset()
+        self.path_los.reset()
         self.governor.reset()
         for c in self.controllers.values():
             c.reset()
         self._attitude: AttitudeMessage | None = None
         self._depth: DepthMessage | None = None
+        self._depth_rate = 0.0
         self._velocity_b = np.zeros(3)
         self._velocity_t_s = -math.inf
+        self._water_velocity_b: np.ndarray | None = None
+        self._position: PositionMessage | None = None
+        self._theta: float | None = None
         self._hover_heading: float | None = None
         self._tau_achieved: np.ndarray | None = None
+        self._last_refs: References | None = None
+        self._curved_cache: tuple[float, tuple[float, float] | None] = (math.nan, None)
         self.telemetry: dict[str, float | str] = {"phase": "init"}
 
     # -- messages in ---------------------------------------------------------------------
@@ -96,9 +172,19 @@ class NetFollowingBrain:
         if isinstance(msg, AttitudeMessage):
             self._attitude = msg
         elif isinstance(msg, DepthMessage):
+            if self._depth is not None and msg.t_s > self._depth.t_s:
+                raw = (msg.depth_m - self._depth.depth_m) / (msg.t_s - self._depth.t_s)
+                k = min(1.0, (msg.t_s - self._depth.t_s) / 0.5)  # 0.5 s low-pass
+                self._depth_rate += k * (raw - self._depth_rate)
             self._depth = msg
         elif isinstance(msg, DvlMessage):
             self._on_dvl(msg)
+        elif isinstance(msg, VelocityMessage):
+            if msg.t_s - self._velocity_t_s > 0.5 * VELOCITY_TIMEOUT_S:  # net track has priority
+                self._velocity_b = np.asarray(msg.velocity_b_mps, float)
+                self._velocity_t_s = msg.t_s
+        elif isinstance(msg, PositionMessage):
+            self._position = msg
         else:
             raise TypeError(f"unknown message type {type(msg).__name__}")
 
@@ -106,70 +192,208 @@ class NetFollowingBrain:
         if self._attitude is None:
             return  # cannot place the hits in {n} without attitude
         a = self._attitude
-        self.estimator.update(msg, a.roll_rad, a.pitch_rad, a.yaw_rad)
+        est = self.estimator.update(msg, a.roll_rad, a.pitch_rad, a.yaw_rad)
+        omega = np.array([a.p_radps, a.q_radps, a.r_radps])
+        lever = cross3(omega, self.config.dvl.p_dvl_b_m)
         if msg.velocity_valid:
-            omega = np.array([a.p_radps, a.q_radps, a.r_radps])
-            self._velocity_b = msg.velocity_d_mps - cross3(omega, self.config.dvl.p_dvl_b_m)
+            self._velocity_b = msg.velocity_d_mps - lever
             self._velocity_t_s = msg.t_s
+        if msg.water_velocity_d_mps is not None and np.all(np.isfinite(msg.water_velocity_d_mps)):
+            self._water_velocity_b = msg.water_velocity_d_mps - lever
+        if est is not None and est.fresh and self.config.net_model == "map":
+            self.net_map.add_ping(
+                msg.t_s, est.points_d, self.config.dvl.p_dvl_b_m, a.roll_rad, a.pitch_rad, a.yaw_rad
+            )
+
+    # -- references -----------------------------------------------------------------------
+    def _velocity_error(self) -> tuple[float, float]:
+        if self._last_refs is None:
+            return 0.0, 0.0
+        u, v = self._feedback_velocity(self._last_refs)
+        return u - self._last_refs.u_d_mps, v - self._last_refs.v_d_mps
+
+    def _net_references(self, t_s: float, psi: float, extra: dict) -> tuple[str, References]:
+        cfg = self.config
+        est = self.estimator.estimate
+        if est is None:
+            return "wait", self.guidance.hover(self._hover_heading)
+        if t_s - est.t_fit_s > cfg.net_timeout_s:
+            return "lost", self.guidance.hover(est.net_heading_rad)
+        phase = "follow" if est.fresh else "hold"
+        g = cfg.guidance
+        distance, heading = est.distance_m, est.net_heading_rad
+        # diagnostics of the alternatives the thesis compares in Fig. 10.1
+        y_plane = crosstrack_from_distance(est.distance_m, g.distance_m, g.direction)
+        curved = self._curved_crosstrack(est) if cfg.net_model == "curved" or cfg.compare_net_models else None
+        if est.future_heading_rad is not None:
+            extra["psi_f_rad"] = est.future_heading_rad
+            extra["ye_ff_m"] = feedforward_crosstrack(
+                y_plane, heading, est.future_heading_rad, 1.0, g.direction
+            )
+        if curved is not None:
+            extra["ye_curved_m"] = curved[0]
+        if cfg.net_model == "map":
+            near = self.net_map.nearest()
+            if near is not None:
+                distance, heading = near
+        speed_scale = self.governor.scale
+        velocity_error = self._velocity_error()
+        if cfg.net_model == "curved" and curved is not None:
+            y_e, psi_d = curved
+            u_d, v_d = self.guidance.los.step(psi, psi_d, y_e, self.dt_s, speed_scale, velocity_error)
+            refs = References(psi_d, u_d, v_d, g.depth_m, y_e, relative_velocity=g.relative_velocity)
+        else:
+            refs = self.guidance.step(
+                distance, heading, psi, self.dt_s, speed_scale, est.future_heading_rad, velocity_error
+            )
+        extra["d_est_m"] = distance
+        return phase, refs
+
+    def _curved_crosstrack(self, est) -> tuple[float, float] | None:
+        """(y_e, psi_d) of the curved-path method (6.16)-(6.22), or None without 4 beams.
+        Computed once per ping."""
+        if est.future_heading_rad is None or est.past_heading_rad is None:
+            return None
+        if self._curved_cache[0] == est.t_fit_s:
+            return self._curved_cache[1]
+        g = self.config.guidance
+        headings = (est.past_heading_rad, est.net_heading_rad, est.future_heading_rad)
+        distances = (est.past_distance_m, est.distance_m, est.future_distance_m)
+        normals = [np.array([math.cos(h), math.sin(h)]) for h in headings]
+        path = curved_path_from_planes(
+            normals, [d - g.distance_m for d in distances], self.config.along_track_gain_m, g.direction
+        )
+        # the path runs in the travel direction; the CO is the origin of the waypoint frame
+        pp = path.closest(np.zeros(2), theta_guess=1.0, window=1.0)
+        psi_d = wrap_angle(pp.gamma_p_rad + side_angle(g.direction))  # (6.22)
+        self._curved_cache = (est.t_fit_s, (pp.crosstrack_m, psi_d))
+        return pp.crosstrack_m, psi_d
+
+    def _path_references(self, psi: float, extra: dict) -> tuple[str, References]:
+        cfg, g = self.config, self.config.guidance
+        if self._position is None:
+            return "wait", self.guidance.hover(self._hover_heading)
+        p = np.array([self._position.north_m, self._position.east_m])
+        pp = cfg.path.closest(p, self._theta)
+        self._theta = pp.theta
+        extra["north_est_m"], extra["east_est_m"] = p
+        extra["ye_path_m"] = pp.crosstrack_m
+        alpha = cfg.path_heading_offset_rad
+        psi_d = wrap_angle(pp.gamma_p_rad + alpha)  # (7.1)
+        if pp.theta >= cfg.path.theta_max - 1e-6:
+            return "done", References(psi_d, 0.0, 0.0, g.depth_m, pp.crosstrack_m)
+        u_d, v_d = self.path_los.step(
+            psi, psi_d, pp.crosstrack_m, self.dt_s, self.governor.scale, self._velocity_error()
+        )
+        along = g.speed_mps * self.governor.scale
+        return "track", References(
+            psi_d,
+            u_d,
+            v_d,
+            g.depth_m,
+            pp.crosstrack_m,
+            psi_rate_d_radps=pp.curvature_1pm * along,
+            relative_velocity=g.relative_velocity,
+        )
+
+    # -- feedback --------------------------------------------------------------------------
+    def _feedback_velocity(self, refs: References) -> tuple[float, float]:
+        if refs.relative_velocity and self._water_velocity_b is not None:
+            return float(self._water_velocity_b[0]), float(self._water_velocity_b[1])
+        return float(self._velocity_b[0]), float(self._velocity_b[1])
+
+    def _depth_rate_estimate(self, t_s: float) -> float:
+        if t_s - self._velocity_t_s <= VELOCITY_TIMEOUT_S:
+            a = self._attitude
+            R = rotation_from_euler(a.roll_rad, a.pitch_rad, a.yaw_rad)
+            return float(R[2] @ self._velocity_b)
+        return self._depth_rate
 
     # -- commands out ---------------------------------------------------------------------
     def step(self, t_s: float) -> ThrusterCommand:
-        n_thr = self.config.vehicle.thrusters.count
+        cfg = self.config
+        n_thr = cfg.vehicle.thrusters.count
         if self._attitude is None or self._depth is None:
             self.telemetry = {"phase": "init"}
             return ThrusterCommand(t_s, np.zeros(n_thr))
         att, depth = self._attitude, self._depth
         psi = att.yaw_rad
-        est = self.estimator.estimate
         if self._hover_heading is None:
             self._hover_heading = psi
-        if est is None:
-            phase, refs = "wait", self.guidance.hover(self._hover_heading)
-        elif t_s - est.t_fit_s > self.config.net_timeout_s:
-            phase, refs = "lost", self.guidance.hover(est.net_heading_rad)
+        if t_s - self._velocity_t_s <= VELOCITY_TIMEOUT_S:
+            self.net_map.propagate(self._velocity_b, psi, self.dt_s)
+        extra: dict[str, float] = {}
+        if cfg.task == "reference_tracking":
+            phase, refs = "track", cfg.references.at(t_s)
+        elif cfg.task == "path_following":
+            phase, refs = self._path_references(psi, extra)
         else:
-            phase = "follow" if est.fresh else "hold"
-            refs = self.guidance.step(est.distance_m, est.net_heading_rad, psi, self.governor.scale)
+            phase, refs = self._net_references(t_s, psi, extra)
+        self._last_refs = refs
 
-        u, v = self._velocity_b[0], self._velocity_b[1]
+        u, v = self._feedback_velocity(refs)
         applied = self._tau_achieved
         dt = self.dt_s
         c = self.controllers
-        tau = np.array(
-            [
-                c["surge"].step(u - refs.u_d_mps, 0.0, dt, applied=_get(applied, 0)),
-                c["sway"].step(v - refs.v_d_mps, 0.0, dt, applied=_get(applied, 1)),
-                c["depth"].step(depth.depth_m - refs.depth_d_m, 0.0, dt, applied=_get(applied, 2)),
-                c["heading"].step(
-                    wrap_angle(psi - refs.psi_d_rad), att.r_radps, dt, applied=_get(applied, 3)
-                ),
-            ]
-        )
+        errors = {
+            "surge": DofError(u - refs.u_d_mps, 0.0, refs.u_dot_d_mps2),
+            "sway": DofError(v - refs.v_d_mps, 0.0, refs.v_dot_d_mps2),
+            "depth": DofError(
+                depth.depth_m - refs.depth_d_m, self._depth_rate_estimate(t_s) - refs.depth_rate_d_mps
+            ),
+            "heading": DofError(
+                wrap_angle(psi - refs.psi_d_rad), att.r_radps - refs.psi_rate_d_radps, refs.psi_accel_d_radps2
+            ),
+        }
+        order = ("surge", "sway", "depth", "heading")  # = [X, Y, Z, N]
+        tau = np.array([c[d].step(errors[d], dt, applied=_get(applied, i)) for i, d in enumerate(order)])
         alloc = self.allocator.allocate(tau)
         self._tau_achieved = alloc.tau_achieved
         self.governor.update(alloc.horizontal_scale, dt)
-        d_d = self.config.guidance.distance_m
-        self.telemetry = {
-            "phase": phase,
-            "d_est_m": est.distance_m if est is not None else math.nan,
-            "ye_est_m": est.distance_m - d_d if est is not None else math.nan,
-            "psi_d_rad": refs.psi_d_rad,
-            "u_d_mps": refs.u_d_mps,
-            "v_d_mps": refs.v_d_mps,
-            "depth_d_m": refs.depth_d_m,
-            "u_est_mps": float(u),
-            "v_est_mps": float(v),
-            "beams_used": est.beams_used if est is not None else 0,
-            "estimate_age_s": t_s - est.t_fit_s if est is not None else math.nan,
-            "tau_cmd_x_n": tau[0],
-            "tau_cmd_y_n": tau[1],
-            "tau_cmd_z_n": tau[2],
-            "tau_cmd_n_nm": tau[3],
-            "horizontal_scale": alloc.horizontal_scale,
-            "speed_scale": self.governor.scale,
-        }
+        est = self.estimator.estimate
+        d_d = cfg.guidance.distance_m
+        d_est = extra.pop("d_est_m", est.distance_m if est is not None else math.nan)
+        wv = self._water_velocity_b
+        tel = {k: math.nan for k in TELEMETRY_KEYS}
+        tel.update(
+            {
+                "d_est_m": d_est,
+                "ye_est_m": d_est - d_d,
+                "psi_d_rad": refs.psi_d_rad,
+                "u_d_mps": refs.u_d_mps,
+                "v_d_mps": refs.v_d_mps,
+                "depth_d_m": refs.depth_d_m,
+                "u_est_mps": float(self._velocity_b[0]),
+                "v_est_mps": float(self._velocity_b[1]),
+                "ur_est_mps": float(wv[0]) if wv is not None else math.nan,
+                "vr_est_mps": float(wv[1]) if wv is not None else math.nan,
+                "beams_used": est.beams_used if est is not None else 0,
+                "estimate_age_s": t_s - est.t_fit_s if est is not None else math.nan,
+                "tau_cmd_x_n": tau[0],
+                "tau_cmd_y_n": tau[1],
+                "tau_cmd_z_n": tau[2],
+                "tau_cmd_n_nm": tau[3],
+                "horizontal_scale": alloc.horizontal_scale,
+                "speed_scale": self.governor.scale,
+                "supervisor_gamma": self.guidance.los.gamma
+                if cfg.task == "net_following"
+                else self.path_los.gamma,
+                "y_int_m": (self.guidance.los if cfg.task == "net_following" else self.path_los).y_int,
+                **extra,
+            }
+        )
+        for dof, ctrl in c.items():
+            if isinstance(ctrl, SmcController | StaController):
+                tel[f"s_{dof}"] = ctrl.s
+            if isinstance(ctrl, StaController):
+                tel[f"alpha_{dof}"] = ctrl.alpha
+        tel["phase"] = phase
+        self.telemetry = tel
         return ThrusterCommand(t_s, alloc.commands)
 
 
 def _get(arr: np.ndarray | None, i: int) -> float | None:
     return None if arr is None else float(arr[i])
+
+
+__all__ = ["Brain", "BrainConfig", "TELEMETRY_KEYS"]

@@ -1,8 +1,10 @@
-"""Net-following guidance for a fully actuated ROV (chapter 7).
+"""Guidance for a fully actuated ROV (chapter 7).
 
-The ROV keeps its heading on the net normal (psi_d from the plane fit) and
-crabs along the net; (7.2) turns the crosstrack error into surge and sway
-velocity references.
+The ROV holds its heading at a chosen angle alpha to the path (on the net
+normal for net following, (7.1)) and crabs: the crosstrack error turns into
+surge and sway references, (7.2) with absolute or (7.10) with relative
+velocities and integral action. A speed supervisor (7.14) and a thrust-limited
+speed governor can slow the along-path motion.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from netpen.brain.references import References
 from netpen.frames import wrap_angle
 
 Direction = Literal["starboard", "port"]
@@ -27,13 +30,29 @@ def crosstrack_from_distance(distance_m: float, desired_m: float, direction: Dir
     return distance_m - desired_m if direction == "starboard" else desired_m - distance_m
 
 
+def feedforward_crosstrack(
+    y_e_m: float, psi_d_rad: float, psi_f_rad: float, rho_m: float, direction: Direction
+):
+    """(7.12) in the path frame: y_e + rho sin(psi_d - psi_f) to starboard; the sign flips
+    with the path frame for port travel (SPEC §7)."""
+    term = rho_m * math.sin(wrap_angle(psi_d_rad - psi_f_rad))
+    return y_e_m + (term if direction == "starboard" else -term)
+
+
+def path_velocity(
+    psi_rad: float, psi_d_rad: float, alpha_rad: float, along_mps: float, cross_mps: float
+) -> tuple[float, float]:
+    """Body-frame (u, v) of a velocity given in the path frame (along travel, and to the
+    right of travel). The path tangent lies at -psi~ - alpha in {b}."""
+    a = -wrap_angle(psi_rad - psi_d_rad) - alpha_rad
+    return (
+        along_mps * math.cos(a) - cross_mps * math.sin(a),
+        along_mps * math.sin(a) + cross_mps * math.cos(a),
+    )
+
+
 def velocity_references(
-    psi_rad: float,
-    psi_d_rad: float,
-    y_e_m: float,
-    speed_mps: float,
-    lookahead_m: float,
-    alpha_rad: float,
+    psi_rad: float, psi_d_rad: float, y_e_m: float, speed_mps: float, lookahead_m: float, alpha_rad: float
 ) -> tuple[float, float]:
     """(u_d, v_d) of (7.2): U_d [cos, sin](-psi~ - alpha - atan(y_e / Delta))."""
     psi_tilde = wrap_angle(psi_rad - psi_d_rad)
@@ -41,48 +60,30 @@ def velocity_references(
     return speed_mps * math.cos(chi), speed_mps * math.sin(chi)
 
 
-@dataclass(frozen=True)
-class GuidanceParams:
-    distance_m: float = 3.0  # d_d
-    speed_mps: float = 0.35  # U_d
-    depth_m: float = 6.0  # z_d
-    direction: Direction = "starboard"
-    lookahead_m: float = 1.0  # Delta
+# -- speed supervision -----------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class References:
-    psi_d_rad: float
-    u_d_mps: float
-    v_d_mps: float
-    depth_d_m: float
-    y_e_m: float
+class SupervisorParams:
+    """Speed reduction (7.14). ``mode="thesis"`` scales the whole velocity reference by
+    Gamma, so Gamma = 0 also stops the crosstrack correction; ``mode="safe"`` (netpen's
+    default) scales only the along-path part and keeps correcting toward d_d."""
+
+    enabled: bool = False
+    mode: Literal["thesis", "safe"] = "safe"
+    e_tol: float = 0.05
+    e_max: float = 1.0
+    q: tuple[float, float, float] = (1.0, 1.0, 1.0)  # diag(Q) for [y_e, u~, v~]
 
 
-class NetFollowingGuidance:
-    """Stateless apart from its parameters: (7.1)-(7.2) with psi_d on the net normal."""
-
-    def __init__(self, params: GuidanceParams):
-        self.params = params
-        self.alpha_rad = side_angle(params.direction)
-
-    def reset(self) -> None:
-        pass
-
-    def step(
-        self, distance_m: float, net_heading_rad: float, psi_rad: float, speed_scale: float = 1.0
-    ) -> References:
-        """References for the current estimate; ``speed_scale`` in [0, 1] scales U_d."""
-        p = self.params
-        y_e = crosstrack_from_distance(distance_m, p.distance_m, p.direction)
-        u_d, v_d = velocity_references(
-            psi_rad, net_heading_rad, y_e, speed_scale * p.speed_mps, p.lookahead_m, self.alpha_rad
-        )
-        return References(net_heading_rad, u_d, v_d, p.depth_m, y_e)
-
-    def hover(self, psi_d_rad: float) -> References:
-        """References with no net in sight: hold heading and depth, no horizontal motion."""
-        return References(psi_d_rad, 0.0, 0.0, self.params.depth_m, math.nan)
+def speed_reduction(y_e: float, u_err: float, v_err: float, p: SupervisorParams) -> float:
+    """Gamma of (7.14) from e = sqrt(e^T Q e), e = [y_e, u~, v~]."""
+    e = math.sqrt(p.q[0] * y_e**2 + p.q[1] * u_err**2 + p.q[2] * v_err**2)
+    if e < p.e_tol:
+        return 1.0
+    if e > p.e_max:
+        return 0.0
+    return (p.e_max - e) / (p.e_max - p.e_tol)
 
 
 @dataclass(frozen=True)
@@ -93,17 +94,15 @@ class SpeedGovernorParams:
 
 
 class ThrustLimitedSpeed:
-    """Yields along-net speed to distance keeping when the thrusters run out.
+    """Yields along-path speed to distance keeping when the thrusters run out.
 
     The allocation keeps the direction of the demanded horizontal force and
     shrinks it by s < 1 when a thruster saturates. Shrinking it evenly also
-    takes force from the distance-keeping surge demand, so in a strong current
-    the ROV would drift toward (or away from) the net to buy along-net speed.
-    This governor lowers the speed scale gamma (U_d,eff = gamma U_d) while the
-    horizontal demand saturates and lets it recover slowly once it does not,
-    so the distance is held and the ROV makes the headway its thrust allows.
-    It differs from the thesis's speed supervisor (7.14), which reacts to
-    tracking errors; the two compose.
+    takes force from the distance-keeping demand, so in a strong current the
+    ROV would drift toward (or away from) the net to buy along-net speed. This
+    governor lowers the speed scale (U_d,eff = scale U_d) while the horizontal
+    demand saturates and lets it recover slowly once it does not. It composes
+    with the thesis's speed supervisor (7.14), which reacts to tracking errors.
     """
 
     def __init__(self, params: SpeedGovernorParams):
@@ -123,3 +122,100 @@ class ThrustLimitedSpeed:
             self.scale += dt_s / p.recovery_time_s
         self.scale = min(1.0, max(0.0, self.scale))
         return self.scale
+
+
+# -- the LOS law with supervisors and integral action ------------------------------------------
+
+
+@dataclass(frozen=True)
+class GuidanceParams:
+    distance_m: float = 3.0  # d_d
+    speed_mps: float = 0.35  # U_d (U_rd with relative velocities)
+    depth_m: float = 6.0  # z_d
+    direction: Direction = "starboard"
+    lookahead_m: float = 1.0  # Delta
+    feedforward_rho_m: float = 0.0  # rho of (7.12); 0 switches the feedforward off
+    sigma: float = 0.0  # integral gain of (7.10)
+    relative_velocity: bool = False  # track water-relative velocities (7.10)
+    supervisor: SupervisorParams = SupervisorParams()
+
+
+class CrabbingLos:
+    """(7.2) / (7.10): path-frame crosstrack -> body velocity references.
+
+    With ``relative_velocity`` the references are relative to the water and the
+    crosstrack carries integral action: y_int_dot = Delta y_e / (Delta^2 + (y_e +
+    sigma y_int)^2), which cancels a constant current (Theorem 2, (A.12)).
+    """
+
+    def __init__(self, params: GuidanceParams, alpha_rad: float):
+        self.params = params
+        self.alpha_rad = alpha_rad
+        self.reset()
+
+    def reset(self) -> None:
+        self.y_int = 0.0
+        self.gamma = 1.0
+
+    def step(
+        self,
+        psi_rad: float,
+        psi_d_rad: float,
+        y_e_m: float,
+        dt_s: float,
+        speed_scale: float = 1.0,
+        velocity_error=(0.0, 0.0),
+    ) -> tuple[float, float]:
+        p = self.params
+        delta = p.lookahead_m
+        y_los = y_e_m
+        if p.relative_velocity and p.sigma > 0:
+            y_los = y_e_m + p.sigma * self.y_int
+            self.y_int += dt_s * delta * y_e_m / (delta**2 + y_los**2)  # (7.10)
+        sup = p.supervisor
+        self.gamma = speed_reduction(y_e_m, *velocity_error, sup) if sup.enabled else 1.0
+        U = speed_scale * p.speed_mps
+        los = math.atan(y_los / delta)
+        along, cross = U * math.cos(los), -U * math.sin(los)
+        if sup.enabled and sup.mode == "thesis":
+            along, cross = self.gamma * along, self.gamma * cross
+        else:
+            along = self.gamma * along
+        return path_velocity(psi_rad, psi_d_rad, self.alpha_rad, along, cross)
+
+
+class NetFollowingGuidance:
+    """Net following: psi_d on the net normal (7.1), crosstrack from the distance (7.11)
+    or with feedforward from the future plane (7.12), velocities from CrabbingLos."""
+
+    def __init__(self, params: GuidanceParams):
+        self.params = params
+        self.alpha_rad = side_angle(params.direction)
+        self.los = CrabbingLos(params, self.alpha_rad)
+
+    def reset(self) -> None:
+        self.los.reset()
+
+    def step(
+        self,
+        distance_m: float,
+        net_heading_rad: float,
+        psi_rad: float,
+        dt_s: float = 0.1,
+        speed_scale: float = 1.0,
+        future_heading_rad: float | None = None,
+        velocity_error=(0.0, 0.0),
+    ) -> References:
+        """References for the current estimate; ``speed_scale`` in [0, 1] scales U_d."""
+        p = self.params
+        y_e = crosstrack_from_distance(distance_m, p.distance_m, p.direction)
+        if p.feedforward_rho_m > 0 and future_heading_rad is not None:
+            y_e = feedforward_crosstrack(
+                y_e, net_heading_rad, future_heading_rad, p.feedforward_rho_m, p.direction
+            )
+        u_d, v_d = self.los.step(psi_rad, net_heading_rad, y_e, dt_s, speed_scale, velocity_error)
+        return References(net_heading_rad, u_d, v_d, p.depth_m, y_e, relative_velocity=p.relative_velocity)
+
+    def hover(self, psi_d_rad: float) -> References:
+        """References with no net in sight: hold heading and depth, no horizontal motion."""
+        return References(psi_d_rad, 0.0, 0.0, self.params.depth_m, math.nan)

@@ -53,22 +53,46 @@ def net_heading_from_plane(fit: PlaneFit, R_nd: np.ndarray) -> float:
     return math.atan2(toward_net_n[1], toward_net_n[0])
 
 
+def leading_beams(direction: str) -> tuple[int, int]:
+    """Zero-based indices of the two beams on the side the ROV travels toward (6.5):
+    beams 1, 4 to starboard, 2, 3 to port."""
+    return (0, 3) if direction == "starboard" else (1, 2)
+
+
+def averaged_fit(points_d: np.ndarray, valid: np.ndarray, keep: tuple[int, int]) -> PlaneFit | None:
+    """(6.12)-(6.13): the average of the exact fits through the two ``keep`` beams and each
+    of the other two. The future plane keeps the leading beams, the past plane the
+    trailing ones (6.6.1). None unless all four beams are valid."""
+    if not np.all(valid):
+        return None
+    others = [j for j in range(4) if j not in keep]
+    fits = [fit_plane(points_d[[keep[0], keep[1], j]]) for j in others]
+    return PlaneFit(*(float(np.mean([getattr(f, k) for f in fits])) for k in ("b", "c", "d")))
+
+
 @dataclass(frozen=True)
 class NetEstimate:
-    """The brain's view of the net. ``age_s`` is the time since the fit was made."""
+    """The brain's view of the net from the latest ping with a fit."""
 
     t_fit_s: float
     distance_m: float
     net_heading_rad: float
     beams_used: int
     fresh: bool  # True when this ping produced a new fit
+    future_heading_rad: float | None = None  # psi_f from the future plane (6.13)
+    past_heading_rad: float | None = None
+    future_distance_m: float | None = None
+    past_distance_m: float | None = None
+    points_d: np.ndarray | None = None  # (k, 3) the valid hits of this ping in {d}
 
 
 class NetPlaneEstimator:
     """Turns DVL pings into a held net estimate (distance, net-normal heading)."""
 
-    def __init__(self, geometry: DvlGeometry):
+    def __init__(self, geometry: DvlGeometry, direction: str = "starboard", future_and_past: bool = True):
         self.geometry = geometry
+        self.direction = direction
+        self.future_and_past = future_and_past  # the extra fits of (6.12)-(6.13)
         self.reset()
 
     def reset(self) -> None:
@@ -89,15 +113,26 @@ class NetPlaneEstimator:
                     fresh=False,
                 )
             return self.estimate
-        points_d = self.geometry.points_from_slant_ranges(np.asarray(msg.slant_range_m))[valid]
+        all_points = self.geometry.points_from_slant_ranges(np.asarray(msg.slant_range_m))
+        points_d = all_points[valid]
         fit = fit_plane(points_d)
         R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)  # {d} aligned with {b}
+        p_dvl = self.geometry.p_dvl_b_m
+        ahead = leading_beams(self.direction)
+        behind = tuple(j for j in range(4) if j not in ahead)
+        future = averaged_fit(all_points, valid, ahead) if self.future_and_past else None
+        past = averaged_fit(all_points, valid, behind) if self.future_and_past else None
         self.pings_without_fit = 0
         self.estimate = NetEstimate(
             t_fit_s=msg.t_s,
-            distance_m=distance_from_plane(fit, self.geometry.p_dvl_b_m),
+            distance_m=distance_from_plane(fit, p_dvl),
             net_heading_rad=net_heading_from_plane(fit, R_nd),
             beams_used=int(valid.sum()),
             fresh=True,
+            future_heading_rad=net_heading_from_plane(future, R_nd) if future else None,
+            past_heading_rad=net_heading_from_plane(past, R_nd) if past else None,
+            future_distance_m=distance_from_plane(future, p_dvl) if future else None,
+            past_distance_m=distance_from_plane(past, p_dvl) if past else None,
+            points_d=points_d,
         )
         return self.estimate

@@ -6,19 +6,23 @@ import math
 
 import numpy as np
 
-from netpen.brain.brain import BrainConfig, NetFollowingBrain
-from netpen.brain.control import THESIS_PID_GAINS
-from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams
+from netpen.brain.brain import Brain, BrainConfig
+from netpen.brain.control import DOFS
+from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams, SupervisorParams
+from netpen.brain.paths import Path
+from netpen.brain.references import ReferenceSchedule, Signal
 from netpen.dvl_geometry import DvlGeometry
 from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig, load_vehicle_config
 from netpen.world.current import ConstantCurrent
 from netpen.world.nets import Net, basin_net, cage_net, wall_net
-from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor
+from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
+from netpen.world.waves import WaveComponents
 from netpen.world.world import World
 
-# Independent noise streams per sensor, all derived from the scenario seed.
-_STREAMS = ("dvl", "depth", "attitude")
+# Independent random streams, all derived from the scenario seed; appending a
+# stream never changes the others.
+_STREAMS = ("dvl", "depth", "attitude", "waves", "nav_dvl", "positioning")
 
 
 def build_net(s: Scenario) -> Net:
@@ -46,13 +50,10 @@ def dvl_geometry(s: Scenario, vehicle: VehicleConfig) -> DvlGeometry:
 
 def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
     vehicle = vehicle or load_vehicle_config(s.vehicle.preset)
-    rngs = dict(
-        zip(
-            _STREAMS,
-            (np.random.default_rng(q) for q in np.random.SeedSequence(s.seed).spawn(3)),
-            strict=True,
-        )
-    )
+    seeds = np.random.SeedSequence(s.seed).spawn(len(_STREAMS))
+    rngs = {name: np.random.default_rng(q) for name, q in zip(_STREAMS, seeds, strict=True)}
+    w = s.waves
+    waves = WaveComponents.jonswap_sea(w.hs_m, w.tp_s, w.gamma, w.toward_deg, w.components, rngs["waves"])
     eta0 = np.array([*s.vehicle.position_ned_m, *np.radians(s.vehicle.euler_deg)])
     return World(
         vehicle=vehicle,
@@ -73,23 +74,64 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
             rngs["attitude"],
         ),
         eta0=eta0,
+        waves=waves,
+        nav_dvl=NavigationDvl(s.nav_dvl.velocity_noise_std_mps, rngs["nav_dvl"])
+        if s.nav_dvl.enabled
+        else None,
+        positioning=PositionSensor(s.positioning.noise_std_m, rngs["positioning"])
+        if s.positioning.enabled
+        else None,
     )
 
 
-def build_brain(s: Scenario, vehicle: VehicleConfig | None = None) -> NetFollowingBrain:
+def _signal(spec, unit_suffix: str, scale: float = 1.0) -> Signal:
+    return Signal(
+        spec.kind,
+        scale * getattr(spec, f"offset_{unit_suffix}"),
+        scale * getattr(spec, f"amplitude_{unit_suffix}"),
+        spec.t0_s,
+        spec.omega_radps,
+        spec.period_s,
+    )
+
+
+def build_brain(s: Scenario, vehicle: VehicleConfig | None = None) -> Brain:
     vehicle = vehicle or load_vehicle_config(s.vehicle.preset)
     g = s.guidance
-    gains = {
-        dof: THESIS_PID_GAINS[dof].with_overrides(**getattr(s.control.gains, dof).model_dump())
-        for dof in THESIS_PID_GAINS
-    }
-    return NetFollowingBrain(
+    sup = g.speed_supervisor
+    r = s.references
+    return Brain(
         BrainConfig(
             vehicle=vehicle,
             dvl=dvl_geometry(s, vehicle),
-            guidance=GuidanceParams(g.distance_m, g.speed_mps, g.depth_m, g.direction, g.lookahead_m),
+            guidance=GuidanceParams(
+                g.distance_m,
+                g.speed_mps,
+                g.depth_m,
+                g.direction,
+                g.lookahead_m,
+                g.feedforward_rho_m,
+                g.sigma,
+                g.relative_velocity,
+                SupervisorParams(sup.enabled, sup.mode, sup.e_tol, sup.e_max, tuple(sup.q)),
+            ),
             control_hz=s.sim.control_hz,
-            gains=gains,
+            task=s.task,
+            controllers={
+                dof: (getattr(s.control, dof), getattr(s.control.gains, dof).given()) for dof in DOFS
+            },
+            net_model=g.net_model,
+            along_track_gain_m=g.along_track_gain_m,
+            map_memory_s=g.map_memory_s,
+            compare_net_models=g.compare_net_models,
+            path=Path(s.path.waypoints_ne_m, s.path.kind) if s.task == "path_following" else None,
+            path_heading_offset_rad=math.radians(g.heading_offset_deg),
+            references=ReferenceSchedule(
+                _signal(r.heading, "deg", math.pi / 180),
+                _signal(r.depth, "m"),
+                _signal(r.surge, "mps"),
+                _signal(r.sway, "mps"),
+            ),
             speed_governor=SpeedGovernorParams(enabled=g.thrust_limited_speed),
         )
     )

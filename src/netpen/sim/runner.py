@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from netpen.brain.brain import TELEMETRY_KEYS
 from netpen.scenario import Scenario
 from netpen.sim.build import build_brain, build_world
 from netpen.sim.log import RunLog, columns_of
@@ -26,26 +27,6 @@ from netpen.sim.schedule import PeriodicSchedule
 from netpen.vehicle_config import load_vehicle_config
 
 ProgressFn = Callable[[float, float], None]  # (sim time done, sim time total)
-
-# Brain telemetry columns in the log, NaN when the brain did not report one.
-BRAIN_FLOAT_COLUMNS = (
-    "d_est_m",
-    "ye_est_m",
-    "psi_d_rad",
-    "u_d_mps",
-    "v_d_mps",
-    "depth_d_m",
-    "u_est_mps",
-    "v_est_mps",
-    "beams_used",
-    "estimate_age_s",
-    "tau_cmd_x_n",
-    "tau_cmd_y_n",
-    "tau_cmd_z_n",
-    "tau_cmd_n_nm",
-    "horizontal_scale",
-    "speed_scale",
-)
 
 
 @dataclass
@@ -92,6 +73,10 @@ def simulate(
         (PeriodicSchedule(s.depth_sensor.rate_hz, physics_hz), world.sample_depth),
         (PeriodicSchedule(s.dvl.rate_hz, physics_hz), world.sample_dvl),
     ]
+    if world.nav_dvl is not None:
+        sensors.append((PeriodicSchedule(s.nav_dvl.rate_hz, physics_hz), world.sample_nav_dvl))
+    if world.positioning is not None:
+        sensors.append((PeriodicSchedule(s.positioning.rate_hz, physics_hz), world.sample_position))
     thruster_matrix = world.params.thruster_matrix
     d_d = s.guidance.distance_m
     last_ranges = np.full(4, np.nan)
@@ -117,6 +102,7 @@ def simulate(
             next_k = min([total_steps + 1, control.next_step] + [sc.next_step for sc, _ in sensors])
             world.advance(dt, next_k - k)
             k = next_k
+            world.t_s = k * dt  # exact on the step grid, no accumulated rounding
     finally:
         table = log.close()
     wall_time = time.perf_counter() - wall_start
@@ -165,7 +151,9 @@ def _log_row(t, world, telemetry, ranges, thruster_matrix, d_d) -> dict:
         row[f"thrust_{i}_n"] = f
     for i, r in enumerate(ranges, start=1):
         row[f"range_{i}_m"] = r
-    for name in BRAIN_FLOAT_COLUMNS:
+    water = world.water_velocity_ned()
+    row["water_n_mps"], row["water_e_mps"], row["water_d_mps"] = water
+    for name in TELEMETRY_KEYS:
         row[name] = float(telemetry.get(name, math.nan))
     row["phase"] = str(telemetry.get("phase", "init"))
     return {k: (v if isinstance(v, str) else float(v)) for k, v in row.items()}

@@ -8,8 +8,11 @@ toward the commanded n). Equations of motion (2.24):
 
     M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
 
-with nu_r = nu - nu_c and, for a current constant and irrotational in {n},
-nu_c_dot = -omega x nu_c in {b}.
+with nu_r = nu - nu_c. The water velocity v_c (current plus wave orbital
+velocity, {n}) and its acceleration a_c give nu_c = R^T v_c and
+nu_c_dot = R^T a_c - omega x nu_c in {b}. The added-mass part of the wave
+inertia force, M_A a_c, comes with M_A nu_r_dot; the Froude-Krylov part,
+rho Vol a_c = (B / g) a_c, is added on the translational DOFs (SPEC §3).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.frames import eta_dot_from_nu, rotation_from_euler
+from netpen.world.waves import wave_kinematics
 
 
 class PlantParams(NamedTuple):
@@ -39,6 +43,27 @@ class PlantParams(NamedTuple):
     thrust_forward_n: float  # k for n > 0
     thrust_reverse_n: float  # k for n < 0
     thruster_time_constant_s: float
+    displaced_mass_kg: float  # rho * volume = B / g, for the Froude-Krylov force
+
+
+class EnvParams(NamedTuple):
+    """The water around the vehicle: a constant current plus wave components (N may be 0)."""
+
+    current_n: np.ndarray  # (3,) m/s in {n}
+    wave_omega: np.ndarray  # (N,) rad/s
+    wave_amp: np.ndarray  # (N,) m
+    wave_k: np.ndarray  # (N,) rad/m
+    wave_phase: np.ndarray  # (N,) rad
+    wave_direction_ne: np.ndarray  # (2,) unit vector the waves travel toward
+
+
+@njit
+def water_motion(p_n: np.ndarray, t_s: float, E: EnvParams) -> tuple[np.ndarray, np.ndarray]:
+    """Water velocity and acceleration (each (3,), {n}) at p_n and time t."""
+    vel, acc = wave_kinematics(
+        p_n, t_s, E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
+    )
+    return vel + E.current_n, acc
 
 
 @njit
@@ -111,20 +136,24 @@ def coriolis_forces(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
 
 @njit
 def nu_dot_from_forces(
-    eta: np.ndarray, nu: np.ndarray, tau: np.ndarray, v_c_n: np.ndarray, P: PlantParams
+    eta: np.ndarray, nu: np.ndarray, tau: np.ndarray, v_c_n: np.ndarray, a_c_n: np.ndarray, P: PlantParams
 ) -> np.ndarray:
-    """Body accelerations nu_dot from (2.24) for generalized force tau in {b}."""
+    """Body accelerations nu_dot from (2.24) for generalized force tau in {b}, with the
+    water moving at v_c_n and accelerating at a_c_n ({n})."""
     R_nb = rotation_from_euler(eta[3], eta[4], eta[5])
     nu_c = np.zeros(6)
     for i in range(3):
         nu_c[i] = R_nb[0, i] * v_c_n[0] + R_nb[1, i] * v_c_n[1] + R_nb[2, i] * v_c_n[2]
     nu_r = nu - nu_c
-    # M_A nu_r_dot = M_A (nu_dot - nu_c_dot) with nu_c_dot = -omega x nu_c (irrotational
-    # current), so the term M_A nu_c_dot moves to the right-hand side.
+    # M_A nu_r_dot = M_A (nu_dot - nu_c_dot) with nu_c_dot = R^T a_c - omega x nu_c,
+    # so the term M_A nu_c_dot moves to the right-hand side.
+    a_c_b = np.zeros(3)
+    for i in range(3):
+        a_c_b[i] = R_nb[0, i] * a_c_n[0] + R_nb[1, i] * a_c_n[1] + R_nb[2, i] * a_c_n[2]
     nu_c_dot = np.zeros(6)
-    nu_c_dot[0] = -(nu[4] * nu_c[2] - nu[5] * nu_c[1])
-    nu_c_dot[1] = -(nu[5] * nu_c[0] - nu[3] * nu_c[2])
-    nu_c_dot[2] = -(nu[3] * nu_c[1] - nu[4] * nu_c[0])
+    nu_c_dot[0] = a_c_b[0] - (nu[4] * nu_c[2] - nu[5] * nu_c[1])
+    nu_c_dot[1] = a_c_b[1] - (nu[5] * nu_c[0] - nu[3] * nu_c[2])
+    nu_c_dot[2] = a_c_b[2] - (nu[3] * nu_c[1] - nu[4] * nu_c[0])
     rhs = (
         tau
         - coriolis_forces(P.M_RB, nu)
@@ -138,6 +167,8 @@ def nu_dot_from_forces(
         for j in range(6):
             acc += P.M_A[i, j] * nu_c_dot[j]
         rhs[i] = acc
+    for i in range(3):  # Froude-Krylov: the pressure gradient that accelerates the water
+        rhs[i] += P.displaced_mass_kg * a_c_b[i]
     for i in range(6):
         for j in range(6):
             nu_dot[i] += P.M_inv[i, j] * rhs[j]
@@ -155,7 +186,9 @@ def thrust_from_spin(n: np.ndarray, forward_n: float, reverse_n: float) -> np.nd
 
 
 @njit
-def plant_derivative(x: np.ndarray, n_cmd: np.ndarray, v_c_n: np.ndarray, P: PlantParams) -> np.ndarray:
+def plant_derivative(
+    x: np.ndarray, t_s: float, n_cmd: np.ndarray, E: EnvParams, P: PlantParams
+) -> np.ndarray:
     """x_dot for the 18-state plant: kinematics (2.6), kinetics (2.24), thruster lag."""
     eta = x[0:6]
     nu = x[6:12]
@@ -167,25 +200,25 @@ def plant_derivative(x: np.ndarray, n_cmd: np.ndarray, v_c_n: np.ndarray, P: Pla
             tau[i] += P.thruster_matrix[i, j] * f[j]
     x_dot = np.empty(x.shape[0])
     x_dot[0:6] = eta_dot_from_nu(eta, nu)
-    x_dot[6:12] = nu_dot_from_forces(eta, nu, tau, v_c_n, P)
+    v_c_n, a_c_n = water_motion(eta[0:3], t_s, E)
+    x_dot[6:12] = nu_dot_from_forces(eta, nu, tau, v_c_n, a_c_n, P)
     x_dot[12:] = (n_cmd - n_thr) / P.thruster_time_constant_s
     return x_dot
 
 
 @njit
 def rk4_advance(
-    x: np.ndarray, n_cmd: np.ndarray, v_c_n: np.ndarray, dt_s: float, steps: int, P: PlantParams
+    x: np.ndarray, t0_s: float, n_cmd: np.ndarray, E: EnvParams, dt_s: float, steps: int, P: PlantParams
 ) -> np.ndarray:
-    """Advance the plant ``steps`` fixed RK4 steps of ``dt_s`` with the command held.
-
-    Returns a new state; the input is not modified.
-    """
+    """Advance the plant from time t0 by ``steps`` fixed RK4 steps of ``dt_s`` with the
+    command held. Returns a new state; the input is not modified."""
     x = x.copy()
-    for _ in range(steps):
-        k1 = plant_derivative(x, n_cmd, v_c_n, P)
-        k2 = plant_derivative(x + 0.5 * dt_s * k1, n_cmd, v_c_n, P)
-        k3 = plant_derivative(x + 0.5 * dt_s * k2, n_cmd, v_c_n, P)
-        k4 = plant_derivative(x + dt_s * k3, n_cmd, v_c_n, P)
+    for i in range(steps):
+        t = t0_s + i * dt_s
+        k1 = plant_derivative(x, t, n_cmd, E, P)
+        k2 = plant_derivative(x + 0.5 * dt_s * k1, t + 0.5 * dt_s, n_cmd, E, P)
+        k3 = plant_derivative(x + 0.5 * dt_s * k2, t + 0.5 * dt_s, n_cmd, E, P)
+        k4 = plant_derivative(x + dt_s * k3, t + dt_s, n_cmd, E, P)
         x = x + (dt_s / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
 
@@ -217,5 +250,5 @@ def rk4_advance_forced(
 def _forced_derivative(y: np.ndarray, tau: np.ndarray, v_c_n: np.ndarray, P: PlantParams):
     out = np.empty(12)
     out[0:6] = eta_dot_from_nu(y[0:6], y[6:12])
-    out[6:12] = nu_dot_from_forces(y[0:6], y[6:12], tau, v_c_n, P)
+    out[6:12] = nu_dot_from_forces(y[0:6], y[6:12], tau, v_c_n, np.zeros(3), P)
     return out

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from netpen.vehicle_config import VehicleConfig, load_vehicle_config
+from netpen.vehicle_config import GRAVITY_MPS2, VehicleConfig, load_vehicle_config
 from netpen.world.dynamics import (
     PlantParams,
     eta_dot_from_nu,
@@ -32,6 +32,7 @@ def plant_params_from_config(cfg: VehicleConfig) -> PlantParams:
         thrust_forward_n=float(thr.max_forward_n),
         thrust_reverse_n=float(thr.max_reverse_n),
         thruster_time_constant_s=float(thr.time_constant_s),
+        displaced_mass_kg=float(cfg.buoyancy_n / GRAVITY_MPS2),
     )
 
 
@@ -54,7 +55,7 @@ class VehicleModel:
         nu = np.asarray(nu, dtype=float)
         tau = np.asarray(tau, dtype=float)
         v_c = np.asarray(current_ned, dtype=float)
-        return eta_dot_from_nu(eta, nu), nu_dot_from_forces(eta, nu, tau, v_c, self.params)
+        return eta_dot_from_nu(eta, nu), nu_dot_from_forces(eta, nu, tau, v_c, np.zeros(3), self.params)
 
     def simulate_forced(
         self, eta0, nu0, tau, duration_s: float, dt_s: float = 0.01, current_ned=(0.0, 0.0, 0.0)

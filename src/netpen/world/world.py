@@ -11,13 +11,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netpen.messages import AttitudeMessage, DepthMessage, DvlMessage
+from netpen.messages import AttitudeMessage, DepthMessage, DvlMessage, PositionMessage, VelocityMessage
 from netpen.vehicle_config import VehicleConfig
 from netpen.world.current import ConstantCurrent
-from netpen.world.dynamics import rk4_advance, thrust_from_spin
+from netpen.world.dynamics import EnvParams, rk4_advance, thrust_from_spin, water_motion
 from netpen.world.nets import Net
-from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor
+from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
 from netpen.world.vehicle import plant_params_from_config
+from netpen.world.waves import WaveComponents
 
 
 @dataclass
@@ -30,13 +31,25 @@ class World:
     attitude_sensor: AttitudeSensor
     eta0: np.ndarray
     nu0: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    waves: WaveComponents = field(default_factory=WaveComponents.calm)
+    nav_dvl: NavigationDvl | None = None
+    positioning: PositionSensor | None = None
 
     def __post_init__(self):
         self.params = plant_params_from_config(self.vehicle)
         n_thr = self.vehicle.thrusters.count
         self.x = np.concatenate([np.asarray(self.eta0, float), np.asarray(self.nu0, float), np.zeros(n_thr)])
         self._n_cmd = np.zeros(n_thr)
-        self._v_c_n = self.current.velocity_ned()
+        w = self.waves
+        self.env = EnvParams(
+            self.current.velocity_ned(),
+            w.omega_radps,
+            w.amplitude_m,
+            w.wavenumber_radpm,
+            w.phase_rad,
+            w.direction_ne,
+        )
+        self.t_s = 0.0
 
     # -- actuation and time --------------------------------------------------------------
     def command(self, normalized: np.ndarray) -> None:
@@ -45,15 +58,26 @@ class World:
 
     def warm_up(self) -> None:
         """Load (or compile) the plant kernels without touching the state."""
-        rk4_advance(self.x, self._n_cmd, self._v_c_n, 1e-3, 1, self.params)
+        rk4_advance(self.x, self.t_s, self._n_cmd, self.env, 1e-3, 1, self.params)
 
     def advance(self, dt_s: float, steps: int) -> None:
         if steps > 0:
-            self.x = rk4_advance(self.x, self._n_cmd, self._v_c_n, dt_s, steps, self.params)
+            self.x = rk4_advance(self.x, self.t_s, self._n_cmd, self.env, dt_s, steps, self.params)
+            self.t_s += steps * dt_s
+
+    def water_velocity_ned(self) -> np.ndarray:
+        """Current plus wave orbital velocity at the vehicle, {n} (truth)."""
+        return water_motion(self.x[0:3], self.t_s, self.env)[0]
 
     # -- sensing ------------------------------------------------------------------------
     def sample_dvl(self, t_s: float) -> DvlMessage:
-        return self.dvl.measure(t_s, self.eta, self.nu, self.net)
+        return self.dvl.measure(t_s, self.eta, self.nu, self.net, self.water_velocity_ned())
+
+    def sample_nav_dvl(self, t_s: float) -> VelocityMessage:
+        return self.nav_dvl.measure(t_s, self.nu)
+
+    def sample_position(self, t_s: float) -> PositionMessage:
+        return self.positioning.measure(t_s, self.eta)
 
     def sample_depth(self, t_s: float) -> DepthMessage:
         return self.depth_sensor.measure(t_s, self.eta)

@@ -1,0 +1,130 @@
+"""Long-crested Airy waves from a JONSWAP spectrum (SPEC §3, thesis 9.2).
+
+The sea is a sum of N components with seeded random phases (and frequencies
+jittered inside their bins, so the record does not repeat). Deep-water
+dispersion k = w^2 / g; water-particle velocity and acceleration decay as
+exp(-k z) with depth z (9.10). Directions are compass degrees *toward* which
+the waves travel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.integrate import quad
+
+from netpen._jit import njit
+from netpen.vehicle_config import GRAVITY_MPS2
+
+
+def _jonswap_shape(omega: np.ndarray, omega_p: float, gamma: float) -> np.ndarray:
+    omega = np.asarray(omega, float)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        sigma = np.where(omega <= omega_p, 0.07, 0.09)
+        r = np.exp(-((omega - omega_p) ** 2) / (2 * sigma**2 * omega_p**2))
+        pm = omega**-5.0 * np.exp(-1.25 * (omega_p / omega) ** 4)
+        s = pm * gamma**r
+    return np.where(omega > 0, s, 0.0)
+
+
+@lru_cache(maxsize=64)
+def _shape_area(omega_p: float, gamma: float) -> float:
+    f = lambda w: float(_jonswap_shape(np.array([w]), omega_p, gamma)[0])  # noqa: E731
+    lo, hi = 0.2 * omega_p, 20 * omega_p
+    area = quad(f, lo, omega_p, limit=200)[0] + quad(f, omega_p, hi, limit=200)[0]
+    return area + omega_p**-4 * (hi / omega_p) ** -4 / 4  # analytic omega^-5 tail beyond hi
+
+
+def jonswap(omega_radps, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.ndarray:
+    """JONSWAP spectrum S(omega) in m^2 s / rad, normalised so that m0 = Hs^2 / 16.
+
+    Shape: omega^-5 exp(-5/4 (omega_p / omega)^4) gamma^r, r = exp(-(omega - omega_p)^2 /
+    (2 sigma^2 omega_p^2)), sigma = 0.07 below and 0.09 above the peak omega_p = 2 pi / Tp.
+    """
+    omega_p = 2 * math.pi / tp_s
+    shape = _jonswap_shape(np.asarray(omega_radps, float), omega_p, gamma)
+    return (hs_m**2 / 16.0) * shape / _shape_area(omega_p, gamma)
+
+
+@dataclass(frozen=True)
+class WaveComponents:
+    """Arrays (N,) of one sea state's components; N = 0 means calm water."""
+
+    omega_radps: np.ndarray
+    amplitude_m: np.ndarray
+    wavenumber_radpm: np.ndarray
+    phase_rad: np.ndarray
+    direction_ne: np.ndarray  # (2,) unit vector toward which the waves travel
+
+    @classmethod
+    def calm(cls) -> WaveComponents:
+        z = np.zeros(0)
+        return cls(z, z, z, z, np.array([1.0, 0.0]))
+
+    @classmethod
+    def jonswap_sea(
+        cls,
+        hs_m: float,
+        tp_s: float,
+        gamma: float,
+        toward_deg: float,
+        components: int,
+        rng: np.random.Generator,
+        band: tuple[float, float] = (0.5, 5.0),
+    ) -> WaveComponents:
+        if hs_m <= 0 or components == 0:
+            return cls.calm()
+        omega_p = 2 * math.pi / tp_s
+        edges = np.linspace(band[0] * omega_p, band[1] * omega_p, components + 1)
+        d_omega = np.diff(edges)
+        omega = edges[:-1] + rng.uniform(0.0, 1.0, components) * d_omega
+        amplitude = np.sqrt(2.0 * jonswap(omega, hs_m, tp_s, gamma) * d_omega)
+        phase = rng.uniform(0.0, 2 * math.pi, components)
+        b = math.radians(toward_deg)
+        return cls(omega, amplitude, omega**2 / GRAVITY_MPS2, phase, np.array([math.cos(b), math.sin(b)]))
+
+    def elevation_m(self, t_s: np.ndarray, p_ne=(0.0, 0.0)) -> np.ndarray:
+        """Surface elevation zeta(t) (m, up) at a horizontal position."""
+        x = self.direction_ne @ np.asarray(p_ne, float)
+        t = np.atleast_1d(np.asarray(t_s, float))
+        theta = self.wavenumber_radpm * x - np.outer(t, self.omega_radps) + self.phase_rad
+        return (self.amplitude_m * np.cos(theta)).sum(axis=1)
+
+
+@njit
+def wave_kinematics(
+    p_n: np.ndarray,
+    t_s: float,
+    omega: np.ndarray,
+    amp: np.ndarray,
+    k: np.ndarray,
+    phase: np.ndarray,
+    direction_ne: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Water-particle velocity and acceleration (each (3,), {n}, z down) at p_n and t.
+
+    Phase theta = k x_b - omega t + phase with x_b the position along the travel
+    direction; horizontal u = a w e^{-kz} cos theta, downward w = -a w e^{-kz} sin theta.
+    """
+    vel = np.zeros(3)
+    acc = np.zeros(3)
+    x_b = direction_ne[0] * p_n[0] + direction_ne[1] * p_n[1]
+    z = max(p_n[2], 0.0)  # above the mean surface, use surface kinematics
+    u_h = 0.0
+    a_h = 0.0
+    for i in range(omega.shape[0]):
+        theta = k[i] * x_b - omega[i] * t_s + phase[i]
+        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
+        c, s = math.cos(theta), math.sin(theta)
+        u_h += decay * c
+        vel[2] -= decay * s
+        a_h += decay * omega[i] * s
+        acc[2] += decay * omega[i] * c
+    vel[0] = u_h * direction_ne[0]
+    vel[1] = u_h * direction_ne[1]
+    acc[0] = a_h * direction_ne[0]
+    acc[1] = a_h * direction_ne[1]
+    return vel, acc
