@@ -167,6 +167,7 @@ class GuidanceSpec(_Model):
     feedforward_rho_m: NonNegFloat = 0.0  # rho of (7.12), 0 <= rho <= lookahead (7.13)
     along_track_gain_m: PosFloat = 0.25  # Lambda of (6.16)
     map_memory_s: PosFloat = 20.0
+    look_ahead_yaw_deg: Annotated[float, Field(ge=0, le=45)] = 0.0  # heading turned toward travel
     compare_net_models: bool = False  # log the alternatives' crosstracks too (Fig. 10.1)
     sigma: NonNegFloat = 0.0  # integral gain of (7.10)
     relative_velocity: bool = False  # track water-relative velocities (7.10)

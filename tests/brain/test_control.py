@@ -106,8 +106,9 @@ def test_smc_depth_bias_matches_analytic_steady_state():
 
 
 def test_sta_thesis_gain_only_grows_shtessel_gain_comes_back():
-    grow = StaController(THESIS_STA_GAINS["heading"], use_rate=True, law="thesis")
-    back = StaController(THESIS_STA_GAINS["heading"], use_rate=True, law="shtessel")
+    g = THESIS_STA_GAINS["heading"].with_overrides(alpha0=0.1)
+    grow = StaController(g, use_rate=True, law="thesis")
+    back = StaController(g, use_rate=True, law="shtessel")
     for c in (grow, back):
         for _ in range(50):
             c.step(DofError(0.5, 0.0), 0.1)
@@ -135,3 +136,8 @@ def test_every_controller_for_every_dof_opposes_the_error(kind, dof):
     forces = [c.step(DofError(0.5, 0.0), 0.1) for _ in range(5)]
     bias = c.bias if isinstance(c, SmcController) else 0.0
     assert np.all(np.array(forces) - bias < 0)
+
+
+def test_sta_default_initial_gain_is_half_the_authority():
+    c = make_controller("sta", "surge", {}, VEHICLE)
+    assert c.alpha == pytest.approx(0.5 * 4 * 75.0 * math.cos(math.pi / 4))

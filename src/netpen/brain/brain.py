@@ -46,7 +46,7 @@ from netpen.brain.guidance import (
     feedforward_crosstrack,
     side_angle,
 )
-from netpen.brain.navigation import NetPlaneEstimator
+from netpen.brain.navigation import NetPlaneEstimator, leading_beams
 from netpen.brain.net_map import NetPointMap
 from netpen.brain.paths import Path, curved_path_from_planes
 from netpen.brain.references import References, ReferenceSchedule
@@ -89,6 +89,7 @@ TELEMETRY_KEYS = (
     "supervisor_gamma",
     "y_int_m",
     "ye_path_m",
+    "velocity_stale",
     "psi_f_rad",
     "ye_ff_m",
     "ye_curved_m",
@@ -201,8 +202,16 @@ class Brain:
         if msg.water_velocity_d_mps is not None and np.all(np.isfinite(msg.water_velocity_d_mps)):
             self._water_velocity_b = msg.water_velocity_d_mps - lever
         if est is not None and est.fresh and self.config.net_model == "map":
+            lead = np.zeros(4, bool)
+            lead[list(leading_beams(self.config.guidance.direction))] = True
             self.net_map.add_ping(
-                msg.t_s, est.points_d, self.config.dvl.p_dvl_b_m, a.roll_rad, a.pitch_rad, a.yaw_rad
+                msg.t_s,
+                est.points_d,
+                lead[np.asarray(msg.beam_valid, bool)],
+                self.config.dvl.p_dvl_b_m,
+                a.roll_rad,
+                a.pitch_rad,
+                a.yaw_rad,
             )
 
     # -- references -----------------------------------------------------------------------
@@ -240,6 +249,7 @@ class Brain:
         velocity_error = self._velocity_error()
         if cfg.net_model == "curved" and curved is not None:
             y_e, psi_d = curved
+            psi_d = wrap_angle(psi_d + self.guidance.yaw_bias_rad)
             u_d, v_d = self.guidance.los.step(psi, psi_d, y_e, self.dt_s, speed_scale, velocity_error)
             refs = References(psi_d, u_d, v_d, g.depth_m, y_e, relative_velocity=g.relative_velocity)
         else:
@@ -347,6 +357,15 @@ class Brain:
         }
         order = ("surge", "sway", "depth", "heading")  # = [X, Y, Z, N]
         tau = np.array([c[d].step(errors[d], dt, applied=_get(applied, i)) for i, d in enumerate(order)])
+        velocity_stale = t_s - self._velocity_t_s > VELOCITY_TIMEOUT_S and not (
+            refs.relative_velocity and self._water_velocity_b is not None
+        )
+        if velocity_stale:
+            # No velocity feedback: a velocity loop on a stale value would wind up and
+            # drive the vehicle away. Let it drift horizontally; heading and depth hold.
+            tau[0] = tau[1] = 0.0
+            c["surge"].reset()
+            c["sway"].reset()
         alloc = self.allocator.allocate(tau)
         self._tau_achieved = alloc.tau_achieved
         self.governor.update(alloc.horizontal_scale, dt)
@@ -387,6 +406,7 @@ class Brain:
                 tel[f"s_{dof}"] = ctrl.s
             if isinstance(ctrl, StaController):
                 tel[f"alpha_{dof}"] = ctrl.alpha
+        tel["velocity_stale"] = float(velocity_stale)
         tel["phase"] = phase
         self.telemetry = tel
         return ThrusterCommand(t_s, alloc.commands)

@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Literal, Protocol
 
+import numpy as np
+
 DOFS = ("heading", "depth", "surge", "sway")
 ControllerKind = Literal["pid", "smc", "sta", "sta-shtessel"]
 CONTROLLER_KINDS = ("pid", "smc", "sta", "sta-shtessel")
@@ -46,7 +48,7 @@ def _sat(x: float) -> float:
 
 
 def _sign(x: float) -> float:
-    return (x > 0) - (x < 0)
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
 class _Gains:
@@ -148,7 +150,10 @@ class StaGains(_Gains):
     gamma: float
     omega: float
     alpha_m: float  # thesis: |s| threshold of the adaptation (8.26); Shtessel: mu
-    alpha0: float = 0.1  # initial gain (not in the thesis; assumed)
+    # initial gain; not in the thesis. None: half the DOF's thrust authority at a unit
+    # sliding variable (alpha0 = F_max / 2), so the law starts with a useful gain on any
+    # vehicle and adapts from there instead of from zero.
+    alpha0: float | None = None
     alpha_min: float = 0.05  # Shtessel: lower bound alpha_m of the gain (assumed)
     eta: float = 0.05  # Shtessel: growth rate at the lower bound (assumed)
     antiwindup_time_s: float = 1.0
@@ -171,16 +176,17 @@ class StaController:
     surge and sway (``use_rate``).
     """
 
-    def __init__(self, gains: StaGains, use_rate: bool, law: str = "thesis"):
+    def __init__(self, gains: StaGains, use_rate: bool, law: str = "thesis", authority: float = 2.0):
         if law not in ("thesis", "shtessel"):
             raise ValueError(f"unknown STA law {law!r}")
         self.gains = gains
         self.use_rate = use_rate
         self.law = law
+        self.alpha0 = gains.alpha0 if gains.alpha0 is not None else 0.5 * authority
         self.reset()
 
     def reset(self) -> None:
-        self.alpha = self.gains.alpha0
+        self.alpha = self.alpha0
         self.v = 0.0
         self.s = 0.0
         self.last_command = 0.0
@@ -248,6 +254,20 @@ def restoring_heave_estimate(gains: SmcGains, weight_n: float, buoyancy_n: float
     return buoyancy_n - weight
 
 
+def thrust_authority(vehicle, dof: str) -> float:
+    """The largest force (N or N m) the thrusters deliver in one DOF, in its weaker direction."""
+    from netpen.brain.allocation import ThrustAllocator
+
+    alloc = ThrustAllocator(vehicle.thrusters)
+    i = ("surge", "sway", "depth", "heading").index(dof)
+    demand = np.zeros(4)
+    out = []
+    for sign in (1.0, -1.0):
+        demand[i] = sign * 1e6
+        out.append(abs(alloc.allocate(demand).tau_achieved[i]))
+    return float(min(out))
+
+
 def make_controller(kind: str, dof: str, overrides: dict, vehicle) -> Controller:
     """Controller ``kind`` for ``dof`` with Table 10.3.1's gains, overridden by ``overrides``."""
     from netpen.vehicle_config import GRAVITY_MPS2
@@ -265,4 +285,6 @@ def make_controller(kind: str, dof: str, overrides: dict, vehicle) -> Controller
         )
         return SmcController(gains, integral_surface=dof in ("surge", "sway"), bias=bias)
     law = "shtessel" if kind == "sta-shtessel" else "thesis"
-    return StaController(gains, use_rate=dof in ("heading", "depth"), law=law)
+    return StaController(
+        gains, use_rate=dof in ("heading", "depth"), law=law, authority=thrust_authority(vehicle, dof)
+    )

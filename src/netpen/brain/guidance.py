@@ -138,6 +138,9 @@ class GuidanceParams:
     sigma: float = 0.0  # integral gain of (7.10)
     relative_velocity: bool = False  # track water-relative velocities (7.10)
     supervisor: SupervisorParams = SupervisorParams()
+    # Heading turned this far from the net normal toward the direction of travel, so
+    # the leading beams reach further ahead (corner anticipation); 0 = the thesis.
+    look_ahead_yaw_rad: float = 0.0
 
 
 class CrabbingLos:
@@ -174,9 +177,11 @@ class CrabbingLos:
             self.y_int += dt_s * delta * y_e_m / (delta**2 + y_los**2)  # (7.10)
         sup = p.supervisor
         self.gamma = speed_reduction(y_e_m, *velocity_error, sup) if sup.enabled else 1.0
-        U = speed_scale * p.speed_mps
+        U = p.speed_mps
         los = math.atan(y_los / delta)
         along, cross = U * math.cos(los), -U * math.sin(los)
+        # the thrust governor and the "safe" supervisor slow only the along-path motion
+        along *= speed_scale
         if sup.enabled and sup.mode == "thesis":
             along, cross = self.gamma * along, self.gamma * cross
         else:
@@ -190,7 +195,8 @@ class NetFollowingGuidance:
 
     def __init__(self, params: GuidanceParams):
         self.params = params
-        self.alpha_rad = side_angle(params.direction)
+        self.yaw_bias_rad = params.look_ahead_yaw_rad * (1.0 if params.direction == "starboard" else -1.0)
+        self.alpha_rad = side_angle(params.direction) + self.yaw_bias_rad
         self.los = CrabbingLos(params, self.alpha_rad)
 
     def reset(self) -> None:
@@ -213,8 +219,9 @@ class NetFollowingGuidance:
             y_e = feedforward_crosstrack(
                 y_e, net_heading_rad, future_heading_rad, p.feedforward_rho_m, p.direction
             )
-        u_d, v_d = self.los.step(psi_rad, net_heading_rad, y_e, dt_s, speed_scale, velocity_error)
-        return References(net_heading_rad, u_d, v_d, p.depth_m, y_e, relative_velocity=p.relative_velocity)
+        psi_d = wrap_angle(net_heading_rad + self.yaw_bias_rad)
+        u_d, v_d = self.los.step(psi_rad, psi_d, y_e, dt_s, speed_scale, velocity_error)
+        return References(psi_d, u_d, v_d, p.depth_m, y_e, relative_velocity=p.relative_velocity)
 
     def hover(self, psi_d_rad: float) -> References:
         """References with no net in sight: hold heading and depth, no horizontal motion."""

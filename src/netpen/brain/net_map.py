@@ -1,39 +1,67 @@
 """Corner anticipation from many pings: a short-memory map of the net's hits.
 
-One ping of an X-configured DVL on a vertical net hits the net on two
-vertical lines, so every plane fit is the chord between them: at a corner the
-chord cuts across the vertex, the plane distance overestimates the true one
-and the ROV is drawn toward the vertex (SPEC §6). This module keeps the
-horizontal positions of the recent hits in a local odometry frame (DVL
-velocity integrated with the compass heading) and measures the distance to
-the net as the distance to the nearest stretch of that point cloud, and the
-net heading as the direction to it. Before a corner the leading beams put hits
-on the next panel; those become the nearest points as the ROV approaches, so
-the distance and heading turn *before* the plane fit would.
+One ping of an X-configured DVL on a vertical net hits the net on two vertical
+lines, so every plane fit is the chord between them: at a corner the chord
+cuts across the vertex, the plane distance overestimates the true one and the
+ROV is drawn toward the vertex (SPEC §6). This module keeps the horizontal
+positions of the recent hits in a local odometry frame (DVL velocity
+integrated with the compass heading) and models the net locally as up to two
+lines:
 
-Assumes a near-vertical net (side walls); the memory is short (``memory_s``)
-so odometry drift stays small.
+- the *current* line through the hits nearest the ROV;
+- the *ahead* line through the recent hits of the leading beams once they
+  leave the current line toward the ROV: the next panel of a corner that turns
+  in. Two pings of the leading beams give its direction (in effect the range
+  rate of the leading beams over the distance travelled).
+
+Inside a convex net the distance to the net is the smaller of the distances to
+the two lines, and the heading reference turns to the ahead line's normal as
+that becomes the nearer one, so guidance backs off before the vertex instead
+of after it. Assumes a near-vertical net (side walls); the memory is short
+(``memory_s``) so odometry drift stays small.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
 from netpen.frames import rotation_from_euler
 
 
+@dataclass(frozen=True)
+class Line2:
+    point: np.ndarray  # (2,) a point on the line, odometry frame
+    normal: np.ndarray  # (2,) unit normal pointing from the ROV toward the line
+
+    def distance(self, p: np.ndarray) -> float:
+        return float((self.point - p) @ self.normal)
+
+
+def _fit_line(points: np.ndarray, toward_from: np.ndarray) -> Line2 | None:
+    if len(points) < 2 or np.ptp(points, axis=0).max() < 1e-3:
+        return None
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre)
+    normal = vt[1]
+    if (centre - toward_from) @ normal < 0:
+        normal = -normal
+    return Line2(centre, normal)
+
+
 class NetPointMap:
-    def __init__(self, memory_s: float = 20.0, neighbourhood_m: float = 0.4):
+    def __init__(self, memory_s: float = 20.0, neighbourhood_m: float = 0.4, deviation_m: float = 0.03):
         self.memory_s = memory_s
         self.neighbourhood_m = neighbourhood_m
+        self.deviation_m = deviation_m  # leading hits this much inside the current line start a new one
         self.reset()
 
     def reset(self) -> None:
         self.p_ne = np.zeros(2)  # ROV CO in the odometry frame
-        self._hits: deque[tuple[float, np.ndarray]] = deque()
+        self._pings: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, hits, leading mask)
 
     def propagate(self, velocity_b: np.ndarray, yaw_rad: float, dt_s: float) -> None:
         """Dead-reckon the CO with the body velocity over ground (DVL) and the heading."""
@@ -41,29 +69,46 @@ class NetPointMap:
         u, v = velocity_b[0], velocity_b[1]
         self.p_ne = self.p_ne + dt_s * np.array([c * u - s * v, s * u + c * v])
 
-    def add_ping(self, t_s: float, points_d: np.ndarray, p_dvl_b: np.ndarray, roll, pitch, yaw) -> None:
+    def add_ping(
+        self, t_s: float, points_d: np.ndarray, leading: np.ndarray, p_dvl_b: np.ndarray, roll, pitch, yaw
+    ) -> None:
         R = rotation_from_euler(roll, pitch, yaw)
         hits_n = (np.asarray(points_d) + p_dvl_b) @ R.T
-        self._hits.append((t_s, self.p_ne + hits_n[:, :2]))
-        while self._hits and self._hits[0][0] < t_s - self.memory_s:
-            self._hits.popleft()
+        self._pings.append((t_s, self.p_ne + hits_n[:, :2], np.asarray(leading, bool)))
+        while self._pings and self._pings[0][0] < t_s - self.memory_s:
+            self._pings.popleft()
+
+    def current_line(self) -> Line2 | None:
+        if not self._pings:
+            return None
+        pts = np.vstack([h for _, h, _ in self._pings])
+        k = int(np.argmin(np.hypot(*(pts - self.p_ne).T)))
+        local = pts[np.hypot(*(pts - pts[k]).T) <= self.neighbourhood_m]
+        return _fit_line(local, self.p_ne)
+
+    def ahead_line(self, current: Line2) -> Line2 | None:
+        """The line through the newest leading-beam hits that lie inside ``current``."""
+        inside = []
+        for _, hits, lead in reversed(self._pings):
+            lead_hits = hits[lead]
+            if len(lead_hits) == 0:
+                break
+            dev = (current.point - lead_hits) @ current.normal  # > 0: nearer the ROV than the line
+            if np.all(dev > self.deviation_m):
+                inside.append(lead_hits)
+            else:
+                break
+        if len(inside) < 2:
+            return None
+        return _fit_line(np.vstack(inside), self.p_ne)
 
     def nearest(self) -> tuple[float, float] | None:
-        """(horizontal distance, bearing) from the CO to the nearest stretch of the net."""
-        if not self._hits:
+        """(horizontal distance, heading of the net normal) of the two-line net model."""
+        cur = self.current_line()
+        if cur is None:
             return None
-        pts = np.vstack([h for _, h in self._hits])
-        rel = pts - self.p_ne
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        k = int(np.argmin(dist))
-        # a line through the hits near the nearest one: robust to range noise, still local
-        local = pts[np.hypot(*(pts - pts[k]).T) <= self.neighbourhood_m]
-        if len(local) < 3:
-            return float(dist[k]), math.atan2(rel[k, 1], rel[k, 0])
-        centre = local.mean(axis=0)
-        _, _, vt = np.linalg.svd(local - centre)
-        normal = vt[1]  # direction of least spread
-        offset = float((centre - self.p_ne) @ normal)
-        if offset < 0:
-            normal, offset = -normal, -offset
-        return offset, math.atan2(normal[1], normal[0])
+        d_cur = cur.distance(self.p_ne)
+        ahead = self.ahead_line(cur)
+        if ahead is None or ahead.distance(self.p_ne) >= d_cur:
+            return d_cur, math.atan2(cur.normal[1], cur.normal[0])
+        return ahead.distance(self.p_ne), math.atan2(ahead.normal[1], ahead.normal[0])

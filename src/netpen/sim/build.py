@@ -114,6 +114,7 @@ def build_brain(s: Scenario, vehicle: VehicleConfig | None = None) -> Brain:
                 g.sigma,
                 g.relative_velocity,
                 SupervisorParams(sup.enabled, sup.mode, sup.e_tol, sup.e_max, tuple(sup.q)),
+                math.radians(g.look_ahead_yaw_deg),
             ),
             control_hz=s.sim.control_hz,
             task=s.task,
