@@ -22,6 +22,7 @@ __all__ = [
     "ScenarioError",
     "SimResult",
     "default_scenario",
+    "jonswap",
     "load_scenario",
     "read_log",
     "simulate",
@@ -35,6 +36,10 @@ def __getattr__(name: str):
         from netpen.sim import runner
 
         return getattr(runner, name)
+    if name == "jonswap":
+        from netpen.world.waves import jonswap
+
+        return jonswap
     if name == "read_log":
         from netpen.sim.log import read_log
 

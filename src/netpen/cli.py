@@ -114,6 +114,48 @@ def check(scenario: Annotated[Path, typer.Argument(help="Scenario TOML to valida
     console.print(f"{scenario}: ok ({s.name}, net {s.net.kind}, {s.duration_s:g} s, seed {s.seed})")
 
 
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/reproduce"),
+    only: Annotated[list[str] | None, typer.Option("--only", help="Run only these experiments.")] = None,
+) -> None:
+    """Re-run every simulation experiment of the thesis's chapter 10; writes figures, summary.md/.csv."""
+    from netpen.study.reproduce import EXPERIMENTS
+    from netpen.study.reproduce import reproduce as run_all
+
+    names = only or list(EXPERIMENTS)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        _fail(f"--only: unknown experiment {', '.join(unknown)} (have: {', '.join(EXPERIMENTS)})")
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("reproducing", total=len(names))
+        done = []
+
+        def progress(name: str) -> None:
+            if done:
+                bar.advance(task)
+            done.append(name)
+            bar.update(task, description=name)
+
+        rows = run_all(out, names, progress)
+        bar.advance(task)
+    table = Table(title="Reproduction of the thesis's chapter 10")
+    for col in ("experiment", "figure of merit", "this run", "thesis", "verdict"):
+        table.add_column(col)
+    for r in rows:
+        colour = {"meets": "green", "misses": "red"}.get(r.verdict, "")
+        verdict = f"[{colour}]{r.verdict}[/]" if colour else r.verdict
+        table.add_row(r.experiment, r.figure_of_merit, f"{r.value:.4g} {r.unit}", r.thesis, verdict)
+    console.print(table)
+    console.print(f"wrote {out}/summary.md, {out}/summary.csv and the figures")
+
+
 def main() -> None:  # pragma: no cover - console entry point alternative
     sys.exit(app())
 

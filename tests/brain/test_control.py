@@ -141,3 +141,19 @@ def test_every_controller_for_every_dof_opposes_the_error(kind, dof):
 def test_sta_default_initial_gain_is_half_the_authority():
     c = make_controller("sta", "surge", {}, VEHICLE)
     assert c.alpha == pytest.approx(0.5 * 4 * 75.0 * math.cos(math.pi / 4))
+
+
+@pytest.mark.parametrize("kind", ["pid", "smc", "sta"])
+def test_antiwindup_under_a_force_limit_keeps_velocity_on_target(kind):
+    """A surge loop whose thrust is capped at 80 N while 60 N suffices in steady state must
+    still settle on the reference: the anti-windup pulls the integrator the right way."""
+    c = make_controller(kind, "surge", {}, VEHICLE)
+    m, u, dt, u_d = VEHICLE.M[0, 0], 0.0, 0.01, 0.15
+    applied = None
+    for k in range(int(120 / dt)):
+        if k % 10 == 0:
+            cmd = c.step(DofError(u - u_d), 0.1, applied=applied)
+            force = max(-80.0, min(80.0, cmd))
+            applied = force
+        u += dt * (force - 250 * u - 350 * abs(u) * u) / m
+    assert u == pytest.approx(u_d, abs=0.01)

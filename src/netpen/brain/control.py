@@ -129,8 +129,10 @@ class SmcController:
         g = self.gains
         if self.integral_surface:
             shortfall = 0.0 if applied is None else applied - self.last_command
-            # d tau / d int = -k_d lambda: back-calculate in error units
-            self.integral += dt_s * (err.error + shortfall / (g.k_d * g.lam * g.antiwindup_time_s))
+            # inside the boundary layer d tau / d int = -lambda (k_d + k_s / phi): a command
+            # above what was delivered (shortfall < 0) must raise the integral
+            slope = g.lam * (g.k_d + g.k_s / g.phi)
+            self.integral += dt_s * (err.error - shortfall / (slope * g.antiwindup_time_s))
             s = -g.lam * self.integral - err.error
         else:
             s = -g.lam * err.error - err.error_rate

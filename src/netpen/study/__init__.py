@@ -1,0 +1,1 @@
+"""Studies built on the simulator: the reproduction of the thesis's chapter 10."""
