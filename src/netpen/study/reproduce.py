@@ -254,10 +254,12 @@ def path_following(out: Path) -> list[Row]:
 
 
 def speed_supervisor(out: Path) -> list[Row]:
+    # start on the desired distance (3 m inside the middle of a panel): the experiment is about corners
     base = default_scenario().with_changes(
         **{
             "guidance.speed_mps": 0.3,
             "duration_s": 300.0,
+            "vehicle.position_ned_m": [8.09, 19.53, 6.0],
             "guidance.speed_supervisor.e_tol": 0.05,
             "guidance.speed_supervisor.e_max": 1.0,
         }
@@ -298,7 +300,7 @@ def speed_supervisor(out: Path) -> list[Row]:
                 "m",
                 "lower with the supervisor (no number)",
                 "info",
-                "U_d 0.3, e_tol 0.05, e_max 1, Q = I",
+                f"U_d 0.3, e_tol 0.05, e_max 1, Q = I; closest {r.metrics['min_true_distance_m']:.2f} m",
             )
         )
     return rows
