@@ -29,6 +29,7 @@ class DvlMessage:
     velocity_d_mps: np.ndarray  # (3,)
     velocity_valid: bool
     water_velocity_d_mps: np.ndarray | None = None  # (3,)
+    figure_of_merit_mps: float = float("nan")  # the device's estimate of its velocity error
 
 
 @dataclass(frozen=True, slots=True)

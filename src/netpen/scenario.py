@@ -107,6 +107,12 @@ class DvlSpec(_Model):
     range_noise_std_m: NonNegFloat = 0.0
     velocity_noise_std_mps: NonNegFloat = 0.0
     water_track: bool = True  # the device also outputs velocity relative to the water
+    # the real device on a real net (SPEC §5); all zero = ideal
+    range_noise_per_m: NonNegFloat = 0.0  # sigma grows with range: std + per_m * range
+    ping_loss_probability: Annotated[float, Field(ge=0, le=1)] = 0.0  # per beam and ping
+    jump_probability: Annotated[float, Field(ge=0, le=1)] = 0.0  # per beam and ping
+    jump_std_m: NonNegFloat = 1.0
+    fish_density: Annotated[float, Field(ge=0, le=10)] = 0.0  # 1 = a dense farm: few clear beams beyond 7 m
 
 
 class NavDvlSpec(_Model):
@@ -123,6 +129,65 @@ class PositioningSpec(_Model):
     enabled: bool = False
     rate_hz: PosFloat = 10.0
     noise_std_m: NonNegFloat = 0.0
+
+
+class NavigationSpec(_Model):
+    """The brain's navigation: "none" = the thesis's raw single-ping fit; "kalman" =
+    beam gating, coasting and a Kalman filter on the net-relative state."""
+
+    estimator: Literal["none", "kalman"] = "none"
+    range_sigma_m: PosFloat = 0.03
+    beam_gate_m: PosFloat = 0.3
+    coast_limit_s: PosFloat = 10.0
+
+
+class CameraSpec(_Model):
+    """The inspection camera, looking along the body x axis (a wide-angle lens)."""
+
+    hfov_deg: Annotated[float, Field(gt=0, lt=180)] = 80.0
+    vfov_deg: Annotated[float, Field(gt=0, lt=180)] = 60.0
+    min_range_m: NonNegFloat = 0.3
+    max_range_m: PosFloat = 4.0  # useful range for inspecting the mesh
+
+
+class MissionSpec(_Model):
+    depths_m: list[NonNegFloat] = []  # explicit bands; empty: spaced from the camera footprint
+    first_depth_m: NonNegFloat = 3.0
+    last_depth_m: NonNegFloat = 12.0
+    footprint_overlap: Annotated[float, Field(ge=0, lt=0.9)] = 0.15
+    min_distance_m: PosFloat = 1.5
+    max_depth_m: PosFloat = 20.0
+    lap_margin_deg: NonNegFloat = 15.0
+    lost_net_timeout_s: PosFloat = 20.0
+    saturation_abort_s: PosFloat = 60.0
+    search_speed_mps: PosFloat = 0.2
+    search_leg_s: PosFloat = 30.0
+    search_timeout_s: PosFloat = 300.0
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.last_depth_m < self.first_depth_m:
+            raise ValueError("last_depth_m: must not be shallower than first_depth_m")
+        return self
+
+
+Window = Annotated[list[NonNegFloat], Field(min_length=2, max_length=2)]
+
+
+class FaultsSpec(_Model):
+    """Injected faults (fault tests). Times in seconds from the start; unset = none."""
+
+    dvl_frozen_from_s: NonNegFloat | None = None  # the DVL repeats its last message
+    dvl_blackout_s: Window | None = None  # [start, end]: no returns on any beam
+    dvl_stuck_beam: Annotated[int, Field(ge=1, le=4)] | None = None  # one beam reports a constant range
+    dvl_stuck_range_m: PosFloat = 2.0
+    dvl_stuck_from_s: NonNegFloat = 0.0
+    dvl_nan_s: Window | None = None  # [start, end]: NaN ranges and velocity, flags still valid
+    thruster_failed: Annotated[int, Field(ge=1, le=16)] | None = None  # 1-based, produces no thrust ...
+    thruster_failed_from_s: NonNegFloat = 0.0  # ... from then on
+    current_step_at_s: NonNegFloat | None = None  # the current changes at once to:
+    current_step_speed_mps: NonNegFloat = 0.5
+    current_step_toward_deg: float = 90.0
 
 
 class DepthSensorSpec(_Model):
@@ -311,7 +376,7 @@ class Scenario(_Model):
     name: str = "default-cage"
     seed: Annotated[int, Field(ge=0)] = 1
     duration_s: PosFloat = 600.0
-    task: Literal["net_following", "path_following", "reference_tracking"] = "net_following"
+    task: Literal["net_following", "path_following", "reference_tracking", "inspection"] = "net_following"
     net: NetSpec = CageNetSpec(kind="cage")
     vehicle: VehicleSpec = VehicleSpec()
     current: CurrentSpec = CurrentSpec()
@@ -319,6 +384,10 @@ class Scenario(_Model):
     dvl: DvlSpec = DvlSpec()
     nav_dvl: NavDvlSpec = NavDvlSpec()
     positioning: PositioningSpec = PositioningSpec()
+    navigation: NavigationSpec = NavigationSpec()
+    camera: CameraSpec = CameraSpec()
+    mission: MissionSpec = MissionSpec()
+    faults: FaultsSpec = FaultsSpec()
     depth_sensor: DepthSensorSpec = DepthSensorSpec()
     attitude_sensor: AttitudeSensorSpec = AttitudeSensorSpec()
     guidance: GuidanceSpec = GuidanceSpec()
@@ -419,3 +488,31 @@ def load_scenario(path: str | Path) -> Scenario:
 def default_scenario() -> Scenario:
     """The built-in default: 157 m cage, 8 moorings, d_d 3 m, U_d 0.35 m/s, 6 m, starboard, 600 s."""
     return Scenario()
+
+
+def default_inspection_scenario() -> Scenario:
+    """The built-in inspection: the 157 m cage in a 0.35 m/s current and Hs 1 m / Tp 8 s
+    waves, a DVL with 2 % ping loss, 1 % range jumps, 2 cm noise and moderate fish; depth
+    bands from 3 to 12 m spaced by the camera footprint; the Kalman navigation."""
+    return scenario_from_dict(
+        {
+            "name": "inspection",
+            "seed": 1,
+            "duration_s": 7200.0,
+            "task": "inspection",
+            "vehicle": {"position_ned_m": [6.0, 8.0, 0.5], "euler_deg": [0.0, 0.0, 30.0]},
+            "current": {"speed_mps": 0.35, "toward_deg": 90.0},
+            "waves": {"hs_m": 1.0, "tp_s": 8.0, "toward_deg": 90.0},
+            "dvl": {
+                "range_noise_std_m": 0.02,
+                "velocity_noise_std_mps": 0.01,
+                "ping_loss_probability": 0.02,
+                "jump_probability": 0.01,
+                "fish_density": 0.5,
+            },
+            "navigation": {"estimator": "kalman"},
+            "mission": {"first_depth_m": 3.0, "last_depth_m": 12.0},
+            "metrics": {"settle_s": 0.0},
+        },
+        source="<default inspection>",
+    )

@@ -36,6 +36,7 @@ import numpy as np
 
 from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.control import DOFS, DofError, SmcController, StaController, make_controller
+from netpen.brain.estimator import EstimatorParams, NetStateEstimator
 from netpen.brain.guidance import (
     CrabbingLos,
     GuidanceParams,
@@ -46,6 +47,7 @@ from netpen.brain.guidance import (
     feedforward_crosstrack,
     side_angle,
 )
+from netpen.brain.mission import CameraConfig, MissionParams, MissionSupervisor
 from netpen.brain.navigation import NetPlaneEstimator, leading_beams
 from netpen.brain.net_map import NetPointMap
 from netpen.brain.paths import Path, curved_path_from_planes
@@ -63,7 +65,8 @@ from netpen.messages import (
 )
 from netpen.vehicle_config import VehicleConfig
 
-PHASES = ("init", "wait", "follow", "hold", "lost", "track", "done")
+PHASES = ("init", "wait", "follow", "hold", "lost", "track", "done")  # plus the mission's phases
+TELEMETRY_STRING_KEYS = ("phase", "nav_status")
 VELOCITY_TIMEOUT_S = 1.0
 
 # Telemetry keys the brain reports every tick (NaN when not applicable).
@@ -90,6 +93,10 @@ TELEMETRY_KEYS = (
     "y_int_m",
     "ye_path_m",
     "velocity_stale",
+    "d_fit_m",
+    "nav_time_since_fit_s",
+    "nav_rejected_beams",
+    "mission_band",
     "psi_f_rad",
     "ye_ff_m",
     "ye_curved_m",
@@ -116,12 +123,15 @@ class BrainConfig:
     path_heading_offset_rad: float = -math.pi / 2  # alpha for path following
     references: ReferenceSchedule | None = None
     net_timeout_s: float = 3.0
+    estimator: EstimatorParams | None = None  # None: the thesis's raw single-ping fit
+    mission: MissionParams | None = None
+    camera: CameraConfig = field(default_factory=CameraConfig)
     speed_governor: SpeedGovernorParams = field(default_factory=SpeedGovernorParams)
 
 
 class Brain:
     def __init__(self, config: BrainConfig):
-        if config.task not in ("net_following", "path_following", "reference_tracking"):
+        if config.task not in ("net_following", "path_following", "reference_tracking", "inspection"):
             raise ValueError(f"unknown task {config.task!r}")
         if config.task == "path_following" and config.path is None:
             raise ValueError("path following needs a path")
@@ -144,9 +154,21 @@ class Brain:
         }
         self.allocator = ThrustAllocator(config.vehicle.thrusters)
         self.governor = ThrustLimitedSpeed(config.speed_governor)
+        self.nav = NetStateEstimator(config.dvl, config.estimator) if config.estimator is not None else None
         self.reset()
 
     def reset(self) -> None:
+        cfg = self.config
+        self.mission = (
+            MissionSupervisor(
+                cfg.mission or MissionParams(), cfg.camera, cfg.guidance.distance_m, cfg.guidance.direction
+            )
+            if cfg.task == "inspection"
+            else None
+        )
+        if self.nav is not None:
+            self.nav.reset()
+        self._last_horizontal_scale = 1.0
         self.estimator.reset()
         self.net_map.reset()
         self.guidance.reset()
@@ -193,11 +215,29 @@ class Brain:
         if self._attitude is None:
             return  # cannot place the hits in {n} without attitude
         a = self._attitude
+        if not np.all(np.isfinite(np.asarray(msg.slant_range_m)[np.asarray(msg.beam_valid, bool)])):
+            # a device that flags NaN ranges valid: trust the data, not the flags
+            valid = np.asarray(msg.beam_valid, bool) & np.isfinite(np.asarray(msg.slant_range_m))
+            msg = DvlMessage(
+                msg.t_s,
+                msg.slant_range_m,
+                valid,
+                msg.velocity_d_mps,
+                msg.velocity_valid and bool(np.all(np.isfinite(msg.velocity_d_mps))),
+                msg.water_velocity_d_mps,
+                msg.figure_of_merit_mps,
+            )
         est = self.estimator.update(msg, a.roll_rad, a.pitch_rad, a.yaw_rad)
         omega = np.array([a.p_radps, a.q_radps, a.r_radps])
         lever = cross3(omega, self.config.dvl.p_dvl_b_m)
-        if msg.velocity_valid:
-            self._velocity_b = msg.velocity_d_mps - lever
+        if self.nav is not None:
+            self.nav.update(msg, a.roll_rad, a.pitch_rad, a.yaw_rad)
+        fresh_velocity = msg.velocity_valid and np.all(np.isfinite(msg.velocity_d_mps))
+        if self.nav is not None and self.nav.frozen:
+            fresh_velocity = False
+        if fresh_velocity:
+            v = self.nav.velocity_b if self.nav is not None else msg.velocity_d_mps
+            self._velocity_b = v - lever
             self._velocity_t_s = msg.t_s
         if msg.water_velocity_d_mps is not None and np.all(np.isfinite(msg.water_velocity_d_mps)):
             self._water_velocity_b = msg.water_velocity_d_mps - lever
@@ -221,9 +261,54 @@ class Brain:
         u, v = self._feedback_velocity(self._last_refs)
         return u - self._last_refs.u_d_mps, v - self._last_refs.v_d_mps
 
-    def _net_references(self, t_s: float, psi: float, extra: dict) -> tuple[str, References]:
-        cfg = self.config
+    def _net_estimate(self, t_s: float):
+        """The net estimate guidance uses: the filter's, or the thesis's last raw fit."""
+        if self.nav is not None:
+            return self.nav.estimate(t_s)
+        return self.estimator.estimate
+
+    def _nav_status(self, t_s: float) -> str:
+        if self.nav is not None:
+            return self.nav.status(t_s)
         est = self.estimator.estimate
+        if est is None:
+            return "searching"
+        return "ok" if t_s - est.t_fit_s < self.config.net_timeout_s else "lost"
+
+    def _inspection_references(self, t_s: float, psi: float, depth_m: float, extra: dict):
+        est = self._net_estimate(t_s)
+        status = self._nav_status(t_s)
+        seen = est is not None and status in ("ok", "coasting")
+        cmd = self.mission.step(
+            t_s,
+            depth_m,
+            psi,
+            status,
+            est.distance_m if seen else None,
+            est.net_heading_rad if seen else None,
+            self._last_horizontal_scale,
+        )
+        extra["mission_band"] = float(self.mission.state.band + 1)
+        if cmd.mode == "follow" and seen:
+            phase, refs = self._net_references(t_s, psi, extra, along_scale=cmd.speed_scale)
+            return cmd.phase, References(
+                refs.psi_d_rad,
+                refs.u_d_mps,
+                refs.v_d_mps,
+                cmd.depth_d_m,
+                refs.y_e_m,
+                relative_velocity=refs.relative_velocity,
+            )
+        if cmd.mode == "search":
+            return cmd.phase, References(cmd.heading_d_rad, cmd.surge_d_mps, 0.0, cmd.depth_d_m)
+        if cmd.mode == "back_off" and est is not None:
+            return cmd.phase, References(est.net_heading_rad, -0.2, 0.0, cmd.depth_d_m)
+        heading = est.net_heading_rad if est is not None else self._hover_heading
+        return cmd.phase, References(heading, 0.0, 0.0, cmd.depth_d_m)
+
+    def _net_references(self, t_s: float, psi: float, extra: dict, along_scale: float = 1.0):
+        cfg = self.config
+        est = self._net_estimate(t_s)
         if est is None:
             return "wait", self.guidance.hover(self._hover_heading)
         if t_s - est.t_fit_s > cfg.net_timeout_s:
@@ -245,7 +330,7 @@ class Brain:
             near = self.net_map.nearest()
             if near is not None:
                 distance, heading = near
-        speed_scale = self.governor.scale
+        speed_scale = self.governor.scale * along_scale
         velocity_error = self._velocity_error()
         if cfg.net_model == "curved" and curved is not None:
             y_e, psi_d = curved
@@ -332,8 +417,12 @@ class Brain:
             self._hover_heading = psi
         if t_s - self._velocity_t_s <= VELOCITY_TIMEOUT_S:
             self.net_map.propagate(self._velocity_b, psi, self.dt_s)
+        if self.nav is not None:
+            self.nav.predict(t_s, psi)
         extra: dict[str, float] = {}
-        if cfg.task == "reference_tracking":
+        if cfg.task == "inspection":
+            phase, refs = self._inspection_references(t_s, psi, depth.depth_m, extra)
+        elif cfg.task == "reference_tracking":
             phase, refs = "track", cfg.references.at(t_s)
         elif cfg.task == "path_following":
             phase, refs = self._path_references(psi, extra)
@@ -368,8 +457,9 @@ class Brain:
             c["sway"].reset()
         alloc = self.allocator.allocate(tau)
         self._tau_achieved = alloc.tau_achieved
+        self._last_horizontal_scale = alloc.horizontal_scale
         self.governor.update(alloc.horizontal_scale, dt)
-        est = self.estimator.estimate
+        est = self._net_estimate(t_s)
         d_d = cfg.guidance.distance_m
         d_est = extra.pop("d_est_m", est.distance_m if est is not None else math.nan)
         wv = self._water_velocity_b
@@ -407,6 +497,18 @@ class Brain:
             if isinstance(ctrl, StaController):
                 tel[f"alpha_{dof}"] = ctrl.alpha
         tel["velocity_stale"] = float(velocity_stale)
+        raw = self.estimator.estimate
+        tel["d_fit_m"] = (
+            self.nav.raw_distance_m
+            if self.nav is not None
+            else (raw.distance_m if raw is not None else math.nan)
+        )
+        if self.nav is not None:
+            tel["nav_time_since_fit_s"] = (
+                t_s - self.nav.t_fit_s if math.isfinite(self.nav.t_fit_s) else math.nan
+            )
+            tel["nav_rejected_beams"] = float(self.nav.rejected_beams)
+        tel["nav_status"] = self._nav_status(t_s)
         tel["phase"] = phase
         self.telemetry = tel
         return ThrusterCommand(t_s, alloc.commands)

@@ -8,7 +8,9 @@ import numpy as np
 
 from netpen.brain.brain import Brain, BrainConfig
 from netpen.brain.control import DOFS
+from netpen.brain.estimator import EstimatorParams
 from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams, SupervisorParams
+from netpen.brain.mission import CameraConfig, MissionParams
 from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
 from netpen.dvl_geometry import DvlGeometry
@@ -16,7 +18,15 @@ from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig, load_vehicle_config
 from netpen.world.current import ConstantCurrent
 from netpen.world.nets import Net, basin_net, cage_net, wall_net
-from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
+from netpen.world.sensors import (
+    AttitudeSensor,
+    DepthSensor,
+    DvlFaults,
+    DvlImperfections,
+    DvlSensor,
+    NavigationDvl,
+    PositionSensor,
+)
 from netpen.world.waves import WaveComponents
 from netpen.world.world import World
 
@@ -66,6 +76,15 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
             s.dvl.range_noise_std_m,
             s.dvl.velocity_noise_std_mps,
             rngs["dvl"],
+            water_track=s.dvl.water_track,
+            imperfections=DvlImperfections(
+                s.dvl.range_noise_per_m,
+                s.dvl.ping_loss_probability,
+                s.dvl.jump_probability,
+                s.dvl.jump_std_m,
+                s.dvl.fish_density,
+            ),
+            faults=_dvl_faults(s),
         ),
         depth_sensor=DepthSensor(s.depth_sensor.noise_std_m, rngs["depth"]),
         attitude_sensor=AttitudeSensor(
@@ -81,6 +100,18 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
         positioning=PositionSensor(s.positioning.noise_std_m, rngs["positioning"])
         if s.positioning.enabled
         else None,
+    )
+
+
+def _dvl_faults(s: Scenario) -> DvlFaults:
+    f = s.faults
+    return DvlFaults(
+        frozen_from_s=f.dvl_frozen_from_s,
+        blackout_s=tuple(f.dvl_blackout_s) if f.dvl_blackout_s else None,
+        stuck_beam=f.dvl_stuck_beam - 1 if f.dvl_stuck_beam is not None else None,
+        stuck_range_m=f.dvl_stuck_range_m,
+        stuck_from_s=f.dvl_stuck_from_s,
+        nan_s=tuple(f.dvl_nan_s) if f.dvl_nan_s else None,
     )
 
 
@@ -134,5 +165,39 @@ def build_brain(s: Scenario, vehicle: VehicleConfig | None = None) -> Brain:
                 _signal(r.sway, "mps"),
             ),
             speed_governor=SpeedGovernorParams(enabled=g.thrust_limited_speed),
+            estimator=(
+                EstimatorParams(
+                    s.navigation.range_sigma_m,
+                    s.navigation.beam_gate_m,
+                    coast_limit_s=s.navigation.coast_limit_s,
+                )
+                if s.navigation.estimator == "kalman"
+                else None
+            ),
+            mission=_mission(s),
+            camera=camera_config(s),
         )
+    )
+
+
+def camera_config(s: Scenario) -> CameraConfig:
+    c = s.camera
+    return CameraConfig(c.hfov_deg, c.vfov_deg, c.min_range_m, c.max_range_m)
+
+
+def _mission(s: Scenario) -> MissionParams:
+    m = s.mission
+    return MissionParams(
+        depths_m=tuple(m.depths_m),
+        first_depth_m=m.first_depth_m,
+        last_depth_m=m.last_depth_m,
+        footprint_overlap=m.footprint_overlap,
+        min_distance_m=m.min_distance_m,
+        max_depth_m=m.max_depth_m,
+        lap_margin_deg=m.lap_margin_deg,
+        lost_net_timeout_s=m.lost_net_timeout_s,
+        saturation_abort_s=m.saturation_abort_s,
+        search_speed_mps=m.search_speed_mps,
+        search_leg_s=m.search_leg_s,
+        search_timeout_s=m.search_timeout_s,
     )

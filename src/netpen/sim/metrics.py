@@ -52,9 +52,27 @@ def laps_completed(cols: dict, net: Net, direction: str, mask: np.ndarray) -> fl
     return float(max(swept, 0.0) / (2 * math.pi))
 
 
+FOLLOWING_PHASES = ("follow", "hold")  # the mission's and net following's tracking phases
+
+
+def mission_metrics(mission) -> dict:
+    phase = mission.state.phase
+    events = mission.events
+    abort = next((e for e in events if e.to_phase == "abort"), None)
+    return {
+        "mission_outcome": "completed" if phase == "done" else ("aborted" if abort else "incomplete"),
+        "abort_reason": abort.reason if abort else "",
+        "depth_bands_m": [round(b, 2) for b in mission.bands],
+        "bands_completed": sum(1 for e in events if e.reason.startswith("lap done")),
+        "mission_events": [f"{e.t_s:.1f} s {e.from_phase} -> {e.to_phase}: {e.reason}" for e in events],
+    }
+
+
 def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> dict:
     t = cols["t_s"]
     settled = t >= s.metrics.settle_s
+    if s.task == "inspection":  # score the tracking only while the mission follows the net
+        settled &= np.isin(cols["phase"], FOLLOWING_PHASES)
     d_true = cols["d_true_m"]
     speed = np.hypot(cols["u_mps"], cols["v_mps"])
     thrust = np.column_stack([cols[k] for k in cols if k.startswith("thrust_")])
@@ -67,6 +85,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "crosstrack_est_max_abs_m": _max_abs(cols["ye_est_m"][settled]),
         "distance_error_max_abs_m": _max_abs((cols["d_est_m"] - d_true)[settled]),
         "distance_error_rms_m": _rms((cols["d_est_m"] - d_true)[settled]),
+        "raw_fit_distance_error_rms_m": _rms((cols["d_fit_m"] - d_true)[settled]),
         "heading_error_rms_deg": math.degrees(_rms(_wrap(cols["yaw_rad"] - cols["psi_true_rad"])[settled])),
         "speed_error_rms_mps": _rms(speed[settled] - s.guidance.speed_mps),
         "min_true_distance_m": min_d,

@@ -9,20 +9,21 @@ event with fixed-step RK4.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
-from netpen.brain.brain import TELEMETRY_KEYS
+from netpen.brain.brain import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.scenario import Scenario
 from netpen.sim.build import build_brain, build_world
 from netpen.sim.log import RunLog, columns_of
-from netpen.sim.metrics import compute_metrics
+from netpen.sim.metrics import compute_metrics, mission_metrics
 from netpen.sim.schedule import PeriodicSchedule
 from netpen.vehicle_config import load_vehicle_config
 
@@ -83,6 +84,8 @@ def simulate(
     progress_every = max(1, total_steps // 200)
     world.warm_up()  # kernel compile/load is not part of the run's wall time
     wall_start = time.perf_counter()
+    events_written = 0
+    events_file = open(out / "events.jsonl", "w") if out is not None and brain.mission is not None else None  # noqa: SIM115
     k = 0
     try:
         while k <= total_steps:
@@ -97,6 +100,15 @@ def simulate(
                 cmd = brain.step(t)
                 world.command(cmd.normalized)
                 log.append(_log_row(t, world, brain.telemetry, last_ranges, thruster_matrix, d_d))
+                if brain.mission is not None:
+                    events = brain.mission.events
+                    if events_file is not None and len(events) > events_written:
+                        for ev in events[events_written:]:
+                            events_file.write(json.dumps(asdict(ev)) + "\n")
+                        events_file.flush()
+                    events_written = len(events)
+                    if brain.mission.state.phase in ("done", "aborted"):
+                        break
             if progress is not None and k % progress_every == 0:
                 progress(t, s.duration_s)
             next_k = min([total_steps + 1, control.next_step] + [sc.next_step for sc, _ in sensors])
@@ -105,18 +117,33 @@ def simulate(
             world.t_s = k * dt  # exact on the step grid, no accumulated rounding
     finally:
         table = log.close()
+        if events_file is not None:
+            events_file.close()
     wall_time = time.perf_counter() - wall_start
     if progress is not None:
         progress(s.duration_s, s.duration_s)
-    metrics = compute_metrics(columns_of(table), s, world.net, wall_time)
-    if out is not None:
-        import json
+    cols = columns_of(table)
+    metrics = compute_metrics(cols, s, world.net, wall_time)
+    coverage = None
+    if brain.mission is not None:
+        metrics.update(mission_metrics(brain.mission))
+        from netpen.sim.build import camera_config
+        from netpen.sim.coverage import coverage_map
 
+        bands = brain.mission.bands
+        coverage = coverage_map(cols, world.net, camera_config(s), (min(bands), max(bands)))
+        metrics["coverage_fraction"] = coverage.fraction if coverage is not None else math.nan
+        metrics["unseen_patches"] = coverage.unseen_patches() if coverage is not None else []
+    if out is not None:
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         if figures:
             from netpen.report.figures import write_figures
 
-            write_figures(columns_of(table), world.net, s, out)
+            write_figures(cols, world.net, s, out)
+            if coverage is not None:
+                from netpen.sim.coverage import write_coverage_figure
+
+                write_coverage_figure(coverage, out / "coverage.png")
     return SimResult(s, metrics, table, out)
 
 
@@ -155,5 +182,6 @@ def _log_row(t, world, telemetry, ranges, thruster_matrix, d_d) -> dict:
     row["water_n_mps"], row["water_e_mps"], row["water_d_mps"] = water
     for name in TELEMETRY_KEYS:
         row[name] = float(telemetry.get(name, math.nan))
-    row["phase"] = str(telemetry.get("phase", "init"))
+    for name in TELEMETRY_STRING_KEYS:
+        row[name] = str(telemetry.get(name, "init" if name == "phase" else ""))
     return {k: (v if isinstance(v, str) else float(v)) for k, v in row.items()}

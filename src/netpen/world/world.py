@@ -21,6 +21,16 @@ from netpen.world.vehicle import plant_params_from_config
 from netpen.world.waves import WaveComponents
 
 
+@dataclass(frozen=True)
+class WorldFaults:
+    """Faults of the vehicle and its environment (the DVL's are the sensor's own)."""
+
+    thruster_failed: int | None = None  # 0-based thruster that stops producing thrust
+    thruster_failed_from_s: float = 0.0
+    current_step_at_s: float | None = None  # the current switches at once to current_step
+    current_step: ConstantCurrent | None = None
+
+
 @dataclass
 class World:
     vehicle: VehicleConfig
@@ -34,6 +44,7 @@ class World:
     waves: WaveComponents = field(default_factory=WaveComponents.calm)
     nav_dvl: NavigationDvl | None = None
     positioning: PositionSensor | None = None
+    faults: WorldFaults = field(default_factory=WorldFaults)
 
     def __post_init__(self):
         self.params = plant_params_from_config(self.vehicle)
@@ -55,6 +66,11 @@ class World:
     def command(self, normalized: np.ndarray) -> None:
         """Apply thruster commands; like an ESC, the world clips them to [-1, 1]."""
         self._n_cmd = np.clip(np.asarray(normalized, float), -1.0, 1.0)
+        f = self.faults
+        if f.thruster_failed is not None and self.t_s >= f.thruster_failed_from_s:
+            self._n_cmd[f.thruster_failed] = 0.0
+        if f.current_step_at_s is not None and self.t_s >= f.current_step_at_s and f.current_step is not None:
+            self.env = self.env._replace(current_n=f.current_step.velocity_ned())
 
     def warm_up(self) -> None:
         """Load (or compile) the plant kernels without touching the state."""

@@ -1,0 +1,230 @@
+"""Mission supervisor for an unattended inspection of a whole net pen.
+
+dive -> search -> acquire -> follow (one lap) -> step_depth -> follow ... ->
+ascend -> done, with safety first at every step:
+
+- never closer than ``min_distance_m``: back off (phase ``back_off``) until clear,
+  rather than only stopping;
+- abort to the surface (phase ``abort`` then ``aborted``) on a lost net, a frozen
+  DVL, a depth beyond ``max_depth_m`` or sustained thruster saturation.
+
+Every transition is recorded with its time and reason (``events``). Depth bands
+come from a list, or are spaced so that the camera's vertical footprint at the
+following distance overlaps between bands.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from netpen.frames import wrap_angle
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    hfov_deg: float = 80.0
+    vfov_deg: float = 60.0
+    min_range_m: float = 0.3
+    max_range_m: float = 4.0  # useful range: beyond it the image of the mesh is not usable
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    depths_m: tuple[float, ...] = ()  # explicit bands; empty: spaced from the camera footprint
+    first_depth_m: float = 3.0
+    last_depth_m: float = 12.0
+    footprint_overlap: float = 0.15  # fraction of the vertical footprint shared by neighbouring bands
+    min_distance_m: float = 1.5
+    max_depth_m: float = 20.0
+    lap_margin_deg: float = 15.0  # sweep this much beyond 360 deg of net normal per band
+    lost_net_timeout_s: float = 20.0
+    saturation_abort_s: float = 60.0
+    search_speed_mps: float = 0.2
+    search_leg_s: float = 30.0
+    search_timeout_s: float = 300.0
+    acquire_tolerance_m: float = 0.3
+    acquire_hold_s: float = 5.0
+    depth_rate_mps: float = 0.2
+    ascend_rate_mps: float = 0.25
+
+
+def depth_bands(p: MissionParams, camera: CameraConfig, distance_m: float) -> list[float]:
+    """The bands: the given list, or evenly spaced from first to last with the camera's
+    vertical footprint at ``distance_m`` overlapping by ``footprint_overlap``."""
+    if p.depths_m:
+        return list(p.depths_m)
+    footprint = 2.0 * distance_m * math.tan(math.radians(camera.vfov_deg) / 2.0)
+    spacing = footprint * (1.0 - p.footprint_overlap)
+    span = p.last_depth_m - p.first_depth_m
+    n = max(1, math.ceil(span / spacing - 1e-9)) + 1 if span > 0 else 1
+    return [p.first_depth_m + i * span / max(n - 1, 1) for i in range(n)]
+
+
+@dataclass
+class MissionEvent:
+    t_s: float
+    from_phase: str
+    to_phase: str
+    reason: str
+
+
+@dataclass
+class MissionState:
+    phase: str = "dive"
+    band: int = 0
+    since_s: float = 0.0
+    swept_rad: float = 0.0
+    last_net_heading: float | None = None
+    search_heading: float | None = None
+    acquire_ok_since: float | None = None
+    saturated_since: float | None = None
+    resume_phase: str = "acquire"  # where back_off returns to
+    events: list[MissionEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class MissionCommand:
+    """What the supervisor wants this tick; the brain turns it into references."""
+
+    phase: str
+    depth_d_m: float
+    mode: str  # "hover", "search", "follow", "back_off", "ascend"
+    speed_scale: float = 1.0  # along-net speed
+    heading_d_rad: float | None = None
+    surge_d_mps: float = 0.0
+
+
+class MissionSupervisor:
+    def __init__(self, params: MissionParams, camera: CameraConfig, distance_m: float, direction: str):
+        self.params = params
+        self.bands = depth_bands(params, camera, distance_m)
+        self.distance_m = distance_m
+        self.sign = 1.0 if direction == "starboard" else -1.0  # travel sweeps the net normal this way
+        self.state = MissionState()
+
+    @property
+    def events(self) -> list[MissionEvent]:
+        return self.state.events
+
+    def _go(self, t: float, phase: str, reason: str) -> None:
+        st = self.state
+        if phase != st.phase:
+            st.events.append(MissionEvent(t, st.phase, phase, reason))
+            st.phase = phase
+            st.since_s = t
+
+    def abort(self, t: float, reason: str) -> None:
+        if self.state.phase not in ("abort", "aborted"):
+            self._go(t, "abort", reason)
+
+    def step(
+        self,
+        t: float,
+        depth_m: float,
+        yaw_rad: float,
+        nav_status: str,
+        distance_m: float | None,
+        net_heading_rad: float | None,
+        horizontal_scale: float,
+    ) -> MissionCommand:
+        p, st = self.params, self.state
+        target = self.bands[min(st.band, len(self.bands) - 1)]
+        # -- safety, in every phase but the last ones ------------------------------------------
+        if st.phase not in ("abort", "aborted", "done", "ascend"):
+            if depth_m > p.max_depth_m:
+                self.abort(t, f"depth {depth_m:.1f} m beyond the limit {p.max_depth_m:.1f} m")
+            elif nav_status == "dvl_frozen":
+                self.abort(t, "DVL frozen: its messages repeat")
+            elif (
+                st.phase in ("follow", "step_depth", "back_off")
+                and nav_status == "lost"
+                and (t - st.since_s > p.lost_net_timeout_s or st.phase == "follow")
+            ):
+                self.abort(t, f"net lost: no good fit for more than {p.lost_net_timeout_s:g} s")
+            if horizontal_scale < 0.5:
+                st.saturated_since = t if st.saturated_since is None else st.saturated_since
+                if t - st.saturated_since > p.saturation_abort_s:
+                    self.abort(t, f"thrusters saturated for more than {p.saturation_abort_s:g} s")
+            else:
+                st.saturated_since = None
+        # -- the phases --------------------------------------------------------------------------
+        if st.phase == "dive":
+            if abs(depth_m - target) < 0.3:
+                self._go(
+                    t, "search" if distance_m is None else "acquire", f"at the first depth {target:.1f} m"
+                )
+            return MissionCommand("dive", target, "hover")
+        if st.phase == "search":
+            if distance_m is not None and nav_status in ("ok", "coasting"):
+                self._go(t, "acquire", f"net seen at {distance_m:.1f} m")
+            elif t - st.since_s > p.search_timeout_s:
+                self.abort(t, f"no net found in {p.search_timeout_s:g} s of search")
+            else:
+                if st.search_heading is None:
+                    st.search_heading = yaw_rad
+                leg = int((t - st.since_s) // p.search_leg_s)
+                heading = wrap_angle(st.search_heading + leg * math.pi / 2)  # a square pattern
+                return MissionCommand(
+                    "search", target, "search", heading_d_rad=heading, surge_d_mps=p.search_speed_mps
+                )
+        if st.phase in ("acquire", "follow", "step_depth", "back_off"):
+            if distance_m is not None and distance_m < p.min_distance_m and st.phase != "back_off":
+                st.resume_phase = st.phase
+                self._go(
+                    t, "back_off", f"{distance_m:.2f} m from the net, closer than {p.min_distance_m:g} m"
+                )
+            if st.phase == "back_off":
+                if distance_m is None or distance_m > p.min_distance_m + 0.5:
+                    self._go(t, st.resume_phase, "clear of the net again")
+                else:
+                    return MissionCommand("back_off", target, "back_off")
+        if st.phase == "acquire":
+            ok = distance_m is not None and abs(distance_m - self.distance_m) < p.acquire_tolerance_m
+            if ok:
+                st.acquire_ok_since = t if st.acquire_ok_since is None else st.acquire_ok_since
+                if t - st.acquire_ok_since > p.acquire_hold_s:
+                    st.swept_rad, st.last_net_heading = 0.0, net_heading_rad
+                    self._go(
+                        t, "follow", f"holding {self.distance_m:g} m from the net; band 1 at {target:.1f} m"
+                    )
+            else:
+                st.acquire_ok_since = None
+            return MissionCommand("acquire", target, "follow", speed_scale=0.0)
+        if st.phase == "follow":
+            if net_heading_rad is not None and st.last_net_heading is not None:
+                st.swept_rad += self.sign * wrap_angle(net_heading_rad - st.last_net_heading)
+            if net_heading_rad is not None:
+                st.last_net_heading = net_heading_rad
+            if st.swept_rad >= 2 * math.pi + math.radians(p.lap_margin_deg):
+                if st.band + 1 < len(self.bands):
+                    st.band += 1
+                    self._go(
+                        t, "step_depth", f"lap done; to band {st.band + 1} at {self.bands[st.band]:.1f} m"
+                    )
+                else:
+                    self._go(t, "ascend", f"lap done at the last band ({target:.1f} m)")
+            else:
+                return MissionCommand("follow", target, "follow")
+        if st.phase == "step_depth":
+            target = self.bands[st.band]
+            z_ref = self._ramp(t, target)
+            if abs(depth_m - target) < 0.2:
+                st.swept_rad, st.last_net_heading = 0.0, net_heading_rad
+                self._go(t, "follow", f"at band {st.band + 1} ({target:.1f} m)")
+                return MissionCommand("follow", target, "follow")
+            return MissionCommand("step_depth", z_ref, "follow", speed_scale=0.0)
+        if st.phase in ("ascend", "abort"):
+            if depth_m < 0.5:
+                self._go(t, "done" if st.phase == "ascend" else "aborted", "at the surface")
+            z_ref = max(0.0, depth_m - 1.0)
+            close = distance_m is not None and distance_m < self.distance_m
+            return MissionCommand(st.phase, z_ref, "back_off" if close else "ascend")
+        return MissionCommand(st.phase, 0.0, "ascend")
+
+    def _ramp(self, t: float, target: float) -> float:
+        """Depth reference moving toward the next band at depth_rate_mps."""
+        st = self.state
+        start = self.bands[st.band - 1] if st.band > 0 else target
+        dz = self.params.depth_rate_mps * (t - st.since_s)
+        return target if abs(target - start) <= dz else start + math.copysign(dz, target - start)
