@@ -1,6 +1,8 @@
 """The ``netpen`` command line.
 
     netpen run [SCENARIO.toml] --out DIR     run a scenario (built-in default without a file)
+    netpen inspect [SCENARIO.toml] --out DIR an unattended inspection mission (built-in default)
+    netpen reproduce --out DIR               the thesis's chapter 10
     netpen check SCENARIO.toml               validate a scenario without running it
 
 Bad input gets one line on stderr naming the field, and exit code 2.
@@ -66,10 +68,45 @@ def run(
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")] = None,
     seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
     duration_s: Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")] = None,
-    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures.")] = True,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="Write figures and report.html.")
+    ] = True,
 ) -> None:
-    """Run a net-following scenario; writes log.parquet, metrics.json, scenario.toml and figures."""
-    s = _load(scenario)
+    """Run a scenario; writes log.parquet, metrics.json, scenario.toml, figures and report.html."""
+    _run(_load(scenario), out, seed, duration_s, figures, SUMMARY_ROWS)
+
+
+@app.command()
+def inspect(
+    scenario: Annotated[
+        Path | None, typer.Argument(help="Inspection TOML; the built-in default if omitted.")
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
+    duration_s: Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")] = None,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="Write figures and report.html.")
+    ] = True,
+) -> None:
+    """Inspect a whole net pen unattended: every depth band, all the way round; report.html at the end."""
+    from netpen.scenario import default_inspection_scenario
+
+    s = _load(scenario) if scenario is not None else default_inspection_scenario()
+    if s.task != "inspection":
+        _fail(f'{scenario}: task: netpen inspect needs task = "inspection" (got {s.task!r}); use netpen run')
+    _run(s, out, seed, duration_s, figures, INSPECTION_ROWS + SUMMARY_ROWS)
+
+
+INSPECTION_ROWS = (
+    ("mission_outcome", "mission outcome", "{}"),
+    ("abort_reason", "abort reason", "{}"),
+    ("bands_completed", "depth bands completed", "{}"),
+    ("coverage_fraction", "net coverage", "{:.1%}"),
+    ("raw_fit_distance_error_rms_m", "RMS distance error, raw plane fit", "{:.3f} m"),
+)
+
+
+def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, rows) -> None:
     changes = {k: v for k, v in (("seed", seed), ("duration_s", duration_s)) if v is not None}
     if changes:
         try:
@@ -79,7 +116,9 @@ def run(
     out_dir = out if out is not None else Path("runs") / s.name
     from netpen.sim.runner import simulate  # heavy imports only when running
 
-    console.print(f"[bold]netpen run[/] {s.name} (seed {s.seed}, {s.duration_s:g} s) -> {out_dir}")
+    console.print(
+        f"[bold]netpen[/] {s.task.replace('_', ' ')}: {s.name} (seed {s.seed}, up to {s.duration_s:g} s) -> {out_dir}"
+    )
     with Progress(
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),
@@ -97,11 +136,12 @@ def run(
         except KeyboardInterrupt:
             err_console.print(f"interrupted: the log so far is in {out_dir}/log.parquet")
             raise typer.Exit(130) from None
-    table = Table(title=f"{s.name}: key metrics (scored after {s.metrics.settle_s:g} s)")
+    table = Table(title=f"{s.name}: key metrics")
     table.add_column("metric")
     table.add_column("value", justify="right")
-    for key, label, fmt in SUMMARY_ROWS:
-        table.add_row(label, fmt.format(result.metrics[key]))
+    for key, label, fmt in rows:
+        if key in result.metrics and result.metrics[key] != "":
+            table.add_row(label, fmt.format(result.metrics[key]))
     console.print(table)
     written = sorted(p.name for p in out_dir.iterdir())
     console.print(f"wrote {out_dir}/: {', '.join(written)}")

@@ -144,6 +144,10 @@ def simulate(
                 from netpen.sim.coverage import write_coverage_figure
 
                 write_coverage_figure(coverage, out / "coverage.png")
+            from netpen.report.html import write_report
+
+            geometry = brain.config.dvl
+            write_report(out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name)
     return SimResult(s, metrics, table, out)
 
 
