@@ -117,7 +117,8 @@ def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, rows) -
     from netpen.sim.runner import simulate  # heavy imports only when running
 
     console.print(
-        f"[bold]netpen[/] {s.task.replace('_', ' ')}: {s.name} (seed {s.seed}, up to {s.duration_s:g} s) -> {out_dir}"
+        f"[bold]netpen[/] {s.task.replace('_', ' ')}: {s.name} "
+        f"(seed {s.seed}, up to {s.duration_s:g} s) -> {out_dir}"
     )
     with Progress(
         TextColumn("[progress.description]{task.description}"),

@@ -205,7 +205,10 @@ def timeline_figure(cols: dict) -> go.Figure:
 
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
-    return f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}"><figcaption>{path.stem}</figcaption></figure>'
+    return (
+        f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}">'
+        f"<figcaption>{path.stem}</figcaption></figure>"
+    )
 
 
 def write_report(
@@ -227,6 +230,8 @@ def write_report(
         rows.append(f"<tr><th>{html.escape(k)}</th><td>{v}</td></tr>")
     figures = "".join(_img(p) for p in sorted(out_dir.glob("*.png")))
     outcome = html.escape(str(metrics.get("mission_outcome", "")))
+    coverage = 100 * metrics.get("coverage_fraction", float("nan"))
+    closest = metrics.get("min_true_distance_m", float("nan"))
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>netpen report: {html.escape(title)}</title>
 {STATUS_SCRIPT}
@@ -239,8 +244,7 @@ figure {{ display: inline-block; margin: 0.5em; }} img {{ max-width: 640px; }}
 </style></head>
 <body>
 <h1>netpen inspection report: {html.escape(title)}</h1>
-<p class="outcome">Outcome: {outcome or "n/a"} &mdash; coverage {100 * metrics.get("coverage_fraction", float("nan")):.1f} %,
-closest approach {metrics.get("min_true_distance_m", float("nan")):.2f} m</p>
+<p class="outcome">Outcome: {outcome or "n/a"} &mdash; coverage {coverage:.1f} %, closest approach {closest:.2f} m</p>
 <div id="scene3d">{scene}</div>
 <div id="timeline">{timeline}</div>
 <h2>Metrics</h2><table>{"".join(rows)}</table>
