@@ -244,7 +244,8 @@ figure {{ display: inline-block; margin: 0.5em; }} img {{ max-width: 640px; }}
 </style></head>
 <body>
 <h1>netpen inspection report: {html.escape(title)}</h1>
-<p class="outcome">Outcome: {outcome or "n/a"} &mdash; coverage {coverage:.1f} %, closest approach {closest:.2f} m</p>
+<p class="outcome">Outcome: {outcome or "n/a"} &mdash; coverage {coverage:.1f} %,
+closest approach {closest:.2f} m</p>
 <div id="scene3d">{scene}</div>
 <div id="timeline">{timeline}</div>
 <h2>Metrics</h2><table>{"".join(rows)}</table>
