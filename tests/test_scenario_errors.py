@@ -73,3 +73,16 @@ def test_run_writes_every_output(tmp_path):
     }
     assert expected <= {p.name for p in out.iterdir()}
     assert "real-time factor" in result.output
+
+
+def test_inspection_example_is_the_builtin_inspection():
+    from netpen.scenario import default_inspection_scenario
+
+    assert netpen.load_scenario(EXAMPLES / "inspection.toml") == default_inspection_scenario()
+
+
+def test_gain_of_another_law_is_rejected(tmp_path):
+    path = tmp_path / "g.toml"
+    path.write_text('[control]\nheading = "smc"\n[control.gains.heading]\nkp = 3.0\n')
+    with pytest.raises(netpen.ScenarioError, match=r"control\.gains\.heading\.kp: not a gain of 'smc'"):
+        netpen.load_scenario(path)

@@ -70,7 +70,17 @@ class PositionMessage:
     east_m: float
 
 
-SensorMessage = DvlMessage | DepthMessage | AttitudeMessage | VelocityMessage | PositionMessage
+@dataclass(frozen=True, slots=True)
+class ThrusterStatusMessage:
+    """ESC telemetry: which thrusters answer and spin (False = failed), vehicle file order."""
+
+    t_s: float
+    ok: np.ndarray  # (n_thrusters,) bool
+
+
+SensorMessage = (
+    DvlMessage | DepthMessage | AttitudeMessage | VelocityMessage | PositionMessage | ThrusterStatusMessage
+)
 
 
 @dataclass(frozen=True, slots=True)

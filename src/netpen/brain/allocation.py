@@ -41,11 +41,17 @@ def _max_scale(base: np.ndarray, direction: np.ndarray, lo: float, hi: float) ->
 
 
 class ThrustAllocator:
-    def __init__(self, thrusters: ThrusterConfig, weights: np.ndarray | None = None):
+    def __init__(self, thrusters: ThrusterConfig, weights: np.ndarray | None = None, failed=()):
         self.thrusters = thrusters
+        self.failed = tuple(sorted(failed))
         self.B = thrusters.configuration_matrix[list(CONTROLLED_DOFS), :]  # (4, n)
-        W_inv = np.diag(1.0 / np.asarray(weights, float)) if weights is not None else np.eye(thrusters.count)
-        self.B_pinv = W_inv @ self.B.T @ np.linalg.inv(self.B @ W_inv @ self.B.T)
+        w = np.ones(thrusters.count) if weights is None else np.asarray(weights, float)
+        healthy = np.ones(thrusters.count, bool)
+        healthy[list(self.failed)] = False
+        B_h = self.B * healthy  # a failed thruster's column is gone
+        W_inv = np.diag(np.where(healthy, 1.0 / w, 0.0))
+        # pinv copes with the rank a lost thruster may take away (that DOF gets what is left)
+        self.B_pinv = W_inv @ B_h.T @ np.linalg.pinv(B_h @ W_inv @ B_h.T)
         self.lo = -thrusters.max_reverse_n
         self.hi = thrusters.max_forward_n
 

@@ -61,6 +61,7 @@ from netpen.messages import (
     PositionMessage,
     SensorMessage,
     ThrusterCommand,
+    ThrusterStatusMessage,
     VelocityMessage,
 )
 from netpen.vehicle_config import VehicleConfig
@@ -169,6 +170,10 @@ class Brain:
         if self.nav is not None:
             self.nav.reset()
         self._last_horizontal_scale = 1.0
+        self._notes: list[tuple[float, str]] = []  # for the mission log
+        self._closest_return_m: float | None = None
+        self._held_horizontal = np.zeros(2)
+        self.allocator = ThrustAllocator(cfg.vehicle.thrusters)
         self.estimator.reset()
         self.net_map.reset()
         self.guidance.reset()
@@ -208,6 +213,20 @@ class Brain:
                 self._velocity_t_s = msg.t_s
         elif isinstance(msg, PositionMessage):
             self._position = msg
+        elif isinstance(msg, ThrusterStatusMessage):
+            failed = tuple(int(i) for i in np.flatnonzero(~np.asarray(msg.ok, bool)))
+            if failed != self.allocator.failed:
+                self.allocator = ThrustAllocator(self.config.vehicle.thrusters, failed=failed)
+                self._notes.append(
+                    (
+                        msg.t_s,
+                        "thruster(s) "
+                        + ", ".join(str(i + 1) for i in failed)
+                        + " report failure: allocation uses the others"
+                        if failed
+                        else "all thrusters report healthy again",
+                    )
+                )
         else:
             raise TypeError(f"unknown message type {type(msg).__name__}")
 
@@ -218,6 +237,9 @@ class Brain:
         if not np.all(np.isfinite(np.asarray(msg.slant_range_m)[np.asarray(msg.beam_valid, bool)])):
             # a device that flags NaN ranges valid: trust the data, not the flags
             valid = np.asarray(msg.beam_valid, bool) & np.isfinite(np.asarray(msg.slant_range_m))
+            self._notes.append(
+                (msg.t_s, "DVL message with NaN ranges flagged valid: those beams are ignored")
+            )
             msg = DvlMessage(
                 msg.t_s,
                 msg.slant_range_m,
@@ -228,6 +250,17 @@ class Brain:
                 msg.figure_of_merit_mps,
             )
         est = self.estimator.update(msg, a.roll_rad, a.pitch_rad, a.yaw_rad)
+        ranges = np.asarray(msg.slant_range_m, float)[np.asarray(msg.beam_valid, bool)]
+        ranges = ranges[np.isfinite(ranges)]
+        # the second-nearest return along the boresight, as a distance from the CO: two beams
+        # must agree that the net is close, so one fish echo does not trigger a back-off
+        self._closest_return_m = (
+            float(
+                np.sort(ranges)[1] * math.cos(self.config.dvl.beam_angle_rad) + self.config.dvl.p_dvl_b_m[0]
+            )
+            if len(ranges) >= 2
+            else None
+        )
         omega = np.array([a.p_radps, a.q_radps, a.r_radps])
         lever = cross3(omega, self.config.dvl.p_dvl_b_m)
         if self.nav is not None:
@@ -279,6 +312,22 @@ class Brain:
         est = self._net_estimate(t_s)
         status = self._nav_status(t_s)
         seen = est is not None and status in ("ok", "coasting")
+        nav = self.nav
+        if nav is not None:
+            for beam in nav.failed_beams:
+                self.mission.note(
+                    t_s,
+                    f"DVL beam {beam} rejected for {nav.params.failed_beam_pings} pings in a row: "
+                    "navigating on the others",
+                )
+        for t_note, text in self._notes:
+            self.mission.note(t_note, text)
+        self._notes.clear()
+        if t_s - self._velocity_t_s > VELOCITY_TIMEOUT_S and self.mission.state.phase in (
+            "follow",
+            "step_depth",
+        ):
+            self.mission.note(t_s, "no DVL velocity: holding the last horizontal thrust while coasting")
         cmd = self.mission.step(
             t_s,
             depth_m,
@@ -287,6 +336,7 @@ class Brain:
             est.distance_m if seen else None,
             est.net_heading_rad if seen else None,
             self._last_horizontal_scale,
+            None if seen else self._closest_return_m,
         )
         extra["mission_band"] = float(self.mission.state.band + 1)
         if cmd.mode == "follow" and seen:
@@ -445,16 +495,21 @@ class Brain:
             ),
         }
         order = ("surge", "sway", "depth", "heading")  # = [X, Y, Z, N]
-        tau = np.array([c[d].step(errors[d], dt, applied=_get(applied, i)) for i, d in enumerate(order)])
         velocity_stale = t_s - self._velocity_t_s > VELOCITY_TIMEOUT_S and not (
             refs.relative_velocity and self._water_velocity_b is not None
         )
-        if velocity_stale:
-            # No velocity feedback: a velocity loop on a stale value would wind up and
-            # drive the vehicle away. Let it drift horizontally; heading and depth hold.
-            tau[0] = tau[1] = 0.0
-            c["surge"].reset()
-            c["sway"].reset()
+        tau = np.zeros(4)
+        for i, d in enumerate(order):
+            if velocity_stale and d in ("surge", "sway"):
+                # No velocity feedback: a loop on a stale value would wind up and drive the
+                # vehicle away. Hold the slow average of the horizontal thrust, what balanced
+                # the current before the loss (coasting); backing off adds a push away.
+                tau[i] = self._held_horizontal[i] + (-30.0 if (i == 0 and refs.u_d_mps < 0) else 0.0)
+            else:
+                tau[i] = c[d].step(errors[d], dt, applied=_get(applied, i))
+        if not velocity_stale:
+            # a slow (20 s) average: the thrust that balances the current, not the wave-frequency part
+            self._held_horizontal += (dt / 20.0) * (tau[:2] - self._held_horizontal)
         alloc = self.allocator.allocate(tau)
         self._tau_achieved = alloc.tau_achieved
         self._last_horizontal_scale = alloc.horizontal_scale

@@ -50,6 +50,7 @@ class EstimatorParams:
     velocity_process_mps2: float = 0.2
     coast_limit_s: float = 10.0  # without a good fit for longer: "lost"
     frozen_pings: int = 3  # identical messages in a row: the device is frozen
+    failed_beam_pings: int = 25  # a beam rejected this many pings in a row is reported failed
 
 
 def _angle_gate(innovation: float, variance: float, n_sigma: float = 4.0) -> bool:
@@ -75,6 +76,8 @@ class NetStateEstimator:
         self.t_fit_s = -math.inf
         self.beams_used = 0
         self.rejected_beams = 0
+        self.beam_rejections_in_row = np.zeros(4, int)
+        self.nan_messages = 0
         self.frozen = False
         self._last_key: tuple | None = None
         self._repeats = 0
@@ -91,6 +94,11 @@ class NetStateEstimator:
         if age > self.params.coast_limit_s:
             return "lost"
         return "ok" if age < 1.0 else "coasting"
+
+    @property
+    def failed_beams(self) -> list[int]:
+        """1-based beams the gate has rejected for ``failed_beam_pings`` pings in a row."""
+        return [j + 1 for j in np.flatnonzero(self.beam_rejections_in_row >= self.params.failed_beam_pings)]
 
     @property
     def initialised(self) -> bool:
@@ -130,13 +138,17 @@ class NetStateEstimator:
             return  # a repeated message carries no new information
         self.predict(msg.t_s, yaw)
         ranges = np.asarray(msg.slant_range_m, float)
-        valid = np.asarray(msg.beam_valid, bool) & np.isfinite(ranges)
+        flagged = np.asarray(msg.beam_valid, bool)
+        if np.any(flagged & ~np.isfinite(ranges)):
+            self.nan_messages += 1  # the device flags a NaN range valid: trust the data, not the flag
+        valid = flagged & np.isfinite(ranges)
         R_nb = rotation_from_euler(roll, pitch, yaw)
         self._update_velocity(msg)
         self.raw_distance_m, raw_fit = self._raw_fit(ranges, valid)
         self.last_raw_fit = raw_fit
         accepted = self._gate_beams(ranges, valid, R_nb)
         self.rejected_beams += int(valid.sum() - accepted.sum())
+        self.beam_rejections_in_row = np.where(valid & ~accepted, self.beam_rejections_in_row + 1, 0)
         if accepted.sum() < 3:
             self.beams_used = int(accepted.sum())
             return

@@ -44,6 +44,7 @@ class MissionParams:
     search_leg_s: float = 30.0
     search_timeout_s: float = 300.0
     acquire_tolerance_m: float = 0.3
+    back_off_limit_s: float = 8.0  # at 0.2 m/s: at most ~1.6 m backward, where no sensor looks
     acquire_hold_s: float = 5.0
     depth_rate_mps: float = 0.2
     ascend_rate_mps: float = 0.25
@@ -80,6 +81,8 @@ class MissionState:
     acquire_ok_since: float | None = None
     saturated_since: float | None = None
     resume_phase: str = "acquire"  # where back_off returns to
+    lost_since: float | None = None
+    close_count: int = 0
     events: list[MissionEvent] = field(default_factory=list)
 
 
@@ -102,6 +105,7 @@ class MissionSupervisor:
         self.distance_m = distance_m
         self.sign = 1.0 if direction == "starboard" else -1.0  # travel sweeps the net normal this way
         self.state = MissionState()
+        self._noted: set[str] = set()
 
     @property
     def events(self) -> list[MissionEvent]:
@@ -113,6 +117,12 @@ class MissionSupervisor:
             st.events.append(MissionEvent(t, st.phase, phase, reason))
             st.phase = phase
             st.since_s = t
+
+    def note(self, t: float, reason: str) -> None:
+        """Record something the operator must know that does not change the phase (once)."""
+        if reason not in self._noted:
+            self._noted.add(reason)
+            self.state.events.append(MissionEvent(t, self.state.phase, self.state.phase, reason))
 
     def abort(self, t: float, reason: str) -> None:
         if self.state.phase not in ("abort", "aborted"):
@@ -127,7 +137,11 @@ class MissionSupervisor:
         distance_m: float | None,
         net_heading_rad: float | None,
         horizontal_scale: float,
+        closest_return_m: float | None = None,
     ) -> MissionCommand:
+        """One supervisor tick. ``distance_m``/``net_heading_rad`` are the trusted estimate
+        (None when there is none); ``closest_return_m`` is the nearest raw DVL return along
+        the boresight, which counts for safety even before the estimate trusts the net."""
         p, st = self.params, self.state
         target = self.bands[min(st.band, len(self.bands) - 1)]
         # -- safety, in every phase but the last ones ------------------------------------------
@@ -136,18 +150,40 @@ class MissionSupervisor:
                 self.abort(t, f"depth {depth_m:.1f} m beyond the limit {p.max_depth_m:.1f} m")
             elif nav_status == "dvl_frozen":
                 self.abort(t, "DVL frozen: its messages repeat")
-            elif (
-                st.phase in ("follow", "step_depth", "back_off")
-                and nav_status == "lost"
-                and (t - st.since_s > p.lost_net_timeout_s or st.phase == "follow")
-            ):
-                self.abort(t, f"net lost: no good fit for more than {p.lost_net_timeout_s:g} s")
+            elif st.phase in ("acquire", "follow", "step_depth", "back_off") and nav_status == "lost":
+                st.lost_since = t if st.lost_since is None else st.lost_since
+                if t - st.lost_since > p.lost_net_timeout_s:
+                    self.abort(t, f"net lost: no good fit for {p.lost_net_timeout_s:g} s after coasting")
+                else:
+                    self.note(t, "net lost: coasting on the last estimate")
+            if nav_status != "lost":
+                st.lost_since = None
             if horizontal_scale < 0.5:
                 st.saturated_since = t if st.saturated_since is None else st.saturated_since
+                if t - st.saturated_since > 5.0:
+                    self.note(t, "thrusters saturated for 5 s: along-net speed yields to distance keeping")
                 if t - st.saturated_since > p.saturation_abort_s:
                     self.abort(t, f"thrusters saturated for more than {p.saturation_abort_s:g} s")
             else:
                 st.saturated_since = None
+        # -- never closer than min_distance_m: back off, in any phase that moves near the net ----
+        if st.phase in ("search", "acquire", "follow", "step_depth", "back_off"):
+            candidates = [x for x in (distance_m, closest_return_m) if x is not None]
+            nearest = min(candidates) if candidates else None
+            too_close = nearest is not None and nearest < p.min_distance_m
+            st.close_count = st.close_count + 1 if too_close else 0
+            # half a second in a row: one noisy return (a fish) is no reason to move
+            if st.close_count >= 5 and st.phase != "back_off":
+                st.resume_phase = st.phase
+                self._go(t, "back_off", f"{nearest:.2f} m from the net, closer than {p.min_distance_m:g} m")
+            if st.phase == "back_off":
+                if nearest is None or nearest > p.min_distance_m + 0.5:
+                    self._go(t, st.resume_phase, "clear of the net again")
+                elif t - st.since_s > p.back_off_limit_s:
+                    # nothing looks backward: never back off blindly for long
+                    self._go(t, st.resume_phase, f"backed off for {p.back_off_limit_s:g} s: holding")
+                else:
+                    return MissionCommand("back_off", target, "back_off")
         # -- the phases --------------------------------------------------------------------------
         if st.phase == "dive":
             if abs(depth_m - target) < 0.3:
@@ -168,17 +204,6 @@ class MissionSupervisor:
                 return MissionCommand(
                     "search", target, "search", heading_d_rad=heading, surge_d_mps=p.search_speed_mps
                 )
-        if st.phase in ("acquire", "follow", "step_depth", "back_off"):
-            if distance_m is not None and distance_m < p.min_distance_m and st.phase != "back_off":
-                st.resume_phase = st.phase
-                self._go(
-                    t, "back_off", f"{distance_m:.2f} m from the net, closer than {p.min_distance_m:g} m"
-                )
-            if st.phase == "back_off":
-                if distance_m is None or distance_m > p.min_distance_m + 0.5:
-                    self._go(t, st.resume_phase, "clear of the net again")
-                else:
-                    return MissionCommand("back_off", target, "back_off")
         if st.phase == "acquire":
             ok = distance_m is not None and abs(distance_m - self.distance_m) < p.acquire_tolerance_m
             if ok:

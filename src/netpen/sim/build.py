@@ -28,7 +28,7 @@ from netpen.world.sensors import (
     PositionSensor,
 )
 from netpen.world.waves import WaveComponents
-from netpen.world.world import World
+from netpen.world.world import World, WorldFaults
 
 # Independent random streams, all derived from the scenario seed; appending a
 # stream never changes the others.
@@ -100,6 +100,12 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
         positioning=PositionSensor(s.positioning.noise_std_m, rngs["positioning"])
         if s.positioning.enabled
         else None,
+        faults=WorldFaults(
+            thruster_failed=s.faults.thruster_failed - 1 if s.faults.thruster_failed is not None else None,
+            thruster_failed_from_s=s.faults.thruster_failed_from_s,
+            current_step_at_s=s.faults.current_step_at_s,
+            current_step=ConstantCurrent(s.faults.current_step_speed_mps, s.faults.current_step_toward_deg),
+        ),
     )
 
 

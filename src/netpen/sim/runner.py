@@ -73,6 +73,7 @@ def simulate(
         (PeriodicSchedule(s.attitude_sensor.rate_hz, physics_hz), world.sample_attitude),
         (PeriodicSchedule(s.depth_sensor.rate_hz, physics_hz), world.sample_depth),
         (PeriodicSchedule(s.dvl.rate_hz, physics_hz), world.sample_dvl),
+        (PeriodicSchedule(2.0, physics_hz), world.sample_thruster_status),  # ESC telemetry
     ]
     if world.nav_dvl is not None:
         sensors.append((PeriodicSchedule(s.nav_dvl.rate_hz, physics_hz), world.sample_nav_dvl))

@@ -11,7 +11,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netpen.messages import AttitudeMessage, DepthMessage, DvlMessage, PositionMessage, VelocityMessage
+from netpen.messages import (
+    AttitudeMessage,
+    DepthMessage,
+    DvlMessage,
+    PositionMessage,
+    ThrusterStatusMessage,
+    VelocityMessage,
+)
 from netpen.vehicle_config import VehicleConfig
 from netpen.world.current import ConstantCurrent
 from netpen.world.dynamics import EnvParams, rk4_advance, thrust_from_spin, water_motion
@@ -88,6 +95,13 @@ class World:
     # -- sensing ------------------------------------------------------------------------
     def sample_dvl(self, t_s: float) -> DvlMessage:
         return self.dvl.measure(t_s, self.eta, self.nu, self.net, self.water_velocity_ned())
+
+    def sample_thruster_status(self, t_s: float) -> ThrusterStatusMessage:
+        ok = np.ones(self.vehicle.thrusters.count, bool)
+        f = self.faults
+        if f.thruster_failed is not None and t_s >= f.thruster_failed_from_s:
+            ok[f.thruster_failed] = False
+        return ThrusterStatusMessage(t_s, ok)
 
     def sample_nav_dvl(self, t_s: float) -> VelocityMessage:
         return self.nav_dvl.measure(t_s, self.nu)
