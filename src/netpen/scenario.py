@@ -59,6 +59,10 @@ class CageNetSpec(_Model):
     kink_deg: NonNegFloat = 20.0
     wall_depth_m: PosFloat = 15.0
     bottom_depth_m: PosFloat = 25.0
+    # a realistic net (meshed): pushed in by the scenario's current, calibrated to measured
+    # volume loss (20 % at 0.13 m/s, 40 % at 0.35 m/s), and sagging between moorings
+    current_deformation: bool = False
+    sag_m: NonNegFloat = 0.0
 
     @model_validator(mode="after")
     def _check(self):
@@ -69,7 +73,23 @@ class CageNetSpec(_Model):
         return self
 
 
-NetSpec = Annotated[WallNetSpec | BasinNetSpec | CageNetSpec, Field(discriminator="kind")]
+class MeshNetSpec(_Model):
+    """A net from a mesh file (OBJ/STL/PLY; needs pip install 'netpen[mesh]')."""
+
+    kind: Literal["mesh"]
+    path: str
+    scale: PosFloat = 1.0
+    offset_ned_m: Vec3 = [0.0, 0.0, 0.0]
+    z_up: bool = False  # the file's z axis points up (most CAD tools): flip it
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not Path(self.path).is_file():
+            raise ValueError(f"path: mesh file not found: {self.path}")
+        return self
+
+
+NetSpec = Annotated[WallNetSpec | BasinNetSpec | CageNetSpec | MeshNetSpec, Field(discriminator="kind")]
 
 
 class VehicleSpec(_Model):
@@ -424,7 +444,7 @@ class Scenario(_Model):
 def _format_error(err: dict, source: str) -> str:
     loc = [str(p) for p in err["loc"]]
     # a discriminated union puts its tag in the path ("net.cage.moorings"): drop it
-    if len(loc) >= 2 and loc[0] == "net" and loc[1] in ("wall", "basin", "cage"):
+    if len(loc) >= 2 and loc[0] == "net" and loc[1] in ("wall", "basin", "cage", "mesh"):
         del loc[1]
     field = ".".join(loc)
     typ = err["type"]
@@ -440,7 +460,7 @@ def _format_error(err: dict, source: str) -> str:
     elif typ == "finite_number":
         msg = "must be a finite number"
     elif typ == "union_tag_invalid":
-        field, msg = "net.kind", "must be one of 'wall', 'basin', 'cage'"
+        field, msg = "net.kind", "must be one of 'wall', 'basin', 'cage', 'mesh'"
     elif typ == "missing":
         msg = "required key is missing"
     detail = "" if typ in ("missing", "extra_forbidden") or isinstance(got, dict) else f" (got {got!r})"

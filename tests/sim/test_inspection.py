@@ -124,3 +124,17 @@ def test_current_step_to_half_a_metre_per_second():
     assert not r.metrics["collided"]
     assert _events_after(r, 150.0), "the step must leave a log entry"
     assert math.isfinite(r.metrics["min_true_distance_m"])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: in 0.5 m/s the deformed cage's downstream wall pins the vehicle "
+    "(reverse surge is the limit); it aborts and says why, but touches the net first",
+)
+def test_deformed_cage_in_half_a_metre_per_second():
+    s = default_inspection_scenario().with_changes(
+        **{"net.current_deformation": True, "current.speed_mps": 0.5, "duration_s": 1500.0}
+    )
+    r = netpen.simulate(s)
+    assert r.metrics["mission_outcome"] == "completed" or r.metrics["abort_reason"]
+    assert not r.metrics["collided"]

@@ -49,8 +49,22 @@ def build_net(s: Scenario) -> Net:
             n.corner_at_m,
             n.rotation_deg,
         )
-    return cage_net(
+    if n.kind == "mesh":
+        from netpen.world.mesh_net import mesh_from_file
+
+        return mesh_from_file(n.path, n.scale, n.offset_ned_m, n.z_up)
+    cage = cage_net(
         n.center_ne_m, n.circumference_m, n.moorings, n.kink_deg, n.wall_depth_m, n.bottom_depth_m
+    )
+    if not (n.current_deformation or n.sag_m > 0):
+        return cage
+    from netpen.world.mesh_net import cage_mesh, deformed_cage
+
+    speed = s.current.speed_mps if n.current_deformation else 0.0
+    return (
+        deformed_cage(cage, speed, s.current.toward_deg, sag_m=n.sag_m, moorings=n.moorings)
+        if speed > 0
+        else (cage_mesh(cage, sag_m=n.sag_m, moorings=n.moorings))
     )
 
 

@@ -1,0 +1,298 @@
+"""Nets as triangle meshes: a cage deformed by the current, or a mesh file.
+
+A :class:`MeshNet` speaks the same interface as :class:`netpen.world.nets.Net`
+(ray casting for the DVL and the camera, closest points for ground truth), with
+compiled brute-force kernels (a few thousand triangles).
+
+**Current-induced deformation** (``deformed_cage``). Full-scale cages lose volume
+in a current: about 20 % at 0.13 m/s and 40 % at 0.35 m/s (Lader et al. 2008),
+about 40 % above 0.5 m/s (Klebert et al.). The model pushes the upstream wall
+inward and lifts the bottom:
+
+    r(phi, z) = r0(phi) (1 - A g(phi) f(z)),  g = max(0, cos(phi - phi_up)),  f = sqrt(z / wall_depth)
+    bottom tip raised by A (bottom_depth - wall_depth), the cone following the wall's foot
+
+with phi_up the azimuth the current comes from. One amplitude A(U) is solved so
+that the enclosed volume loss equals the calibration curve
+loss(U) = 0.42 (1 - exp(-(U / 0.172)^1.56)), a saturating fit through the three
+measured points (0.13 m/s: 20 %, 0.35 m/s: 40 %, > 0.5 m/s: ~40-42 %).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from netpen._jit import njit
+from netpen.world.nets import Net, Outline
+
+LOSS_MAX = 0.42
+LOSS_U0_MPS = 0.172
+LOSS_EXPONENT = 1.56
+
+
+def volume_loss_target(current_mps: float) -> float:
+    """Calibrated volume loss of a cage in a current (fraction of the still-water volume)."""
+    return LOSS_MAX * (1.0 - math.exp(-((max(current_mps, 0.0) / LOSS_U0_MPS) ** LOSS_EXPONENT)))
+
+
+@njit
+def _ray_mesh(o, d, v0, e1, e2, t_max):
+    """Smallest t in (0, t_max] where o + t d meets a triangle (Moller-Trumbore); inf if none."""
+    best = t_max
+    hit = False
+    for i in range(v0.shape[0]):
+        px = d[1] * e2[i, 2] - d[2] * e2[i, 1]
+        py = d[2] * e2[i, 0] - d[0] * e2[i, 2]
+        pz = d[0] * e2[i, 1] - d[1] * e2[i, 0]
+        det = e1[i, 0] * px + e1[i, 1] * py + e1[i, 2] * pz
+        if abs(det) < 1e-12:
+            continue
+        inv = 1.0 / det
+        tx, ty, tz = o[0] - v0[i, 0], o[1] - v0[i, 1], o[2] - v0[i, 2]
+        u = (tx * px + ty * py + tz * pz) * inv
+        if u < 0.0 or u > 1.0:
+            continue
+        qx = ty * e1[i, 2] - tz * e1[i, 1]
+        qy = tz * e1[i, 0] - tx * e1[i, 2]
+        qz = tx * e1[i, 1] - ty * e1[i, 0]
+        v = (d[0] * qx + d[1] * qy + d[2] * qz) * inv
+        if v < 0.0 or u + v > 1.0:
+            continue
+        t = (e2[i, 0] * qx + e2[i, 1] * qy + e2[i, 2] * qz) * inv
+        if 1e-9 < t < best:
+            best = t
+            hit = True
+    return best if hit else np.inf
+
+
+@njit
+def _closest_on_triangle(p, a, ab, ac):
+    """Closest point to p on the triangle a, a + ab, a + ac (Ericson, Real-Time Collision Detection)."""
+    ap = p - a
+    d1 = ab @ ap
+    d2 = ac @ ap
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a
+    bp = ap - ab
+    d3 = ab @ bp
+    d4 = ac @ bp
+    if d3 >= 0.0 and d4 <= d3:
+        return a + ab
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        return a + ab * (d1 / (d1 - d3))
+    cp = ap - ac
+    d5 = ab @ cp
+    d6 = ac @ cp
+    if d6 >= 0.0 and d5 <= d6:
+        return a + ac
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        return a + ac * (d2 / (d2 - d6))
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return a + ab + (ac - ab) * w
+    denom = 1.0 / (va + vb + vc)
+    return a + ab * (vb * denom) + ac * (vc * denom)
+
+
+@njit
+def _closest_on_mesh(p, v0, e1, e2, centres, radii):
+    """Nearest mesh point; triangles whose bounding sphere is farther than the best so far
+    are skipped (seeded with the triangle of the nearest centre)."""
+    n = v0.shape[0]
+    k = 0
+    best_c = np.inf
+    for i in range(n):
+        dc = (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
+        if dc < best_c:
+            best_c = dc
+            k = i
+    best = _closest_on_triangle(p, v0[k], e1[k], e2[k])
+    best_d = math.sqrt((best[0] - p[0]) ** 2 + (best[1] - p[1]) ** 2 + (best[2] - p[2]) ** 2)
+    for i in range(n):
+        dc = math.sqrt(
+            (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
+        )
+        if dc - radii[i] >= best_d:
+            continue
+        q = _closest_on_triangle(p, v0[i], e1[i], e2[i])
+        d = math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2 + (q[2] - p[2]) ** 2)
+        if d < best_d:
+            best_d = d
+            best = q
+    return best
+
+
+@dataclass(frozen=True)
+class MeshNet:
+    """A net surface as triangles in {n} (z down). ``center_ne`` is where laps and coverage
+    azimuths are measured from; ``wall_depth_m`` bounds the side wall for plots and coverage."""
+
+    kind: str
+    vertices: np.ndarray  # (n, 3)
+    faces: np.ndarray  # (m, 3) int
+    center_ne: np.ndarray | None
+    wall_depth_m: float
+    outline: Outline  # the net's horizontal section at the surface (plots)
+    bottom: str | None = None
+    volume_loss: float = 0.0
+
+    def __post_init__(self):
+        v = np.ascontiguousarray(self.vertices, float)
+        f = np.asarray(self.faces, np.int64)
+        object.__setattr__(self, "_v0", np.ascontiguousarray(v[f[:, 0]]))
+        object.__setattr__(self, "_e1", np.ascontiguousarray(v[f[:, 1]] - v[f[:, 0]]))
+        object.__setattr__(self, "_e2", np.ascontiguousarray(v[f[:, 2]] - v[f[:, 0]]))
+        centres = v[f].mean(axis=1)
+        radii = np.max(np.linalg.norm(v[f] - centres[:, None, :], axis=2), axis=1)
+        object.__setattr__(self, "_centres", np.ascontiguousarray(centres))
+        object.__setattr__(self, "_radii", np.ascontiguousarray(radii))
+
+    def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray, t_max: float = 200.0) -> float:
+        o, d = np.asarray(origin_n, float), np.asarray(direction_n, float)
+        if o[2] < 0.0:
+            return math.inf
+        t = _ray_mesh(o, d, self._v0, self._e1, self._e2, t_max)
+        if math.isfinite(t) and d[2] < 0 and o[2] + t * d[2] < 0.0:
+            return math.inf  # the beam leaves the water before it meets the net
+        return t
+
+    def closest_point(self, p_n: np.ndarray) -> np.ndarray:
+        return _closest_on_mesh(
+            np.asarray(p_n, float), self._v0, self._e1, self._e2, self._centres, self._radii
+        )
+
+    def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
+        q = self.closest_point(p_n)
+        v = q - np.asarray(p_n, float)
+        return float(np.linalg.norm(v)), math.atan2(v[1], v[0])
+
+    def _radius_at(self, azimuth_rad: float) -> float:
+        c = self.center_ne
+        z = 0.5 * min(self.wall_depth_m, 10.0)
+        return self.ray_cast(
+            np.array([c[0], c[1], z]), np.array([math.cos(azimuth_rad), math.sin(azimuth_rad), 0.0])
+        )
+
+    def enclosed_volume_m3(self) -> float:
+        """Volume enclosed by the mesh and the water surface (divergence theorem over the
+        faces, closing the top at z = 0 with the surface ring, which adds nothing for z = 0)."""
+        v = self.vertices[self.faces]
+        return float(abs(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()) / 6.0)
+
+
+def _ring(net: Net, n_az: int) -> np.ndarray:
+    c = net.center_ne
+    az = np.linspace(0.0, 2 * math.pi, n_az, endpoint=False)
+    r = np.array([net._radius_at(a) for a in az])
+    return az, r, c
+
+
+def cage_mesh(
+    net: Net,
+    n_az: int = 180,
+    n_wall: int = 16,
+    n_bottom: int = 6,
+    amplitude: float = 0.0,
+    upstream_azimuth_rad: float = 0.0,
+    sag_m: float = 0.0,
+    moorings: int = 8,
+) -> MeshNet:
+    """Triangulate an analytic cage (side wall and cone), optionally deformed with amplitude A
+    and sagging inward by up to ``sag_m`` midway between mooring points (growing with depth)."""
+    az, r0, c = _ring(net, n_az)
+    if sag_m > 0:
+        frac = (az / (2 * math.pi / moorings)) % 1.0  # 0 at a mooring point, 0.5 midway
+        r0 = r0 - sag_m * np.sin(math.pi * frac) ** 2
+    H, D = net.wall_depth_m, net.bottom_depth_m
+    g = np.maximum(0.0, np.cos(az - upstream_azimuth_rad))
+    zs = np.linspace(0.0, H, n_wall + 1)
+    rings = []
+    for z in zs:
+        r = r0 * np.maximum(0.1, 1.0 - amplitude * g * math.sqrt(z / H))  # never through the centre
+        if sag_m > 0:  # the sag is zero at the collar and full at the foot of the wall
+            r = r + sag_m * np.sin(math.pi * frac) ** 2 * (1.0 - z / H)
+        rings.append(np.column_stack([c[0] + r * np.cos(az), c[1] + r * np.sin(az), np.full(n_az, z)]))
+    tip_z = D - min(amplitude, 0.9) * (D - H)
+    foot = rings[-1]
+    for k in range(1, n_bottom):
+        s = 1.0 - k / n_bottom
+        ring = np.column_stack(
+            [
+                c[0] + s * (foot[:, 0] - c[0]),
+                c[1] + s * (foot[:, 1] - c[1]),
+                np.full(n_az, tip_z - s * (tip_z - H)),
+            ]
+        )
+        rings.append(ring)
+    vertices = np.vstack(rings + [np.array([[c[0], c[1], tip_z]])])
+    faces = []
+    n_rings = len(rings)
+    for k in range(n_rings - 1):
+        for j in range(n_az):
+            a, b = k * n_az + j, k * n_az + (j + 1) % n_az
+            faces += [[a, b, a + n_az], [b, b + n_az, a + n_az]]
+    tip = len(vertices) - 1
+    last = (n_rings - 1) * n_az
+    for j in range(n_az):
+        faces.append([last + j, last + (j + 1) % n_az, tip])
+    top = vertices[:n_az, :2]
+    outline = Outline(top, np.roll(top, -1, axis=0), np.zeros((n_az, 2)), np.full(n_az, math.inf), True)
+    return MeshNet("cage", vertices, np.array(faces), c, H, outline, "cone")
+
+
+def deformed_cage(net: Net, current_mps: float, toward_deg: float, **mesh_kw) -> MeshNet:  # noqa: D401
+    """The cage pushed in by a current: amplitude solved for the calibrated volume loss."""
+    upstream = math.radians(toward_deg) + math.pi  # the wall the current comes from
+    still = cage_mesh(net, **mesh_kw).enclosed_volume_m3()
+    target = volume_loss_target(current_mps)
+    if target <= 1e-6:
+        return cage_mesh(net, **mesh_kw)
+
+    def loss(a: float) -> float:
+        return (
+            1.0
+            - cage_mesh(net, amplitude=a, upstream_azimuth_rad=upstream, **mesh_kw).enclosed_volume_m3()
+            / still
+        )
+
+    amplitude = brentq(lambda a: loss(a) - target, 0.0, 1.5, xtol=1e-4)
+    mesh = cage_mesh(net, amplitude=amplitude, upstream_azimuth_rad=upstream, **mesh_kw)
+    return MeshNet(
+        mesh.kind,
+        mesh.vertices,
+        mesh.faces,
+        mesh.center_ne,
+        mesh.wall_depth_m,
+        mesh.outline,
+        mesh.bottom,
+        volume_loss=loss(amplitude),
+    )
+
+
+def mesh_from_file(path, scale: float = 1.0, offset_ned_m=(0.0, 0.0, 0.0), z_up: bool = False) -> MeshNet:
+    """A net from an OBJ/STL/PLY file (needs the optional ``trimesh``: pip install netpen[mesh]).
+    Coordinates are metres in NED, or z-up when ``z_up`` (then z is flipped)."""
+    try:
+        import trimesh
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise ImportError("loading a net mesh needs trimesh: pip install 'netpen[mesh]'") from exc
+    m = trimesh.load(path, force="mesh")
+    v = np.asarray(m.vertices, float) * scale
+    if z_up:
+        v[:, 2] = -v[:, 2]
+    v = v + np.asarray(offset_ned_m, float)
+    c = v[:, :2].mean(axis=0)
+    top = v[v[:, 2] <= v[:, 2].min() + 0.5, :2]
+    ang = np.arctan2(top[:, 1] - c[1], top[:, 0] - c[0])
+    top = top[np.argsort(ang)]
+    outline = Outline(
+        top, np.roll(top, -1, axis=0), np.zeros((len(top), 2)), np.full(len(top), math.inf), True
+    )
+    return MeshNet("mesh", v, np.asarray(m.faces), c, float(v[:, 2].max()), outline)
