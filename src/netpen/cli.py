@@ -60,17 +60,21 @@ SUMMARY_ROWS = (
 )
 
 
+OutOption = Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")]
+SeedOption = Annotated[int | None, typer.Option(help="Override the scenario's seed.")]
+DurationOption = Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")]
+FiguresOption = Annotated[bool, typer.Option("--figures/--no-figures", help="Write figures and report.html.")]
+
+
 @app.command()
 def run(
     scenario: Annotated[
         Path | None, typer.Argument(help="Scenario TOML; the built-in default if omitted.")
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")] = None,
-    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
-    duration_s: Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")] = None,
-    figures: Annotated[
-        bool, typer.Option("--figures/--no-figures", help="Write figures and report.html.")
-    ] = True,
+    out: OutOption = None,
+    seed: SeedOption = None,
+    duration_s: DurationOption = None,
+    figures: FiguresOption = True,
 ) -> None:
     """Run a scenario; writes log.parquet, metrics.json, scenario.toml, figures and report.html."""
     _run(_load(scenario), out, seed, duration_s, figures, SUMMARY_ROWS)
@@ -81,12 +85,10 @@ def inspect(
     scenario: Annotated[
         Path | None, typer.Argument(help="Inspection TOML; the built-in default if omitted.")
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [runs/<name>].")] = None,
-    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
-    duration_s: Annotated[float | None, typer.Option("--duration-s", help="Override duration_s.")] = None,
-    figures: Annotated[
-        bool, typer.Option("--figures/--no-figures", help="Write figures and report.html.")
-    ] = True,
+    out: OutOption = None,
+    seed: SeedOption = None,
+    duration_s: DurationOption = None,
+    figures: FiguresOption = True,
 ) -> None:
     """Inspect a whole net pen unattended: every depth band, all the way round; report.html at the end."""
     from netpen.scenario import default_inspection_scenario

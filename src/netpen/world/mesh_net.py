@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from netpen._jit import njit
-from netpen.world.nets import Net, Outline
+from netpen.world.nets import Net, Outline, _line_outline
 
 LOSS_MAX = 0.42
 LOSS_U0_MPS = 0.172
@@ -242,9 +242,7 @@ def cage_mesh(
     last = (n_rings - 1) * n_az
     for j in range(n_az):
         faces.append([last + j, last + (j + 1) % n_az, tip])
-    top = vertices[:n_az, :2]
-    outline = Outline(top, np.roll(top, -1, axis=0), np.zeros((n_az, 2)), np.full(n_az, math.inf), True)
-    return MeshNet("cage", vertices, np.array(faces), c, H, outline, "cone")
+    return MeshNet("cage", vertices, np.array(faces), c, H, _line_outline(vertices[:n_az, :2], True), "cone")
 
 
 def deformed_cage(net: Net, current_mps: float, toward_deg: float, **mesh_kw) -> MeshNet:  # noqa: D401
@@ -291,8 +289,5 @@ def mesh_from_file(path, scale: float = 1.0, offset_ned_m=(0.0, 0.0, 0.0), z_up:
     c = v[:, :2].mean(axis=0)
     top = v[v[:, 2] <= v[:, 2].min() + 0.5, :2]
     ang = np.arctan2(top[:, 1] - c[1], top[:, 0] - c[0])
-    top = top[np.argsort(ang)]
-    outline = Outline(
-        top, np.roll(top, -1, axis=0), np.zeros((len(top), 2)), np.full(len(top), math.inf), True
-    )
+    outline = _line_outline(top[np.argsort(ang)], True)
     return MeshNet("mesh", v, np.asarray(m.faces), c, float(v[:, 2].max()), outline)
