@@ -66,7 +66,6 @@ from netpen.messages import (
 )
 from netpen.vehicle_config import VehicleConfig
 
-PHASES = ("init", "wait", "follow", "hold", "lost", "track", "done")  # plus the mission's phases
 TELEMETRY_STRING_KEYS = ("phase", "nav_status")
 VELOCITY_TIMEOUT_S = 1.0
 
