@@ -72,15 +72,10 @@ def test_all_beams_lost_for_ten_seconds_coasts_through():
     assert set(r.column("nav_status")[during]) <= {"coasting", "lost"}
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: with a stuck beam and fish on another the 2-beam coasting "
-    "loses the heading and the vehicle backs into the net (issue 4 closing note)",
-)
 def test_one_stuck_beam_is_rejected():
     r = _faulted(dvl_stuck_beam=2, dvl_stuck_range_m=2.0, dvl_stuck_from_s=150.0)
     assert not r.metrics["collided"]
-    assert any("beam 2 rejected" in e for e in _events_after(r, 150.0))
+    assert any("beam 2 rejected (stuck" in e for e in _events_after(r, 150.0))
     late = r.column("t_s") > 200
     err = (r.column("d_est_m") - r.column("d_true_m"))[late]
     assert np.sqrt(np.mean(err[np.isfinite(err)] ** 2)) < 0.1  # still navigating well on 3 beams

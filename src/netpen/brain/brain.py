@@ -316,8 +316,7 @@ class Brain:
             for beam in nav.failed_beams:
                 self.mission.note(
                     t_s,
-                    f"DVL beam {beam} rejected for {nav.params.failed_beam_pings} pings in a row: "
-                    "navigating on the others",
+                    f"DVL beam {beam} rejected (stuck or inconsistent): navigating on the others",
                 )
         for t_note, text in self._notes:
             self.mission.note(t_note, text)

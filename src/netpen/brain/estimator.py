@@ -51,6 +51,7 @@ class EstimatorParams:
     coast_limit_s: float = 10.0  # without a good fit for longer: "lost"
     frozen_pings: int = 3  # identical messages in a row: the device is frozen
     failed_beam_pings: int = 25  # a beam rejected this many pings in a row is reported failed
+    stuck_pings: int = 3  # a beam whose range repeats exactly this many pings is stuck
 
 
 def _angle_gate(innovation: float, variance: float, n_sigma: float = 4.0) -> bool:
@@ -77,6 +78,8 @@ class NetStateEstimator:
         self.beams_used = 0
         self.rejected_beams = 0
         self.beam_rejections_in_row = np.zeros(4, int)
+        self.beam_repeats = np.zeros(4, int)
+        self._last_ranges = np.full(4, np.nan)
         self.nan_messages = 0
         self.frozen = False
         self._last_key: tuple | None = None
@@ -97,8 +100,11 @@ class NetStateEstimator:
 
     @property
     def failed_beams(self) -> list[int]:
-        """1-based beams the gate has rejected for ``failed_beam_pings`` pings in a row."""
-        return [j + 1 for j in np.flatnonzero(self.beam_rejections_in_row >= self.params.failed_beam_pings)]
+        """1-based beams rejected for ``failed_beam_pings`` pings in a row, or stuck."""
+        bad = (self.beam_rejections_in_row >= self.params.failed_beam_pings) | (
+            self.beam_repeats >= self.params.stuck_pings
+        )
+        return [j + 1 for j in np.flatnonzero(bad)]
 
     @property
     def initialised(self) -> bool:
@@ -142,6 +148,12 @@ class NetStateEstimator:
         if np.any(flagged & ~np.isfinite(ranges)):
             self.nan_messages += 1  # the device flags a NaN range valid: trust the data, not the flag
         valid = flagged & np.isfinite(ranges)
+        # a beam that repeats exactly the same range ping after ping is stuck: real returns
+        # always carry noise. Excluded while it keeps repeating.
+        same = valid & (ranges == self._last_ranges)
+        self.beam_repeats = np.where(same, self.beam_repeats + 1, 0)
+        self._last_ranges = ranges.copy()
+        valid &= self.beam_repeats < self.params.stuck_pings
         R_nb = rotation_from_euler(roll, pitch, yaw)
         self._update_velocity(msg)
         self.raw_distance_m, raw_fit = self._raw_fit(ranges, valid)
@@ -168,13 +180,16 @@ class NetStateEstimator:
             self.d, self.P_d, self.psi_n, self.P_psi = d_meas, r_d, psi_meas, r_psi
         else:
             innov_d = d_meas - self.d
-            if not _angle_gate(innov_d, self.P_d + r_d, 5.0) and self.status(msg.t_s) == "ok":
-                self.rejected_beams += self.beams_used
+            innov_psi = wrap_angle(psi_meas - self.psi_n)
+            consistent = _angle_gate(innov_d, self.P_d + r_d, 5.0) and _angle_gate(
+                innov_psi, self.P_psi + r_psi, 5.0
+            )
+            if not consistent and self.status(msg.t_s) == "ok":
+                self.rejected_beams += self.beams_used  # a fit a bad beam tilted: not this net
                 return
             k = self.P_d / (self.P_d + r_d)
             self.d += k * innov_d
             self.P_d *= 1.0 - k
-            innov_psi = wrap_angle(psi_meas - self.psi_n)
             k = self.P_psi / (self.P_psi + r_psi)
             self.psi_n = wrap_angle(self.psi_n + k * innov_psi)
             self.P_psi *= 1.0 - k
