@@ -67,14 +67,21 @@ def water_motion(p_n: np.ndarray, t_s: float, E: EnvParams) -> tuple[np.ndarray,
 
 
 @njit
-def coriolis_matrix(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """C(nu) from a mass matrix M by the parameterisation (2.15); skew-symmetric."""
+def _momenta(M: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """a = M11 nu1 + M12 nu2 and b = M21 nu1 + M22 nu2, the blocks of M nu used by (2.15)."""
     a = np.zeros(3)
     b = np.zeros(3)
     for i in range(3):
         for j in range(6):
             a[i] += M[i, j] * nu[j]
             b[i] += M[3 + i, j] * nu[j]
+    return a, b
+
+
+@njit
+def coriolis_matrix(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """C(nu) from a mass matrix M by the parameterisation (2.15); skew-symmetric."""
+    a, b = _momenta(M, nu)
     C = np.zeros((6, 6))
     # -S(a) and -S(b) written out: -S(v) has entries [0, v3, -v2; -v3, 0, v1; v2, -v1, 0]
     for row_off, col_off, v in ((0, 3, a), (3, 0, a), (3, 3, b)):
@@ -118,12 +125,7 @@ def damping_forces(nu_r: np.ndarray, D_linear: np.ndarray, D_quadratic: np.ndarr
 def coriolis_forces(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """C(nu) nu without forming C: with a = M11 nu1 + M12 nu2, b = M21 nu1 + M22 nu2,
     (2.15) gives C(nu) nu = [nu2 x a; nu1 x a + nu2 x b]. Equal to coriolis_matrix(M, nu) @ nu."""
-    a = np.zeros(3)
-    b = np.zeros(3)
-    for i in range(3):
-        for j in range(6):
-            a[i] += M[i, j] * nu[j]
-            b[i] += M[3 + i, j] * nu[j]
+    a, b = _momenta(M, nu)
     out = np.empty(6)
     out[0] = nu[4] * a[2] - nu[5] * a[1]
     out[1] = nu[5] * a[0] - nu[3] * a[2]
