@@ -121,8 +121,8 @@ def simulate(
         if events_file is not None:
             events_file.close()
     wall_time = time.perf_counter() - wall_start
-    if progress is not None:
-        progress(s.duration_s, s.duration_s)
+    if progress is not None:  # a mission may end before duration_s: the bar shows where it did
+        progress(float(table.column("t_s")[-1].as_py()) if table.num_rows else 0.0, s.duration_s)
     cols = columns_of(table)
     metrics = compute_metrics(cols, s, world.net, wall_time)
     coverage = None
