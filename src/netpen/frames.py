@@ -97,8 +97,3 @@ def unit_ne_from_compass_deg(toward_deg: float) -> np.ndarray:
     """Unit vector in {n} (3-vector, horizontal) pointing toward a compass direction."""
     a = math.radians(toward_deg)
     return np.array([math.cos(a), math.sin(a), 0.0])
-
-
-def compass_deg_from_heading_rad(psi_rad: float) -> float:
-    """Yaw angle psi (rad, from north, clockwise) as compass degrees in [0, 360)."""
-    return math.degrees(psi_rad) % 360.0

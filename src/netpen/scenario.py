@@ -271,31 +271,28 @@ class PathSpec(_Model):
     kind: Literal["line", "spline"] = "line"
 
 
-class HeadingSignalSpec(_Model):
+class _SignalSpec(_Model):
+    """A reference signal; offset and amplitude carry the DOF's unit in their names."""
+
     kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+    t0_s: NonNegFloat = 0.0
+    omega_radps: NonNegFloat = 0.0
+    period_s: PosFloat = 60.0
+
+
+class HeadingSignalSpec(_SignalSpec):
     offset_deg: float = 0.0
     amplitude_deg: float = 0.0
-    t0_s: NonNegFloat = 0.0
-    omega_radps: NonNegFloat = 0.0
-    period_s: PosFloat = 60.0
 
 
-class DepthSignalSpec(_Model):
-    kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+class DepthSignalSpec(_SignalSpec):
     offset_m: float = 6.0
     amplitude_m: float = 0.0
-    t0_s: NonNegFloat = 0.0
-    omega_radps: NonNegFloat = 0.0
-    period_s: PosFloat = 60.0
 
 
-class VelocitySignalSpec(_Model):
-    kind: Literal["hold", "step", "sine", "pulse"] = "hold"
+class VelocitySignalSpec(_SignalSpec):
     offset_mps: float = 0.0
     amplitude_mps: float = 0.0
-    t0_s: NonNegFloat = 0.0
-    omega_radps: NonNegFloat = 0.0
-    period_s: PosFloat = 60.0
 
 
 class ReferencesSpec(_Model):

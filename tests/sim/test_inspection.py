@@ -44,9 +44,11 @@ def test_every_transition_has_a_reason(inspection):
     assert all(": " in e and len(e.split(": ", 1)[1]) > 5 for e in events)
 
 
-def _faulted(**faults):
+def _faulted(scenario_changes: dict | None = None, **faults):
     """The default inspection (its sea, DVL and start) on one band at 3 m, a fault at 150 s."""
-    s = default_inspection_scenario().with_changes(**{"duration_s": 400.0, "mission.depths_m": [3.0]})
+    s = default_inspection_scenario().with_changes(
+        **{"duration_s": 400.0, "mission.depths_m": [3.0], **(scenario_changes or {})}
+    )
     return netpen.simulate(s.with_changes(**{f"faults.{k}": v for k, v in faults.items()}))
 
 
@@ -105,17 +107,12 @@ def test_one_thruster_failed():
     "surge, all the four reverse thrusters give; the vehicle would have to turn its stern to the current",
 )
 def test_current_step_to_half_a_metre_per_second():
-    s = default_inspection_scenario().with_changes(
-        **{
-            "duration_s": 400.0,
-            "mission.depths_m": [3.0],
-            "current.speed_mps": 0.0,
-            "faults.current_step_at_s": 150.0,
-            "faults.current_step_speed_mps": 0.5,
-            "faults.current_step_toward_deg": 90.0,
-        }
+    r = _faulted(
+        {"current.speed_mps": 0.0},
+        current_step_at_s=150.0,
+        current_step_speed_mps=0.5,
+        current_step_toward_deg=90.0,
     )
-    r = netpen.simulate(s)
     assert not r.metrics["collided"]
     assert _events_after(r, 150.0), "the step must leave a log entry"
     assert math.isfinite(r.metrics["min_true_distance_m"])

@@ -17,13 +17,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import Literal, Protocol
+from typing import Protocol
 
 import numpy as np
 
 DOFS = ("heading", "depth", "surge", "sway")
-ControllerKind = Literal["pid", "smc", "sta", "sta-shtessel"]
-CONTROLLER_KINDS = ("pid", "smc", "sta", "sta-shtessel")
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """The world as one object: plant state, environment, net and sensors.
 
 The world owns and integrates its state; the runner asks it to advance and to
-sample sensors. Truth leaves it only through :meth:`World.truth`, which the
-runner sends to the log and the metrics, never to the brain.
+sample sensors. Truth (the state, the thrust, the net's closest point) is read
+by the runner for the log and the metrics only; the brain gets sensor messages.
 """
 
 from __future__ import annotations
@@ -127,13 +127,3 @@ class World:
     def thrust_n(self) -> np.ndarray:
         p = self.params
         return thrust_from_spin(self.x[12:], p.thrust_forward_n, p.thrust_reverse_n)
-
-    def truth(self) -> dict[str, np.ndarray | float]:
-        d_star, psi_star = self.net.distance_and_bearing(self.x[0:3])
-        return {
-            "eta": self.eta,
-            "nu": self.nu,
-            "thrust_n": self.thrust_n(),
-            "d_true_m": d_star,
-            "psi_true_rad": psi_star,
-        }
