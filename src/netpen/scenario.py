@@ -181,8 +181,9 @@ class MissionSpec(_Model):
     lost_net_timeout_s: PosFloat = 20.0
     saturation_abort_s: PosFloat = 60.0
     search_speed_mps: PosFloat = 0.2
-    search_leg_s: PosFloat = 30.0
+    search_leg_s: PosFloat = 60.0
     search_timeout_s: PosFloat = 300.0
+    abort_on_thruster_failure: bool = True  # escape from the net and surface when a thruster fails
 
     @model_validator(mode="after")
     def _check(self):

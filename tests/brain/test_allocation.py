@@ -42,3 +42,17 @@ def test_pure_sway_limit_is_set_by_reverse_thrust():
     """Pure sway uses two thrusters in reverse: 4 * 75 N * cos(45 deg) = 212 N."""
     a = ALLOC.allocate(np.array([0.0, 1000.0, 0.0, 0.0]))
     assert a.tau_achieved[1] == pytest.approx(4 * 75.0 * np.cos(np.pi / 4))
+
+
+def test_yaw_first_serves_the_turn_before_the_push():
+    """An escape: a push far beyond the thrusters plus a moderate turn. Yaw-first delivers
+    the whole yaw moment and scales only the force; the default scales both together."""
+    tau = np.array([-600.0, 300.0, 0.0, 30.0])
+    shared = ALLOC.allocate(tau)
+    first = ALLOC.allocate(tau, yaw_first=True)
+    assert shared.tau_achieved[3] < 0.5 * tau[3]
+    assert first.tau_achieved[3] == pytest.approx(tau[3], abs=1e-9)
+    push = first.tau_achieved[:2]
+    assert np.all(first.forces_n <= 100.0 + 1e-9) and np.all(first.forces_n >= -75.0 - 1e-9)
+    assert push[0] * tau[1] - push[1] * tau[0] == pytest.approx(0.0, abs=1e-6)  # keeps its direction
+    assert np.hypot(*push) > 100.0

@@ -1,7 +1,5 @@
 """Issue 4 acceptance: an unattended inspection and its fault tests."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -90,22 +88,16 @@ def test_nan_fields_are_ignored():
     assert np.all(np.isfinite(r.column("tau_x_n")))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: the note is logged and the allocation drops the thruster, but "
-    "with thruster 1 gone the remaining reverse thrust cannot hold 3 m in this current and waves",
-)
-def test_one_thruster_failed():
+def test_one_thruster_failed_escapes_and_surfaces():
     r = _faulted(thruster_failed=1, thruster_failed_from_s=150.0)
     assert not r.metrics["collided"]
-    assert any("thruster(s) 1 report failure" in e for e in _events_after(r, 150.0))
+    after = _events_after(r, 150.0)
+    assert any("thruster(s) 1 report failure" in e for e in after)
+    assert r.metrics["mission_outcome"] == "aborted"
+    assert "thruster(s) 1 failed" in r.metrics["abort_reason"]
+    assert r.column("down_m")[-1] < 0.6
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: 0.5 m/s toward the downstream wall needs 212 N of reverse "
-    "surge, all the four reverse thrusters give; the vehicle would have to turn its stern to the current",
-)
 def test_current_step_to_half_a_metre_per_second():
     r = _faulted(
         {"current.speed_mps": 0.0},
@@ -113,16 +105,16 @@ def test_current_step_to_half_a_metre_per_second():
         current_step_speed_mps=0.5,
         current_step_toward_deg=90.0,
     )
+    t, phase = r.column("t_s"), r.column("phase")
+    assert phase[np.searchsorted(t, 150.0)] == "follow", "the step must hit a vehicle at work"
     assert not r.metrics["collided"]
-    assert _events_after(r, 150.0), "the step must leave a log entry"
-    assert math.isfinite(r.metrics["min_true_distance_m"])
+    # here the step pushes the vehicle onto the net, beyond its reverse thrust: it escapes
+    # (17 s after the step, before its current estimate has settled enough to report)
+    after = _events_after(r, 150.0)
+    assert any("water current" in e or "escaping away from the net" in e for e in after), after
+    assert r.metrics["mission_outcome"] == "completed" or r.metrics["abort_reason"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: in 0.5 m/s the deformed cage's downstream wall pins the vehicle "
-    "(reverse surge is the limit); it aborts and says why, but touches the net first",
-)
 def test_deformed_cage_in_half_a_metre_per_second():
     s = default_inspection_scenario().with_changes(
         **{"net.current_deformation": True, "current.speed_mps": 0.5, "duration_s": 1500.0}

@@ -6,7 +6,9 @@ f = W^-1 B^T (B W^-1 B^T)^-1 tau. Saturation is handled by priority: the
 vertical demand [0, 0, Z, 0] is served first, then the horizontal demand
 [X, Y, 0, N] is scaled by the largest common factor s in [0, 1] that keeps every
 thruster inside its limits, so the *direction* of the demanded horizontal force
-and moment is never changed, only its size.
+and moment is never changed, only its size. With ``yaw_first`` (an escape,
+where turning matters more than pushing) the yaw moment is served after the
+vertical demand and the horizontal force gets what is left.
 """
 
 from __future__ import annotations
@@ -55,12 +57,17 @@ class ThrustAllocator:
         self.lo = -thrusters.max_reverse_n
         self.hi = thrusters.max_forward_n
 
-    def allocate(self, tau_xyzn: np.ndarray) -> Allocation:
+    def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False) -> Allocation:
         tau = np.asarray(tau_xyzn, float)
         vertical = self.B_pinv @ np.array([0.0, 0.0, tau[2], 0.0])
-        horizontal = self.B_pinv @ np.array([tau[0], tau[1], 0.0, tau[3]])
         s_v = _max_scale(np.zeros_like(vertical), vertical, self.lo, self.hi)
         base = s_v * vertical
+        if yaw_first:
+            yaw = self.B_pinv @ np.array([0.0, 0.0, 0.0, tau[3]])
+            base = base + _max_scale(base, yaw, self.lo, self.hi) * yaw
+            horizontal = self.B_pinv @ np.array([tau[0], tau[1], 0.0, 0.0])
+        else:
+            horizontal = self.B_pinv @ np.array([tau[0], tau[1], 0.0, tau[3]])
         s_h = _max_scale(base, horizontal, self.lo, self.hi)
         forces = np.clip(base + s_h * horizontal, self.lo, self.hi)
         return Allocation(

@@ -36,6 +36,7 @@ import numpy as np
 
 from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.control import DOFS, DofError, SmcController, StaController, make_controller
+from netpen.brain.current_estimate import WaterCurrentEstimate
 from netpen.brain.estimator import EstimatorParams, NetStateEstimator
 from netpen.brain.guidance import (
     CrabbingLos,
@@ -146,6 +147,7 @@ class Brain:
             config.dvl, config.guidance.direction, future_and_past=needs_planes
         )
         self.net_map = NetPointMap(config.map_memory_s)
+        self.current = WaterCurrentEstimate()
         self.guidance = NetFollowingGuidance(config.guidance)
         self.path_los = CrabbingLos(config.guidance, config.path_heading_offset_rad)
         self.controllers = {
@@ -155,6 +157,8 @@ class Brain:
         self.allocator = ThrustAllocator(config.vehicle.thrusters)
         self.governor = ThrustLimitedSpeed(config.speed_governor)
         self.nav = NetStateEstimator(config.dvl, config.estimator) if config.estimator is not None else None
+        # escape push: three quarters of the forward surge force, leaving the rest for turning
+        self._escape_force_n = 0.75 * float(self.allocator.allocate(np.array([1e6, 0, 0, 0])).tau_achieved[0])
         self.reset()
 
     def reset(self) -> None:
@@ -172,9 +176,11 @@ class Brain:
         self._notes: list[tuple[float, str]] = []  # for the mission log
         self._closest_return_m: float | None = None
         self._held_horizontal = np.zeros(2)
+        self._escape_away_rad: float | None = None
         self.allocator = ThrustAllocator(cfg.vehicle.thrusters)
         self.estimator.reset()
         self.net_map.reset()
+        self.current.reset()
         self.guidance.reset()
         self.path_los.reset()
         self.governor.reset()
@@ -273,6 +279,8 @@ class Brain:
             self._velocity_t_s = msg.t_s
         if msg.water_velocity_d_mps is not None and np.all(np.isfinite(msg.water_velocity_d_mps)):
             self._water_velocity_b = msg.water_velocity_d_mps - lever
+            if fresh_velocity:
+                self.current.update(msg.t_s, self._velocity_b, self._water_velocity_b, a.yaw_rad)
         if est is not None and est.fresh and self.config.net_model == "map":
             lead = np.zeros(4, bool)
             lead[list(leading_beams(self.config.guidance.direction))] = True
@@ -321,6 +329,16 @@ class Brain:
         for t_note, text in self._notes:
             self.mission.note(t_note, text)
         self._notes.clear()
+        current_change = self.current.report()
+        if current_change is not None:
+            self.mission.note(t_s, current_change)
+        if self.allocator.failed and self.mission.params.abort_on_thruster_failure:
+            failed = ", ".join(str(i + 1) for i in self.allocator.failed)
+            reason = f"thruster(s) {failed} failed: too little thrust left to work near the net"
+            if est is not None:
+                self.mission.escape(t_s, est.net_heading_rad, reason)
+            else:
+                self.mission.abort(t_s, reason)
         if t_s - self._velocity_t_s > VELOCITY_TIMEOUT_S and self.mission.state.phase in (
             "follow",
             "step_depth",
@@ -349,6 +367,9 @@ class Brain:
             )
         if cmd.mode == "search":
             return cmd.phase, References(cmd.heading_d_rad, cmd.surge_d_mps, 0.0, cmd.depth_d_m)
+        if cmd.mode == "escape":
+            self._escape_away_rad = cmd.heading_d_rad
+            return cmd.phase, References(cmd.heading_d_rad, 0.0, 0.0, cmd.depth_d_m)
         if cmd.mode == "back_off" and est is not None:
             return cmd.phase, References(est.net_heading_rad, -0.2, 0.0, cmd.depth_d_m)
         heading = est.net_heading_rad if est is not None else self._hover_heading
@@ -498,7 +519,18 @@ class Brain:
         )
         tau = np.zeros(4)
         for i, d in enumerate(order):
-            if velocity_stale and d in ("surge", "sway"):
+            if self._escape_away_rad is not None and d in ("surge", "sway"):
+                # Escaping: all the horizontal force pushes away from the net, in {n}, at any
+                # heading while the bow turns away (the forward thrust is the stronger one).
+                away_b = self._escape_away_rad - psi
+                tau[i] = self._escape_force_n * (math.cos(away_b) if i == 0 else math.sin(away_b))
+            elif velocity_stale and phase == "search" and d in ("surge", "sway"):
+                # Searching open water: no return, no velocity. Thrust that the damping model
+                # says moves the vehicle at the search speed (through the water).
+                v_d = refs.u_d_mps if i == 0 else refs.v_d_mps
+                D_l, D_q = cfg.vehicle.D_linear, cfg.vehicle.D_quadratic
+                tau[i] = D_l[i] * v_d + D_q[i] * v_d * abs(v_d)
+            elif velocity_stale and d in ("surge", "sway"):
                 # No velocity feedback: a loop on a stale value would wind up and drive the
                 # vehicle away. Hold the slow average of the horizontal thrust, what balanced
                 # the current before the loss (coasting); backing off adds a push away.
@@ -508,7 +540,7 @@ class Brain:
         if not velocity_stale:
             # a slow (20 s) average: the thrust that balances the current, not the wave-frequency part
             self._held_horizontal += (dt / 20.0) * (tau[:2] - self._held_horizontal)
-        alloc = self.allocator.allocate(tau)
+        alloc = self.allocator.allocate(tau, yaw_first=self._escape_away_rad is not None)
         self._tau_achieved = alloc.tau_achieved
         self._last_horizontal_scale = alloc.horizontal_scale
         self.governor.update(alloc.horizontal_scale, dt)

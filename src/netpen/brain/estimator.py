@@ -5,10 +5,15 @@ Per ping:
    message whose timestamp or content repeats is a frozen device.
 2. Gate each beam against the range the current estimate predicts (plane at
    distance d with normal n): jumps and early fish echoes fall outside the gate.
-   Without a trusted estimate (acquisition) only a clean ping initialises the
-   filter: four beams whose fit residual is small. (With four beams and three
-   plane parameters the residual has one degree of freedom, so a single bad beam
-   cannot be told from the others within one ping; waiting for a clean ping can.)
+   Without a trusted estimate (acquisition, or "lost") only clean pings
+   initialise the filter: four beams whose fit residual is small, confirmed by
+   a second clean ping that agrees in distance and heading. (With four beams and
+   three plane parameters the residual has one degree of freedom, so a single
+   bad beam cannot be told from the others within one ping; and a school of
+   fish can, now and then, echo like a plane on one ping but not on two.)
+   When the filter has had no accepted fit for ``reinit_after_s`` while clean
+   pings agree among themselves on another plane, it re-initialises there: a
+   filter locked on a wrong plane rejects the true returns, and this frees it.
 3. Fit the plane through the accepted beams ((6.2)-(6.11)).
 
 Between and through pings a Kalman filter carries the net-relative state:
@@ -52,6 +57,10 @@ class EstimatorParams:
     frozen_pings: int = 3  # identical messages in a row: the device is frozen
     failed_beam_pings: int = 25  # a beam rejected this many pings in a row is reported failed
     stuck_pings: int = 3  # a beam whose range repeats exactly this many pings is stuck
+    confirm_within_s: float = 2.0  # a clean ping confirms a candidate plane this recent ...
+    confirm_distance_m: float = 0.25  # ... when their distances agree this well ...
+    confirm_heading_rad: float = math.radians(8.0)  # ... and their net headings this well
+    reinit_after_s: float = 3.0
 
 
 def _angle_gate(innovation: float, variance: float, n_sigma: float = 4.0) -> bool:
@@ -85,6 +94,8 @@ class NetStateEstimator:
         self._last_key: tuple | None = None
         self._repeats = 0
         self.last_raw_fit: PlaneFit | None = None
+        self._candidate: tuple[float, float, float] | None = None  # (t, d, psi) of a clean ping
+        self.reinitialisations = 0
         self.raw_distance_m = math.nan  # the thesis's plain fit over every valid beam
 
     # -- health -------------------------------------------------------------------------
@@ -161,40 +172,69 @@ class NetStateEstimator:
         accepted = self._gate_beams(ranges, valid, R_nb)
         self.rejected_beams += int(valid.sum() - accepted.sum())
         self.beam_rejections_in_row = np.where(valid & ~accepted, self.beam_rejections_in_row + 1, 0)
-        if accepted.sum() < 3:
-            self.beams_used = int(accepted.sum())
-            return
         points = self.geometry.points_from_slant_ranges(ranges)
-        fit = fit_plane(points[accepted])
-        if not self.initialised and not self._clean(points, accepted, fit):
+        confirmed = self._confirmed_clean_plane(msg.t_s, points, valid, R_nb)
+        acquiring = not self.initialised or self.status(msg.t_s) == "lost"
+        stale = msg.t_s - self.t_fit_s > self.params.reinit_after_s
+        if confirmed is not None and (acquiring or stale):
+            if self.initialised:
+                self.reinitialisations += 1
+            self.d, self.psi_n, fit = confirmed
+            self.P_d, self.P_psi = self.params.range_sigma_m**2, (self.params.range_sigma_m / 0.7) ** 2
+            self.beams_used = 4
+            self._accept(msg.t_s, fit, R_nb)
             return
+        if acquiring or accepted.sum() < 3:
+            self.beams_used = int(accepted.sum()) if not acquiring else 0
+            return
+        fit = fit_plane(points[accepted])
         d_meas = distance_from_plane(fit, self.geometry.p_dvl_b_m)
         psi_meas = net_heading_from_plane(fit, R_nb)
-        n_d = -fit.normal_d / np.linalg.norm(fit.normal_d)
         self.beams_used = int(accepted.sum())
         r_d = (self.params.range_sigma_m**2) * (2.0 if self.beams_used == 3 else 1.0)
         r_psi = (self.params.range_sigma_m / 0.7) ** 2 * (
             2.0 if self.beams_used == 3 else 1.0
         )  # ~1.4 m baseline
-        if not self.initialised:
-            self.d, self.P_d, self.psi_n, self.P_psi = d_meas, r_d, psi_meas, r_psi
-        else:
-            innov_d = d_meas - self.d
-            innov_psi = wrap_angle(psi_meas - self.psi_n)
-            consistent = _angle_gate(innov_d, self.P_d + r_d, 5.0) and _angle_gate(
-                innov_psi, self.P_psi + r_psi, 5.0
-            )
-            if not consistent and self.status(msg.t_s) == "ok":
-                self.rejected_beams += self.beams_used  # a fit a bad beam tilted: not this net
-                return
-            k = self.P_d / (self.P_d + r_d)
-            self.d += k * innov_d
-            self.P_d *= 1.0 - k
-            k = self.P_psi / (self.P_psi + r_psi)
-            self.psi_n = wrap_angle(self.psi_n + k * innov_psi)
-            self.P_psi *= 1.0 - k
-        self.normal_n = R_nb @ n_d
-        self.t_fit_s = msg.t_s
+        innov_d = d_meas - self.d
+        innov_psi = wrap_angle(psi_meas - self.psi_n)
+        consistent = _angle_gate(innov_d, self.P_d + r_d, 5.0) and _angle_gate(
+            innov_psi, self.P_psi + r_psi, 5.0
+        )
+        if not consistent:
+            self.rejected_beams += self.beams_used  # a fit a bad beam tilted: not this net
+            return
+        k = self.P_d / (self.P_d + r_d)
+        self.d += k * innov_d
+        self.P_d *= 1.0 - k
+        k = self.P_psi / (self.P_psi + r_psi)
+        self.psi_n = wrap_angle(self.psi_n + k * innov_psi)
+        self.P_psi *= 1.0 - k
+        self._accept(msg.t_s, fit, R_nb)
+
+    def _accept(self, t_s: float, fit: PlaneFit, R_nb: np.ndarray) -> None:
+        self.normal_n = R_nb @ (-fit.normal_d / np.linalg.norm(fit.normal_d))
+        self.t_fit_s = t_s
+
+    def _confirmed_clean_plane(
+        self, t_s: float, points: np.ndarray, valid: np.ndarray, R_nb: np.ndarray
+    ) -> tuple[float, float, PlaneFit] | None:
+        """(d, psi_n, fit) when this ping is clean and agrees with the last clean one."""
+        if valid.sum() < 4:
+            return None
+        fit = fit_plane(points)
+        if not self._clean(points, valid, fit):
+            return None
+        p = self.params
+        d, psi = distance_from_plane(fit, self.geometry.p_dvl_b_m), net_heading_from_plane(fit, R_nb)
+        last, self._candidate = self._candidate, (t_s, d, psi)
+        if (
+            last is not None
+            and t_s - last[0] <= p.confirm_within_s
+            and abs(d - last[1]) <= p.confirm_distance_m
+            and abs(wrap_angle(psi - last[2])) <= p.confirm_heading_rad
+        ):
+            return d, psi, fit
+        return None
 
     def _update_velocity(self, msg: DvlMessage) -> None:
         v = np.asarray(msg.velocity_d_mps, float)

@@ -6,7 +6,11 @@ ascend -> done, with safety first at every step:
 - never closer than ``min_distance_m``: back off (phase ``back_off``) until clear,
   rather than only stopping;
 - abort to the surface (phase ``abort`` then ``aborted``) on a lost net, a frozen
-  DVL, a depth beyond ``max_depth_m`` or sustained thruster saturation.
+  DVL, a depth beyond ``max_depth_m`` or sustained thruster saturation;
+- escape when backing off does not work (the net keeps closing at full reverse
+  thrust, e.g. a current through the net stronger than the reverse thrusters):
+  abort, turn the bow away from the net and push away from it on the stronger
+  forward thrust while ascending (mode ``escape``).
 
 Every transition is recorded with its time and reason (``events``). Depth bands
 come from a list, or are spaced so that the camera's vertical footprint at the
@@ -41,13 +45,30 @@ class MissionParams:
     lost_net_timeout_s: float = 20.0
     saturation_abort_s: float = 60.0
     search_speed_mps: float = 0.2
-    search_leg_s: float = 30.0
+    search_leg_s: float = 60.0
     search_timeout_s: float = 300.0
     acquire_tolerance_m: float = 0.3
     back_off_limit_s: float = 8.0  # at 0.2 m/s: at most ~1.6 m backward, where no sensor looks
+    abort_on_thruster_failure: bool = True  # a crippled vehicle leaves the net and surfaces
+    overpowered_scale: float = 0.9  # horizontal demand scaled below this on average: saturated ...
+    overpowered_avg_s: float = 8.0  # (the average's time constant, about a wave period)
+    overpowered_s: float = 10.0  # ... for longer than this ...
+    overpowered_loss_m: float = 0.5  # ... while the net came this much closer: escape
+    escape_closing_m: float = 0.2  # closer than this beyond where back_off began: backing off fails
     acquire_hold_s: float = 5.0
     depth_rate_mps: float = 0.2
     ascend_rate_mps: float = 0.25
+
+
+def _expanding_square_leg(elapsed_legs: float) -> int:
+    """Index of the leg flown after ``elapsed_legs`` unit legs of an expanding-square search
+    (the search-and-rescue pattern): legs of 1, 1, 2, 2, 3, 3, ... units, each turning 90 deg,
+    so the vehicle spirals outward instead of retracing one square."""
+    leg, start = 0, 0.0
+    while start + (leg // 2 + 1) <= elapsed_legs:
+        start += leg // 2 + 1
+        leg += 1
+    return leg
 
 
 def depth_bands(p: MissionParams, camera: CameraConfig, distance_m: float) -> list[float]:
@@ -83,6 +104,12 @@ class MissionState:
     resume_phase: str = "acquire"  # where back_off returns to
     lost_since: float | None = None
     close_count: int = 0
+    back_off_entry_m: float = math.inf  # first trusted distance in this back_off
+    escape_heading: float | None = None  # away from the net, once escaping
+    saturated_from: tuple[float, float] | None = None  # (t, distance) when saturation began
+    scale_avg: float = 1.0  # horizontal allocation scale, averaged over a wave period
+    last_t_s: float | None = None
+    distance_avg: float | None = None  # net distance, averaged like scale_avg
     events: list[MissionEvent] = field(default_factory=list)
 
 
@@ -92,7 +119,7 @@ class MissionCommand:
 
     phase: str
     depth_d_m: float
-    mode: str  # "hover", "search", "follow", "back_off", "ascend"
+    mode: str  # "hover", "search", "follow", "back_off", "ascend", "escape"
     speed_scale: float = 1.0  # along-net speed
     heading_d_rad: float | None = None
     surge_d_mps: float = 0.0
@@ -128,6 +155,49 @@ class MissionSupervisor:
         if self.state.phase not in ("abort", "aborted"):
             self._go(t, "abort", reason)
 
+    def _watch_overpowered(
+        self, t: float, distance_m: float | None, net_heading_rad: float | None, horizontal_scale: float
+    ) -> None:
+        """Escape early when saturated thrusters lose ground to the net: by the time the
+        vehicle is at min_distance_m it is too late to turn away. Scale and distance are
+        averaged over about a wave period, so the wave-frequency swings do not count."""
+        p, st = self.params, self.state
+        dt = 0.0 if st.last_t_s is None else max(0.0, t - st.last_t_s)
+        st.last_t_s = t
+        a = min(1.0, dt / p.overpowered_avg_s)
+        st.scale_avg += a * (horizontal_scale - st.scale_avg)
+        near_net = st.phase in ("acquire", "follow", "step_depth", "back_off")
+        if not near_net or distance_m is None:
+            st.saturated_from, st.distance_avg = None, None
+            return
+        st.distance_avg = (
+            distance_m if st.distance_avg is None else st.distance_avg + a * (distance_m - st.distance_avg)
+        )
+        if st.scale_avg >= p.overpowered_scale:
+            st.saturated_from = None
+            return
+        if st.saturated_from is None:
+            st.saturated_from = (t, st.distance_avg)
+            return
+        t0, d0 = st.saturated_from
+        lost = d0 - st.distance_avg
+        if (
+            t - t0 >= p.overpowered_s
+            and lost >= p.overpowered_loss_m
+            and st.distance_avg < self.distance_m - p.overpowered_loss_m
+        ):
+            self.escape(
+                t,
+                net_heading_rad if net_heading_rad is not None else 0.0,
+                f"thrusters saturated for {t - t0:.0f} s and {lost:.2f} m lost to the net",
+            )
+
+    def escape(self, t: float, toward_net_rad: float, reason: str) -> None:
+        """Abort, turning the bow away from the net (``toward_net_rad`` + pi) and pushing away."""
+        if self.state.phase not in ("abort", "aborted", "done"):
+            self.state.escape_heading = wrap_angle(toward_net_rad + math.pi)
+            self.abort(t, f"{reason}: escaping away from the net to the surface")
+
     def step(
         self,
         t: float,
@@ -158,6 +228,7 @@ class MissionSupervisor:
                     self.note(t, "net lost: coasting on the last estimate")
             if nav_status != "lost":
                 st.lost_since = None
+            self._watch_overpowered(t, distance_m, net_heading_rad, horizontal_scale)
             if horizontal_scale < 0.5:
                 st.saturated_since = t if st.saturated_since is None else st.saturated_since
                 if t - st.saturated_since > 5.0:
@@ -175,13 +246,27 @@ class MissionSupervisor:
             # half a second in a row: one noisy return (a fish) is no reason to move
             if st.close_count >= 5 and st.phase != "back_off":
                 st.resume_phase = st.phase
+                st.back_off_entry_m = math.inf
                 self._go(t, "back_off", f"{nearest:.2f} m from the net, closer than {p.min_distance_m:g} m")
             if st.phase == "back_off":
+                # Escaping is for a net that the trusted estimate sees closing; a raw return
+                # alone (a fish?) is enough to back off, never to abort the mission.
+                if distance_m is not None and math.isinf(st.back_off_entry_m):
+                    st.back_off_entry_m = distance_m  # the first trusted distance while backing off
+                toward_net = net_heading_rad if net_heading_rad is not None else yaw_rad
                 if nearest is None or nearest > p.min_distance_m + 0.5:
                     self._go(t, st.resume_phase, "clear of the net again")
+                elif (
+                    distance_m is not None
+                    and t - st.since_s > 1.0
+                    and distance_m < st.back_off_entry_m - p.escape_closing_m
+                ):
+                    self.escape(t, toward_net, f"net closing to {distance_m:.2f} m at full reverse thrust")
                 elif t - st.since_s > p.back_off_limit_s:
-                    # nothing looks backward: never back off blindly for long
-                    self._go(t, st.resume_phase, f"backed off for {p.back_off_limit_s:g} s: holding")
+                    if distance_m is not None and distance_m < p.min_distance_m:
+                        self.escape(t, toward_net, f"still {distance_m:.2f} m from the net after backing off")
+                    else:  # nothing looks backward: never back off blindly for long
+                        self._go(t, st.resume_phase, f"backed off for {p.back_off_limit_s:g} s: holding")
                 else:
                     return MissionCommand("back_off", target, "back_off")
         # -- the phases --------------------------------------------------------------------------
@@ -199,8 +284,8 @@ class MissionSupervisor:
             else:
                 if st.search_heading is None:
                     st.search_heading = yaw_rad
-                leg = int((t - st.since_s) // p.search_leg_s)
-                heading = wrap_angle(st.search_heading + leg * math.pi / 2)  # a square pattern
+                leg = _expanding_square_leg((t - st.since_s) / p.search_leg_s)
+                heading = wrap_angle(st.search_heading + leg * math.pi / 2)
                 return MissionCommand(
                     "search", target, "search", heading_d_rad=heading, surge_d_mps=p.search_speed_mps
                 )
@@ -243,6 +328,8 @@ class MissionSupervisor:
             if depth_m < 0.5:
                 self._go(t, "done" if st.phase == "ascend" else "aborted", "at the surface")
             z_ref = max(0.0, depth_m - 1.0)
+            if st.escape_heading is not None:
+                return MissionCommand(st.phase, z_ref, "escape", heading_d_rad=st.escape_heading)
             close = distance_m is not None and distance_m < self.distance_m
             return MissionCommand(st.phase, z_ref, "back_off" if close else "ascend")
         return MissionCommand(st.phase, 0.0, "ascend")

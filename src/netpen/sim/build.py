@@ -220,4 +220,5 @@ def _mission(s: Scenario) -> MissionParams:
         search_speed_mps=m.search_speed_mps,
         search_leg_s=m.search_leg_s,
         search_timeout_s=m.search_timeout_s,
+        abort_on_thruster_failure=m.abort_on_thruster_failure,
     )
