@@ -4,6 +4,9 @@
     netpen inspect [SCENARIO.toml] --out DIR an unattended inspection mission (built-in default)
     netpen reproduce --out DIR               the thesis's chapter 10
     netpen check SCENARIO.toml               validate a scenario without running it
+    netpen sweep CAMPAIGN.toml --out DIR     a campaign over a grid/random draws/seeds
+    netpen tune TUNE.toml --out DIR          search gains with Optuna
+    netpen envelope [SCENARIO.toml] --out DIR  the operability envelope (polar plot)
 
 Bad input gets one line on stderr naming the field, and exit code 2.
 """
@@ -197,6 +200,72 @@ def reproduce(
         table.add_row(r.experiment, r.figure_of_merit, f"{r.value:.4g} {r.unit}", r.thesis, verdict)
     console.print(table)
     console.print(f"wrote {out}/summary.md, {out}/summary.csv and the figures")
+
+
+def _bar(description: str, unit: str = "runs") -> Progress:
+    return Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} " + unit),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=console,
+    )
+
+
+@app.command()
+def sweep(
+    campaign: Annotated[Path, typer.Argument(help="Campaign TOML (base, seeds, set, grid, random, engine).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (re-use it to resume).")] = Path(
+        "runs/sweep"
+    ),
+    engine: Annotated[str | None, typer.Option(help="process (default), dask or ray.")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (0: every core).")] = None,
+    address: Annotated[str | None, typer.Option(help="Dask scheduler or Ray cluster address.")] = None,
+    retry_failed: Annotated[bool, typer.Option(help="Run failed runs again.")] = False,
+) -> None:
+    """Run a campaign; finished runs are skipped, so a killed campaign resumes where it stopped."""
+    from netpen.study.campaign import load_campaign, run_campaign
+
+    if engine is not None and engine not in ("process", "dask", "ray"):
+        _fail(f"--engine: {engine!r} is not one of process, dask, ray")
+    try:
+        c = load_campaign(campaign)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    with _bar("campaign") as bar:
+        task = bar.add_task("campaign", total=len(c.runs))
+        failures: list[str] = []
+
+        def progress(done: int, to_do: int, row: dict) -> None:
+            bar.update(task, completed=len(c.runs) - to_do + done)
+            if row["status"] != "ok":
+                failures.append(f"{row['run_id']}: {str(row['error'])[:120]}")
+
+        bar.update(task, completed=0)
+        try:
+            summary = run_campaign(c, out, engine, workers, address, retry_failed, progress)
+        except ScenarioError as exc:
+            _fail(str(exc))
+        bar.update(task, completed=len(c.runs))
+    table = Table(title=f"Campaign {campaign.name}")
+    table.add_column("runs")
+    table.add_column("count", justify="right")
+    for name, value in (
+        ("in the campaign", summary.total),
+        ("already finished (skipped)", summary.skipped),
+        ("run now", summary.ran),
+        ("ok", summary.ok),
+        ("failed", summary.failed),
+    ):
+        table.add_row(name, str(value))
+    if summary.ran:
+        table.add_row("throughput", f"{summary.runs_per_minute:.1f} runs/min")
+    console.print(table)
+    for f in failures[:10]:
+        console.print(f"[red]failed[/] {f}", markup=True)
+    console.print(f"wrote {out}/results/ (one Parquet file a run) and {out}/results.parquet")
 
 
 def main() -> None:  # pragma: no cover - console entry point alternative

@@ -430,7 +430,11 @@ class Scenario(_Model):
         for path, value in dotted.items():
             node = data
             *parents, leaf = path.split(".")
-            for p in parents:
+            for i, p in enumerate(parents):
+                if not isinstance(node, dict) or p not in node or not isinstance(node[p], dict | None):
+                    raise ScenarioError(f"{'.'.join(parents[: i + 1])}: unknown table (in {path!r})")
+                if node[p] is None:
+                    node[p] = {}
                 node = node[p]
             node[leaf] = value
         return scenario_from_dict(data, source="<with_changes>")

@@ -1,0 +1,146 @@
+"""Campaigns: expansion, the table, failures, resume after SIGKILL, and a Dask cluster."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from netpen.scenario import ScenarioError
+from netpen.study.campaign import (
+    CampaignSpec,
+    expand_campaign,
+    load_campaign,
+    read_results,
+    run_campaign,
+)
+
+NETPEN = Path(sys.executable).with_name("netpen")
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "campaign.toml"
+    p.write_text(text)
+    return p
+
+
+def test_runs_are_grid_times_samples_times_seeds_with_stable_ids():
+    spec = CampaignSpec.model_validate(
+        {
+            "seeds": [1, 2, 3],
+            "set": {"duration_s": 10.0},
+            "grid": {"current.speed_mps": [0.0, 0.1], "current.toward_deg": [0.0, 90.0, 180.0]},
+            "random": {"samples": 4, "seed": 5, "uniform": {"waves.hs_m": [0.0, 1.0]}},
+        }
+    )
+    a, b = expand_campaign(spec), expand_campaign(spec)
+    assert len(a.runs) == 2 * 3 * 4 * 3
+    assert [r.run_id for r in a.runs] == [r.run_id for r in b.runs]  # same file, same ids
+    assert len({r.run_id for r in a.runs}) == len(a.runs)
+    hs = [r.changes["waves.hs_m"] for r in a.runs]
+    assert all(0.0 <= h <= 1.0 for h in hs) and len(set(hs)) == 2 * 3 * 4
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('[grid]\n"current.sped_mps" = [0.1]\n', "current.sped_mps"),
+        ('[grid]\n"curent.speed_mps" = [0.1]\n', "curent"),
+        ('[grid]\n"current.speed_mps" = [-0.1]\n', "current.speed_mps"),
+        ("seeds = []\n", "seeds"),
+        ('[engine]\nkind = "spark"\n', "engine.kind"),
+    ],
+)
+def test_a_bad_campaign_names_the_field(tmp_path, text, field):
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        load_campaign(_write(tmp_path, text))
+
+
+def test_a_failed_run_is_recorded_and_the_rest_go_on(tmp_path):
+    bad_mesh = tmp_path / "broken.obj"
+    bad_mesh.write_text("this is not a mesh\n")
+    c = load_campaign(
+        _write(
+            tmp_path,
+            f"""seeds = [1]
+[set]
+duration_s = 5.0
+[grid]
+net = [{{ kind = "wall" }}, {{ kind = "mesh", path = "{bad_mesh}" }}]
+"current.speed_mps" = [0.0, 0.1]
+""",
+        )
+    )
+    summary = run_campaign(c, tmp_path / "out", workers=2)
+    assert (summary.ok, summary.failed) == (2, 2)
+    t = read_results(tmp_path / "out").to_pylist()
+    failed = [r for r in t if r["status"] == "failed"]
+    assert len(failed) == 2 and all(r["error"] for r in failed)
+    assert all(r["status"] == "ok" and r["error"] == "" for r in t if r not in failed)
+    # re-running skips them all (failed ones too, unless asked to retry)
+    again = run_campaign(c, tmp_path / "out", workers=2)
+    assert (again.skipped, again.ran) == (4, 0)
+    retry = run_campaign(c, tmp_path / "out", workers=2, retry_failed=True)
+    assert (retry.skipped, retry.ran, retry.failed) == (2, 2, 2)
+
+
+CAMPAIGN_12 = """seeds = [1, 2, 3]
+[set]
+duration_s = 30.0
+[grid]
+"current.speed_mps" = [0.0, 0.1, 0.2, 0.3]
+"""
+
+
+def test_sigkill_then_rerun_completes_with_exactly_the_missing_runs(tmp_path):
+    path = _write(tmp_path, CAMPAIGN_12)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [str(NETPEN), "sweep", str(path), "--out", str(out), "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own process group: the kill takes the workers too
+    )
+    deadline = time.time() + 240
+    while time.time() < deadline and len(list((out / "results").glob("run-*.parquet"))) < 3:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {f.name for f in (out / "results").glob("run-*.parquet")}
+    assert 3 <= len(before) < 12, "the kill should land mid-campaign"
+    for f in before:
+        pq.read_table(out / "results" / f)  # every file there is whole
+    c = load_campaign(path)
+    summary = run_campaign(c, out, workers=1)
+    assert (summary.skipped, summary.ran) == (len(before), 12 - len(before))
+    ids = read_results(out).column("run_id").to_pylist()
+    assert sorted(ids) == sorted(r.run_id for r in c.runs)  # every run, once
+
+
+def test_the_same_campaign_on_a_local_dask_cluster_gives_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    text = """seeds = [1, 2]
+[set]
+duration_s = 15.0
+"metrics.settle_s" = 0.0
+[grid]
+"current.speed_mps" = [0.0, 0.3]
+"""
+    c = load_campaign(_write(tmp_path, text))
+    local = run_campaign(c, tmp_path / "local", engine="process", workers=2)
+    dask = run_campaign(c, tmp_path / "dask", engine="dask", workers=2)
+    assert local.ok == dask.ok == 4
+
+    def rows(d):
+        return sorted(
+
+                (r["run_id"], r["min_true_distance_m"], r["crosstrack_true_rms_m"])
+                for r in read_results(d).to_pylist()
+
+        )
+
+    assert rows(tmp_path / "local") == rows(tmp_path / "dask")  # same runs, bit for bit
