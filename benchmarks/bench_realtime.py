@@ -1,10 +1,16 @@
-"""Real-time factor of the default scenario on one core (a benchmark, not a test).
+"""Speed of the simulator on one core (a benchmark, not a test).
 
-    .venv/bin/python benchmarks/bench_realtime.py [--repeat 3]
+    .venv/bin/python benchmarks/bench_realtime.py [--repeat 3] [--no-cold]
 
-Reports wall time and the real-time factor of the full closed loop (physics
-100 Hz RK4, GNC 10 Hz, DVL 5 Hz) for the built-in default scenario, after a
-warm-up run that loads or compiles the numba kernels.
+Reports, from one run:
+- the plant alone (100 Hz RK4, compiled): steps per second and real-time factor;
+- the same plant and RK4 step in straightforward NumPy (``numpy_plant.py``, the way
+  Fossen's Python Vehicle Simulator is written): steps per second, and the ratio;
+- the full closed loop of the default scenario (physics 100 Hz, GNC 10 Hz, DVL 5 Hz)
+  on each engine (``sim.engine = "python"``: the readable reference; ``"compiled"``:
+  the fused numba loop): wall time and real-time factor;
+- the first run's compile time, measured in a fresh process with an empty numba cache
+  (``--no-cold`` skips it).
 """
 
 from __future__ import annotations
@@ -12,32 +18,106 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import numpy as np  # noqa: E402
+
 import netpen  # noqa: E402
+from netpen.vehicle_config import load_vehicle_config  # noqa: E402
+from netpen.world.dynamics import EnvParams, rk4_advance  # noqa: E402
+from netpen.world.vehicle import plant_params_from_config  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from numpy_plant import NumpyRov  # noqa: E402
+
+DT_S = 0.01
+CURRENT_N = np.array([0.2, 0.1, 0.0])
+
+
+def _start_state() -> tuple[np.ndarray, np.ndarray]:
+    x = np.zeros(18)
+    x[2], x[5], x[6], x[7] = 6.0, 0.3, 0.2, -0.05
+    n_cmd = np.array([0.3, -0.2, 0.25, -0.1, 0.05, 0.05])
+    return x, n_cmd
+
+
+def plant_compiled(seconds: float) -> tuple[float, np.ndarray]:
+    vehicle = load_vehicle_config("argus-mini")
+    P = plant_params_from_config(vehicle)
+    E = EnvParams(CURRENT_N, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array([1.0, 0.0]))
+    x, n_cmd = _start_state()
+    rk4_advance(x, 0.0, n_cmd, E, DT_S, 1, P)  # load the kernel
+    steps = int(seconds / DT_S)
+    t0 = time.perf_counter()
+    x_end = rk4_advance(x, 0.0, n_cmd, E, DT_S, steps, P)
+    return steps / (time.perf_counter() - t0), x_end
+
+
+def plant_numpy(seconds: float) -> tuple[float, np.ndarray]:
+    rov = NumpyRov(load_vehicle_config("argus-mini"), CURRENT_N)
+    x, n_cmd = _start_state()
+    steps = int(seconds / DT_S)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        x = rov.rk4(x, n_cmd, DT_S)
+    return steps / (time.perf_counter() - t0), x
+
+
+def closed_loop(engine: str, repeat: int) -> float:
+    s = netpen.default_scenario().with_changes(**{"sim.engine": engine})
+    netpen.simulate(s.with_changes(duration_s=1.0))  # warm-up: load the kernels
+    walls = [netpen.simulate(s).metrics["wall_time_s"] for _ in range(repeat)]
+    return s.duration_s / statistics.median(walls)
+
+
+def cold_compile_s(engine: str) -> float:
+    """A fresh interpreter with an empty numba cache: the time of a 1-s run is the compile."""
+    code = (
+        "import time, netpen; s = netpen.default_scenario().with_changes(duration_s=1.0, "
+        f"**{{'sim.engine': '{engine}'}}); t0 = time.perf_counter(); netpen.simulate(s); "
+        "print(time.perf_counter() - t0)"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
     args = ap.parse_args()
-    s = netpen.default_scenario()
-    t0 = time.perf_counter()
-    netpen.simulate(s.with_changes(duration_s=1.0))
-    warmup = time.perf_counter() - t0
-    walls = []
-    for _ in range(args.repeat):
-        r = netpen.simulate(s)
-        walls.append(r.metrics["wall_time_s"])
-    best, median = min(walls), statistics.median(walls)
-    print(f"warm-up (kernel load/compile): {warmup:.2f} s")
-    print(f"default scenario, {s.duration_s:g} s simulated, {args.repeat} runs")
-    print(f"wall time: best {best:.2f} s, median {median:.2f} s")
-    print(f"real-time factor: best {s.duration_s / best:.0f}x, median {s.duration_s / median:.0f}x")
+
+    compiled_sps, x_c = plant_compiled(600.0)
+    numpy_sps, x_np = plant_numpy(30.0)
+    _, x_c30 = plant_compiled(30.0)
+    agree = float(np.max(np.abs(x_c30 - x_np)))
+    print("plant alone (RK4, 100 Hz, constant current)")
+    print(f"  compiled : {compiled_sps:12,.0f} steps/s  = {compiled_sps * DT_S:8,.0f}x real time")
+    print(f"  NumPy    : {numpy_sps:12,.0f} steps/s  = {numpy_sps * DT_S:8,.0f}x real time")
+    print(
+        f"  ratio    : {compiled_sps / numpy_sps:8.0f}x   (same trajectory over 30 s: max |dx| {agree:.1e})"
+    )
+    print(
+        f"closed loop, default scenario ({netpen.default_scenario().duration_s:g} s, median of {args.repeat})"
+    )
+    for engine in ("python", "compiled"):
+        rtf = closed_loop(engine, args.repeat)
+        print(f"  {engine:9s}: {rtf:8,.0f}x real time   ({rtf / DT_S / 1e3:,.0f} k physics steps/s)")
+    if not args.no_cold:
+        for engine in ("python", "compiled"):
+            print(f"  first run's compile time ({engine}, empty cache): {cold_compile_s(engine):.1f} s")
 
 
 if __name__ == "__main__":

@@ -376,6 +376,9 @@ class ControlSpec(_Model):
 class SimSpec(_Model):
     physics_hz: PosFloat = 100.0
     control_hz: PosFloat = 10.0
+    # "python": the brain and world objects, every feature (the reference); "compiled": the
+    # fused numba loop of net following (PID, plane, ideal sensors), ~10x faster, same result
+    engine: Literal["python", "compiled"] = "python"
 
     @model_validator(mode="after")
     def _check(self):

@@ -137,10 +137,8 @@ duration_s = 15.0
 
     def rows(d):
         return sorted(
-
-                (r["run_id"], r["min_true_distance_m"], r["crosstrack_true_rms_m"])
-                for r in read_results(d).to_pylist()
-
+            (r["run_id"], r["min_true_distance_m"], r["crosstrack_true_rms_m"])
+            for r in read_results(d).to_pylist()
         )
 
     assert rows(tmp_path / "local") == rows(tmp_path / "dask")  # same runs, bit for bit

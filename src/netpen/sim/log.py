@@ -54,12 +54,23 @@ class RunLog:
         if n >= self.batch_rows or time.monotonic() - self._last_flush > self.flush_interval_s:
             self.flush()
 
-    def flush(self) -> None:
-        if not self._columns or not self._buffer[self._columns[0]]:
-            return
-        batch = pa.RecordBatch.from_pydict(self._buffer, schema=self._schema)
+    def append_columns(self, columns: dict) -> None:
+        """Many rows at once, as columns (float arrays, or lists of str); written at once."""
+        if self._columns is None:
+            self._columns = list(columns)
+            self._buffer = {k: [] for k in self._columns}
+            self._schema = pa.schema(
+                [
+                    pa.field(k, pa.string() if isinstance(v, list) else pa.float64())
+                    for k, v in columns.items()
+                ]
+            )
+        self.flush()  # rows appended one by one go first
+        batch = pa.RecordBatch.from_pydict({k: columns[k] for k in self._columns}, schema=self._schema)
+        self._write(batch)
+
+    def _write(self, batch: pa.RecordBatch) -> None:
         self._batches.append(batch)
-        self._buffer = {k: [] for k in self._columns}
         self._last_flush = time.monotonic()
         if self.out_dir is not None:
             if self._writer is None:
@@ -67,6 +78,13 @@ class RunLog:
                 self._writer = ipc.new_stream(self._sink, self._schema)
             self._writer.write_batch(batch)
             self._sink.flush()
+
+    def flush(self) -> None:
+        if not self._columns or not self._buffer[self._columns[0]]:
+            return
+        batch = pa.RecordBatch.from_pydict(self._buffer, schema=self._schema)
+        self._buffer = {k: [] for k in self._columns}
+        self._write(batch)
 
     def close(self) -> pa.Table:
         """Flush, write log.parquet (if streaming) and return the whole table."""

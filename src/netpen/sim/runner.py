@@ -65,6 +65,57 @@ def simulate(
         (out / "scenario.toml").write_text(s.to_toml())
     log = RunLog(out)
 
+    cone_warnings = 0
+    if s.sim.engine == "compiled":
+        from netpen.sim.compiled import run_compiled, warm_up
+
+        warm_up(s, world, brain)  # kernel compile/load is not part of the run's wall time
+        wall_start = time.perf_counter()
+        try:
+            cone_warnings = run_compiled(s, world, brain, log, progress)
+        finally:
+            table = log.close()
+    else:
+        world.warm_up()  # kernel compile/load is not part of the run's wall time
+        wall_start = time.perf_counter()
+        table = _run_python(s, world, brain, log, out, progress)
+    wall_time = time.perf_counter() - wall_start
+    if progress is not None:  # a mission may end before duration_s: the bar shows where it did
+        progress(float(table.column("t_s")[-1].as_py()) if table.num_rows else 0.0, s.duration_s)
+    cols = columns_of(table)
+    metrics = compute_metrics(cols, s, world.net, wall_time)
+    metrics["engine"] = s.sim.engine
+    if cone_warnings:
+        metrics["engine_warning"] = f"{cone_warnings} ticks where the cone bottom may be nearer than the wall"
+    coverage = None
+    if brain.mission is not None:
+        metrics.update(mission_metrics(brain.mission))
+        from netpen.sim.build import camera_config
+        from netpen.sim.coverage import coverage_map
+
+        bands = brain.mission.bands
+        coverage = coverage_map(cols, world.net, camera_config(s), (min(bands), max(bands)))
+        metrics["coverage_fraction"] = coverage.fraction if coverage is not None else math.nan
+        metrics["unseen_patches"] = coverage.unseen_patches() if coverage is not None else []
+    if out is not None:
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        if figures:
+            from netpen.report.figures import write_figures
+
+            write_figures(cols, world.net, s, out)
+            if coverage is not None:
+                from netpen.sim.coverage import write_coverage_figure
+
+                write_coverage_figure(coverage, out / "coverage.png")
+            from netpen.report.html import write_report
+
+            geometry = brain.config.dvl
+            write_report(out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name)
+    return SimResult(s, metrics, table, out)
+
+
+def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progress) -> pa.Table:
+    """The reference engine: the world and brain objects, message by message."""
     physics_hz = s.sim.physics_hz
     dt = 1.0 / physics_hz
     total_steps = int(round(s.duration_s * physics_hz))
@@ -83,8 +134,6 @@ def simulate(
     d_d = s.guidance.distance_m
     last_ranges = np.full(4, np.nan)
     progress_every = max(1, total_steps // 200)
-    world.warm_up()  # kernel compile/load is not part of the run's wall time
-    wall_start = time.perf_counter()
     events_written = 0
     events_file = open(out / "events.jsonl", "w") if out is not None and brain.mission is not None else None  # noqa: SIM115
     k = 0
@@ -120,36 +169,7 @@ def simulate(
         table = log.close()
         if events_file is not None:
             events_file.close()
-    wall_time = time.perf_counter() - wall_start
-    if progress is not None:  # a mission may end before duration_s: the bar shows where it did
-        progress(float(table.column("t_s")[-1].as_py()) if table.num_rows else 0.0, s.duration_s)
-    cols = columns_of(table)
-    metrics = compute_metrics(cols, s, world.net, wall_time)
-    coverage = None
-    if brain.mission is not None:
-        metrics.update(mission_metrics(brain.mission))
-        from netpen.sim.build import camera_config
-        from netpen.sim.coverage import coverage_map
-
-        bands = brain.mission.bands
-        coverage = coverage_map(cols, world.net, camera_config(s), (min(bands), max(bands)))
-        metrics["coverage_fraction"] = coverage.fraction if coverage is not None else math.nan
-        metrics["unseen_patches"] = coverage.unseen_patches() if coverage is not None else []
-    if out is not None:
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        if figures:
-            from netpen.report.figures import write_figures
-
-            write_figures(cols, world.net, s, out)
-            if coverage is not None:
-                from netpen.sim.coverage import write_coverage_figure
-
-                write_coverage_figure(coverage, out / "coverage.png")
-            from netpen.report.html import write_report
-
-            geometry = brain.config.dvl
-            write_report(out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name)
-    return SimResult(s, metrics, table, out)
+    return table
 
 
 def _log_row(t, world, telemetry, ranges, thruster_matrix, d_d) -> dict:

@@ -1,0 +1,618 @@
+"""The compiled engine: net following's whole closed loop fused into one numba kernel.
+
+``sim.engine = "compiled"`` runs the same plant (``world/dynamics.py``, the same
+compiled functions), the same sensors, and a lean GNC tick that is a line-by-line
+transcription of the brain's net-following path: the plane fit (6.2)-(6.11) and
+its hold/lost logic, the crabbing LOS (7.2)/(7.10) with the speed supervisor
+(7.14) and the thrust-limited speed governor, PID control with back-calculation
+anti-windup (8.1)-(8.3), and the saturating allocation (2.29). The runner with
+the brain and world objects (``sim.engine = "python"``) is the readable reference
+and the definition: ``tests/sim/test_compiled_engine.py`` runs both on the same
+scenarios and asserts the trajectories agree to 1e-9.
+
+The kernel runs in chunks of simulated time; between chunks the log rows go to
+the streamed run log (so a crash or a kill loses at most the last chunk, well
+under a second of wall time) and the progress bar moves.
+
+It covers what campaigns, tuning and the envelope sweep: net following with
+the plane net model, PID on every DOF, wall/basin/cage nets (the cage's cone
+bottom out of the DVL's reach), constant current and waves, ideal sensors.
+Anything else (noise, faults, estimator, missions, SMC/STA, curved or map net
+models, deformed or meshed nets) gets a clear error naming the field that needs
+``sim.engine = "python"``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from netpen._jit import njit
+from netpen.frames import rotation_from_euler, wrap_angle
+from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
+
+PHASES = ("init", "wait", "lost", "follow", "hold")
+NAV_STATUS = ("", "searching", "ok", "lost")
+# float log columns, in the kernel's row layout (phase and nav_status are int codes aside)
+LOG_COLUMNS = (
+    "t_s", "north_m", "east_m", "down_m", "roll_rad", "pitch_rad", "yaw_rad",
+    "u_mps", "v_mps", "w_mps", "p_radps", "q_radps", "r_radps",
+    "d_true_m", "ye_true_m", "psi_true_rad", "tau_x_n", "tau_y_n", "tau_z_n", "tau_n_nm",
+)  # fmt: skip
+TELEMETRY_FILLED = (
+    "d_est_m", "ye_est_m", "psi_d_rad", "u_d_mps", "v_d_mps", "depth_d_m", "u_est_mps", "v_est_mps",
+    "ur_est_mps", "vr_est_mps", "beams_used", "estimate_age_s", "tau_cmd_x_n", "tau_cmd_y_n",
+    "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
+    "velocity_stale", "d_fit_m",
+)  # fmt: skip
+EPS = 1e-9
+VELOCITY_TIMEOUT_S = 1.0
+
+# -- indices into the carried state S (floats) ----------------------------------------------
+(
+    S_ATT_T, S_ROLL, S_PITCH, S_YAW, S_P, S_Q, S_R, S_HAVE_ATT,
+    S_DEPTH_T, S_DEPTH, S_HAVE_DEPTH, S_DEPTH_RATE,
+    S_VX, S_VY, S_VZ, S_VEL_T, S_WX, S_WY, S_WZ, S_HAVE_WATER,
+    S_HAVE_EST, S_FIT_T, S_EST_D, S_EST_PSI, S_EST_BEAMS, S_EST_FRESH,
+    S_HOVER, S_HAVE_HOVER, S_HAVE_APPLIED, S_HAVE_REFS, S_REF_U, S_REF_V,
+    S_YINT, S_GAMMA, S_GOV, S_HELD_X, S_HELD_Y,
+) = range(37)  # fmt: skip
+S_INT = 37  # PID integrals [4]
+S_LAST = 41  # PID last commands [4]
+S_APPLIED = 45  # achieved [X, Y, Z, N] of the last allocation [4]
+S_RANGES = 49  # last DVL slant ranges [4]
+S_CONE = 53  # ticks where the cone bottom might have been nearer than the wall (see cone_reach)
+S_REF_REL = 54  # the last references were relative to the water
+S_SIZE = 55  # then the held thruster commands [n_thr]
+
+
+# -- geometry ----------------------------------------------------------------------------------
+@njit
+def outline_ray(o0, o1, d0, d1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
+    """Outline.ray_intersect: smallest t > 0 with o + t d on a line segment or a minor arc."""
+    best = math.inf
+    for i in range(line_A.shape[0]):
+        e0, e1 = line_e[i, 0], line_e[i, 1]
+        den = d0 * e1 - d1 * e0
+        if abs(den) > EPS:
+            w0, w1 = line_A[i, 0] - o0, line_A[i, 1] - o1
+            t = (w0 * e1 - w1 * e0) / den
+            s = (w0 * d1 - w1 * d0) / den
+            if t > EPS and s >= -EPS and s <= 1 + EPS and t < best:
+                best = t
+    a = d0 * d0 + d1 * d1
+    for i in range(arc_C.shape[0]):
+        oc0, oc1 = o0 - arc_C[i, 0], o1 - arc_C[i, 1]
+        b = oc0 * d0 + oc1 * d1
+        c = oc0 * oc0 + oc1 * oc1 - arc_rho[i] ** 2
+        disc = b * b - a * c
+        if disc < 0:
+            continue
+        sq = math.sqrt(disc)
+        for t in ((-b - sq) / a, (-b + sq) / a):
+            q0, q1 = o0 + t * d0, o1 + t * d1
+            on_arc = (q0 - arc_mid[i, 0]) * arc_n[i, 0] + (q1 - arc_mid[i, 1]) * arc_n[i, 1] >= -1e-9
+            if t > EPS and on_arc and t < best:
+                best = t
+    return best
+
+
+@njit
+def net_ray(o, d, wall_depth_m, floor, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
+    """Net.ray_cast for a side wall with no bottom or a flat floor."""
+    if o[2] < 0.0:
+        return math.inf
+    t_surface = -o[2] / d[2] if d[2] < -EPS else math.inf
+    best = math.inf
+    if d[0] * d[0] + d[1] * d[1] > 1e-12:
+        t = outline_ray(o[0], o[1], d[0], d[1], line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+        if math.isfinite(t) and o[2] + t * d[2] <= wall_depth_m + 1e-9:
+            best = t
+    if floor and d[2] > EPS:
+        best = min(best, (wall_depth_m - o[2]) / d[2])
+    return best if best < t_surface else math.inf
+
+
+@njit
+def outline_closest(q0, q1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E):
+    """Outline.closest_point: the nearest outline point to (q0, q1)."""
+    best0, best1, best_d2 = math.nan, math.nan, math.inf
+    for i in range(line_A.shape[0]):
+        e0, e1 = line_e[i, 0], line_e[i, 1]
+        s = ((q0 - line_A[i, 0]) * e0 + (q1 - line_A[i, 1]) * e1) / (e0 * e0 + e1 * e1)
+        s = min(max(s, 0.0), 1.0)
+        p0, p1 = line_A[i, 0] + s * e0, line_A[i, 1] + s * e1
+        d2 = (p0 - q0) ** 2 + (p1 - q1) ** 2
+        if d2 < best_d2:
+            best0, best1, best_d2 = p0, p1, d2
+    for i in range(arc_C.shape[0]):
+        v0, v1 = q0 - arc_C[i, 0], q1 - arc_C[i, 1]
+        norm = math.sqrt(v0 * v0 + v1 * v1)
+        k = arc_rho[i] / max(norm, EPS)
+        r0, r1 = arc_C[i, 0] + k * v0, arc_C[i, 1] + k * v1
+        if (r0 - arc_mid[i, 0]) * arc_n[i, 0] + (r1 - arc_mid[i, 1]) * arc_n[i, 1] >= 0:
+            p0, p1 = r0, r1
+        else:
+            ds = (arc_S[i, 0] - q0) ** 2 + (arc_S[i, 1] - q1) ** 2
+            de = (arc_E[i, 0] - q0) ** 2 + (arc_E[i, 1] - q1) ** 2
+            p0, p1 = (arc_S[i, 0], arc_S[i, 1]) if ds <= de else (arc_E[i, 0], arc_E[i, 1])
+        d2 = (p0 - q0) ** 2 + (p1 - q1) ** 2
+        if d2 < best_d2:
+            best0, best1, best_d2 = p0, p1, d2
+    return best0, best1
+
+
+# -- the GNC pieces ----------------------------------------------------------------------------
+@njit
+def _max_scale(base, direction, lo, hi) -> float:
+    s = 1.0
+    for i in range(base.shape[0]):
+        b, d = base[i], direction[i]
+        if d > 1e-12:
+            s = min(s, (hi - b) / d)
+        elif d < -1e-12:
+            s = min(s, (lo - b) / d)
+    return max(0.0, s)
+
+
+@njit
+def allocate(tau, B_pinv, B, lo, hi, commands, achieved) -> float:
+    """ThrustAllocator.allocate (vertical first, then the horizontal demand scaled as one)."""
+    n = B_pinv.shape[0]
+    vertical = np.empty(n)
+    horizontal = np.empty(n)
+    for i in range(n):
+        vertical[i] = B_pinv[i, 2] * tau[2]
+        horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
+    s_v = _max_scale(np.zeros(n), vertical, lo, hi)
+    base = s_v * vertical
+    s_h = _max_scale(base, horizontal, lo, hi)
+    forces = np.empty(n)
+    for i in range(n):
+        f = min(max(base[i] + s_h * horizontal[i], lo), hi)
+        forces[i] = f
+        k = hi if f >= 0.0 else -lo
+        sign = 1.0 if f > 0 else (-1.0 if f < 0 else 0.0)
+        commands[i] = min(max(sign * math.sqrt(abs(f) / k), -1.0), 1.0)
+    for j in range(4):
+        acc = 0.0
+        for i in range(n):
+            acc += B[j, i] * forces[i]
+        achieved[j] = acc
+    return s_h
+
+
+@njit
+def fit_plane_ranges(ranges, valid, beam_vectors_d, cos_gamma):
+    """(b, c, d) of x = b y + c z + d through the valid hits (6.1)-(6.3), least squares."""
+    k = 0
+    for j in range(4):
+        k += valid[j]
+    A = np.empty((k, 3))
+    x = np.empty(k)
+    row = 0
+    for j in range(4):
+        if valid[j]:
+            a = ranges[j] * cos_gamma
+            x[row] = a * beam_vectors_d[j, 0]
+            A[row, 0] = a * beam_vectors_d[j, 1]
+            A[row, 1] = a * beam_vectors_d[j, 2]
+            A[row, 2] = 1.0
+            row += 1
+    sol = np.linalg.lstsq(A, x, rcond=-1.0)[0]
+    return sol[0], sol[1], sol[2]
+
+
+@njit
+def _next_step(count, steps_per_event) -> int:
+    return math.ceil(count * steps_per_event - 1e-9)
+
+
+@njit
+def run_chunk(
+    x, S, counts, k_start, k_stop, total_steps, dt, P, E, cfg, gains, B_pinv, B, lo, hi,
+    unit_beams, beam_vectors, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E,
+    truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E,
+    log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav,
+):  # fmt: skip
+    """Advance the closed loop from physics step k_start until k_stop (or the end), logging
+    one row per control tick. Returns (k, rows written). The order of events per step is
+    the runner's: attitude, depth, DVL sensors, then the control tick, then RK4."""
+    spe_att, spe_depth, spe_dvl, spe_ctrl, spe_status = cfg[0], cfg[1], cfg[2], cfg[3], cfg[31]
+    max_range, blanking, cos_gamma = cfg[4], cfg[5], cfg[6]
+    d_d, U_d, depth_d, delta, starboard = cfg[7], cfg[8], cfg[9], cfg[10], cfg[11] > 0
+    alpha, yaw_bias, sigma, relative = cfg[12], cfg[13], cfg[14], cfg[15] > 0
+    sup_on, sup_thesis, e_tol, e_max = cfg[16] > 0, cfg[17] > 0, cfg[18], cfg[19]
+    q0, q1, q2 = cfg[20], cfg[21], cfg[22]
+    gov_on, slowdown, recovery, net_timeout, dt_ctrl = cfg[23] > 0, cfg[24], cfg[25], cfg[26], cfg[27]
+    wall_depth, floor, cone = net_f[0], net_f[1] > 0, net_f[2] > 0
+    p_dvl = np.array([cfg[28], cfg[29], cfg[30]])
+    n_thr = x.shape[0] - 12
+    n_cmd = np.empty(n_thr)
+    for i in range(n_thr):
+        n_cmd[i] = S[S_SIZE + i]
+    commands = np.empty(n_thr)
+    achieved = np.empty(4)
+    tau = np.zeros(4)
+    valid = np.zeros(4, np.bool_)
+    ranges = np.empty(4)
+    rows = 0
+    k = k_start
+    while k <= total_steps and k < k_stop:
+        t = k * dt
+        # -- sensors (ideal): attitude, depth, DVL ----------------------------------------------
+        if k >= _next_step(counts[0], spe_att):
+            counts[0] += 1
+            S[S_ATT_T] = t
+            S[S_ROLL], S[S_PITCH] = x[3], x[4]
+            S[S_YAW] = math.atan2(math.sin(x[5]), math.cos(x[5]))
+            S[S_P], S[S_Q], S[S_R] = x[9], x[10], x[11]
+            S[S_HAVE_ATT] = 1.0
+        if k >= _next_step(counts[1], spe_depth):
+            counts[1] += 1
+            if S[S_HAVE_DEPTH] > 0 and t > S[S_DEPTH_T]:
+                raw = (x[2] - S[S_DEPTH]) / (t - S[S_DEPTH_T])
+                kf = min(1.0, (t - S[S_DEPTH_T]) / 0.5)
+                S[S_DEPTH_RATE] += kf * (raw - S[S_DEPTH_RATE])
+            S[S_DEPTH_T], S[S_DEPTH], S[S_HAVE_DEPTH] = t, x[2], 1.0
+        if k >= _next_step(counts[2], spe_dvl):
+            counts[2] += 1
+            R = rotation_from_euler(x[3], x[4], x[5])
+            o = np.empty(3)
+            for i in range(3):
+                o[i] = x[i] + R[i, 0] * p_dvl[0] + R[i, 1] * p_dvl[1] + R[i, 2] * p_dvl[2]
+            n_valid = 0
+            for j in range(4):
+                dj = np.empty(3)
+                for i in range(3):
+                    dj[i] = (
+                        R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
+                    )
+                r = net_ray(o, dj, wall_depth, floor, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+                valid[j] = math.isfinite(r) and r >= blanking and r <= max_range
+                ranges[j] = r if valid[j] else math.nan
+                S[S_RANGES + j] = ranges[j]
+                n_valid += valid[j]
+            # bottom track of the transducer over the net, and water track
+            v0 = x[6] + (x[10] * p_dvl[2] - x[11] * p_dvl[1])
+            v1 = x[7] + (x[11] * p_dvl[0] - x[9] * p_dvl[2])
+            v2 = x[8] + (x[9] * p_dvl[1] - x[10] * p_dvl[0])
+            w_n, _ = water_motion(x[0:3], t, E)
+            if S[S_HAVE_ATT] > 0:
+                # brain: the plane fit, then the velocities moved to the CO with the gyro rates
+                if n_valid < 3:
+                    if S[S_HAVE_EST] > 0:
+                        S[S_EST_BEAMS], S[S_EST_FRESH] = n_valid, 0.0
+                else:
+                    b, c, dd = fit_plane_ranges(ranges, valid, beam_vectors, cos_gamma)
+                    dist = abs(p_dvl[0] - b * p_dvl[1] - c * p_dvl[2] + dd) / math.sqrt(1.0 + b * b + c * c)
+                    Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
+                    tn0 = Ra[0, 0] * 1.0 + Ra[0, 1] * (-b) + Ra[0, 2] * (-c)
+                    tn1 = Ra[1, 0] * 1.0 + Ra[1, 1] * (-b) + Ra[1, 2] * (-c)
+                    S[S_HAVE_EST], S[S_FIT_T], S[S_EST_D] = 1.0, t, dist
+                    S[S_EST_PSI], S[S_EST_BEAMS], S[S_EST_FRESH] = math.atan2(tn1, tn0), n_valid, 1.0
+                l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
+                l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
+                l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
+                if n_valid >= 3:
+                    S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = v0 - l0, v1 - l1, v2 - l2, t
+                if cfg[32] > 0:  # the device outputs water track
+                    Rt = R.T
+                    S[S_WX] = v0 - (Rt[0, 0] * w_n[0] + Rt[0, 1] * w_n[1] + Rt[0, 2] * w_n[2]) - l0
+                    S[S_WY] = v1 - (Rt[1, 0] * w_n[0] + Rt[1, 1] * w_n[1] + Rt[1, 2] * w_n[2]) - l1
+                    S[S_WZ] = v2 - (Rt[2, 0] * w_n[0] + Rt[2, 1] * w_n[1] + Rt[2, 2] * w_n[2]) - l2
+                    S[S_HAVE_WATER] = 1.0
+        if k >= _next_step(counts[4], spe_status):
+            counts[4] += 1  # ESC telemetry: all healthy (no faults in this engine)
+        # -- the control tick --------------------------------------------------------------------
+        if k >= _next_step(counts[3], spe_ctrl):
+            counts[3] += 1
+            row = rows
+            for j in range(log_tel.shape[1]):
+                log_tel[row, j] = math.nan
+            if S[S_HAVE_ATT] == 0 or S[S_HAVE_DEPTH] == 0:
+                phase, nav = 0, 0
+                for i in range(n_thr):
+                    n_cmd[i] = 0.0
+            else:
+                psi = S[S_YAW]
+                if S[S_HAVE_HOVER] == 0:
+                    S[S_HOVER], S[S_HAVE_HOVER] = psi, 1.0
+                # references
+                y_e = math.nan
+                if S[S_HAVE_EST] == 0:
+                    phase, psi_d, u_d, v_d = 1, S[S_HOVER], 0.0, 0.0
+                elif t - S[S_FIT_T] > net_timeout:
+                    phase, psi_d, u_d, v_d = 2, S[S_EST_PSI], 0.0, 0.0
+                else:
+                    phase = 3 if S[S_EST_FRESH] > 0 else 4
+                    ue, ve = 0.0, 0.0  # velocity error against the last references
+                    if S[S_HAVE_REFS] > 0:
+                        use_w = S[S_REF_REL] > 0 and S[S_HAVE_WATER] > 0
+                        fu = S[S_WX] if use_w else S[S_VX]
+                        fv = S[S_WY] if use_w else S[S_VY]
+                        ue, ve = fu - S[S_REF_U], fv - S[S_REF_V]
+                    dist = S[S_EST_D]
+                    y_e = dist - d_d if starboard else d_d - dist
+                    psi_d = wrap_angle(S[S_EST_PSI] + yaw_bias)
+                    y_los = y_e
+                    if relative and sigma > 0:
+                        y_los = y_e + sigma * S[S_YINT]
+                        S[S_YINT] += dt_ctrl * delta * y_e / (delta * delta + y_los * y_los)
+                    if sup_on:
+                        e = math.sqrt(q0 * y_e * y_e + q1 * ue * ue + q2 * ve * ve)
+                        gamma = 1.0 if e < e_tol else (0.0 if e > e_max else (e_max - e) / (e_max - e_tol))
+                    else:
+                        gamma = 1.0
+                    S[S_GAMMA] = gamma
+                    los = math.atan(y_los / delta)
+                    along, cross = U_d * math.cos(los), -U_d * math.sin(los)
+                    along *= S[S_GOV]
+                    if sup_on and sup_thesis:
+                        along, cross = gamma * along, gamma * cross
+                    else:
+                        along = gamma * along
+                    a = -wrap_angle(psi - psi_d) - alpha
+                    u_d = along * math.cos(a) - cross * math.sin(a)
+                    v_d = along * math.sin(a) + cross * math.cos(a)
+                refs_relative = phase >= 3 and relative
+                S[S_REF_U], S[S_REF_V], S[S_REF_REL] = u_d, v_d, 1.0 if refs_relative else 0.0
+                S[S_HAVE_REFS] = 1.0
+                use_w = refs_relative and S[S_HAVE_WATER] > 0
+                u = S[S_WX] if use_w else S[S_VX]
+                v = S[S_WY] if use_w else S[S_VY]
+                if t - S[S_VEL_T] <= VELOCITY_TIMEOUT_S:
+                    Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
+                    depth_rate = Ra[2, 0] * S[S_VX] + Ra[2, 1] * S[S_VY] + Ra[2, 2] * S[S_VZ]
+                else:
+                    depth_rate = S[S_DEPTH_RATE]
+                err = (u - u_d, v - v_d, S[S_DEPTH] - depth_d, wrap_angle(psi - psi_d))
+                rate = (0.0, 0.0, depth_rate, S[S_R])
+                stale = t - S[S_VEL_T] > VELOCITY_TIMEOUT_S and not use_w
+                for i in range(4):
+                    if stale and i < 2:
+                        tau[i] = S[S_HELD_X + i]
+                        continue
+                    shortfall = 0.0 if S[S_HAVE_APPLIED] == 0 else S[S_APPLIED + i] - S[S_LAST + i]
+                    S[S_INT + i] += dt_ctrl * (gains[1, i] * err[i] - shortfall / gains[3, i])
+                    tau[i] = -gains[0, i] * err[i] - S[S_INT + i] - gains[2, i] * rate[i]
+                    S[S_LAST + i] = tau[i]
+                if not stale:
+                    for i in range(2):
+                        S[S_HELD_X + i] += (dt_ctrl / 20.0) * (tau[i] - S[S_HELD_X + i])
+                h_scale = allocate(tau, B_pinv, B, lo, hi, commands, achieved)
+                for i in range(4):
+                    S[S_APPLIED + i] = achieved[i]
+                S[S_HAVE_APPLIED] = 1.0
+                if gov_on:
+                    g = S[S_GOV]
+                    if h_scale < 1.0 - 1e-9:
+                        g -= dt_ctrl * (1.0 - h_scale) / slowdown
+                    else:
+                        g += dt_ctrl / recovery
+                    S[S_GOV] = min(1.0, max(0.0, g))
+                for i in range(n_thr):
+                    n_cmd[i] = min(max(commands[i], -1.0), 1.0)
+                has = S[S_HAVE_EST] > 0
+                d_est = S[S_EST_D] if has else math.nan
+                nav = 1 if not has else (2 if t - S[S_FIT_T] < net_timeout else 3)
+                tel = (
+                    d_est, d_est - d_d, psi_d, u_d, v_d, depth_d, S[S_VX], S[S_VY],
+                    S[S_WX] if S[S_HAVE_WATER] > 0 else math.nan,
+                    S[S_WY] if S[S_HAVE_WATER] > 0 else math.nan,
+                    S[S_EST_BEAMS] if has else 0.0, t - S[S_FIT_T] if has else math.nan,
+                    tau[0], tau[1], tau[2], tau[3], h_scale, S[S_GOV], S[S_GAMMA], S[S_YINT],
+                    1.0 if stale else 0.0, d_est,
+                )  # fmt: skip
+                for j in range(len(tel)):
+                    log_tel[row, j] = tel[j]
+            # -- the row: truth ------------------------------------------------------------------
+            log[row, 0] = t
+            for i in range(6):
+                log[row, 1 + i] = x[i]
+            log[row, 6] = math.atan2(math.sin(x[5]), math.cos(x[5]))
+            for i in range(6):
+                log[row, 7 + i] = x[6 + i]
+            c0, c1 = outline_closest(
+                x[0], x[1], truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E
+            )
+            c2 = min(max(x[2], 0.0), wall_depth)
+            w0, w1, w2 = c0 - x[0], c1 - x[1], c2 - x[2]
+            d_true = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            log[row, 13], log[row, 14], log[row, 15] = d_true, d_true - d_d, math.atan2(w1, w0)
+            if cone and wall_depth - x[2] < d_true:
+                S[S_CONE] += 1.0
+            thrust = thrust_from_spin(x[12:], P.thrust_forward_n, P.thrust_reverse_n)
+            for i in range(n_thr):
+                log_thrust[row, i] = thrust[i]
+            for jj, dof in enumerate((0, 1, 2, 5)):
+                acc = 0.0
+                for i in range(n_thr):
+                    acc += P.thruster_matrix[dof, i] * thrust[i]
+                log[row, 16 + jj] = acc
+            for j in range(4):
+                log_ranges[row, j] = S[S_RANGES + j]
+            w_now, _ = water_motion(x[0:3], t, E)
+            for i in range(3):
+                log_water[row, i] = w_now[i]
+            log_phase[row], log_nav[row] = phase, nav
+            rows += 1
+        # -- physics to the next event ---------------------------------------------------------
+        next_k = min(
+            total_steps + 1,
+            _next_step(counts[3], spe_ctrl),
+            _next_step(counts[0], spe_att),
+            _next_step(counts[1], spe_depth),
+            _next_step(counts[2], spe_dvl),
+            _next_step(counts[4], spe_status),
+        )
+        next_k = max(next_k, k + 1)
+        x[:] = rk4_advance(x, t, n_cmd, E, dt, next_k - k, P)
+        k = next_k
+        if rows >= log.shape[0]:
+            break
+    for i in range(n_thr):
+        S[S_SIZE + i] = n_cmd[i]
+    return k, rows
+
+
+# -- the Python side: what the engine supports, parameters, and the chunked run ----------------
+def unsupported_reason(s) -> str | None:
+    """None when ``sim.engine = "compiled"`` can run scenario ``s``, else the field that stops it."""
+    checks = [
+        (s.task == "net_following", "task: only net_following"),
+        (s.guidance.net_model == "plane", "guidance.net_model: only plane"),
+        (s.guidance.feedforward_rho_m == 0.0, "guidance.feedforward_rho_m: only 0"),
+        (not s.guidance.compare_net_models, "guidance.compare_net_models: only false"),
+        (s.navigation.estimator == "none", "navigation.estimator: only none"),
+        (s.net.kind in ("wall", "basin", "cage"), "net.kind: only wall, basin or cage"),
+        (not getattr(s.net, "current_deformation", False), "net.current_deformation: only false"),
+        (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
+        (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
+    ]
+    for dof in ("heading", "depth", "surge", "sway"):
+        checks.append((getattr(s.control, dof) == "pid", f"control.{dof}: only pid"))
+    d = s.dvl
+    for name in ("range_noise_std_m", "velocity_noise_std_mps", "range_noise_per_m", "ping_loss_probability",
+                 "jump_probability", "fish_density"):  # fmt: skip
+        checks.append((getattr(d, name) == 0.0, f"dvl.{name}: only 0 (ideal sensors)"))
+    checks += [
+        (s.depth_sensor.noise_std_m == 0.0, "depth_sensor.noise_std_m: only 0 (ideal sensors)"),
+        (s.attitude_sensor.angle_noise_std_deg == 0.0, "attitude_sensor.angle_noise_std_deg: only 0"),
+        (s.attitude_sensor.rate_noise_std_degps == 0.0, "attitude_sensor.rate_noise_std_degps: only 0"),
+    ]
+    no_faults = type(s.faults)()
+    for name in type(s.faults).model_fields:
+        same = getattr(s.faults, name) == getattr(no_faults, name)
+        checks.append((same, f"faults.{name}: no faults in this engine"))
+    if s.net.kind == "cage":  # the DVL must not reach the cone bottom
+        reach = s.guidance.depth_m + s.dvl.max_range_m
+        checks.append((reach < s.net.wall_depth_m, "guidance.depth_m: the DVL could reach the cone bottom"))
+    for ok, reason in checks:
+        if not ok:
+            return reason
+    return None
+
+
+def _outline_arrays(outline) -> tuple[np.ndarray, ...]:
+    def f(a):
+        return np.ascontiguousarray(a, dtype=float).reshape(-1, 2)
+
+    return (
+        f(outline._line_A), f(outline._line_e), f(outline._arc_C),
+        np.ascontiguousarray(outline._arc_rho, dtype=float), f(outline._arc_n_out), f(outline._arc_mid),
+        f(outline._arc_starts), f(outline._arc_ends),
+    )  # fmt: skip
+
+
+@dataclass
+class _Prepared:
+    x: np.ndarray
+    S: np.ndarray
+    counts: np.ndarray
+    args: tuple
+    bufs: tuple
+    total_steps: int
+    steps_per_chunk: int
+    dt: float
+    n_thr: int
+
+
+def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
+    """The kernel's arguments, read from the world and brain the reference engine would run."""
+    reason = unsupported_reason(s)
+    if reason is not None:
+        from netpen.scenario import ScenarioError
+
+        raise ScenarioError(f"sim.engine = 'compiled' cannot run this scenario: {reason} (use 'python')")
+    cfg_b = brain.config
+    g = cfg_b.guidance
+    sup = g.supervisor
+    gov = brain.governor.params
+    physics_hz = s.sim.physics_hz
+    geometry = cfg_b.dvl
+    cfg = np.array(
+        [
+            physics_hz / s.attitude_sensor.rate_hz, physics_hz / s.depth_sensor.rate_hz,
+            physics_hz / s.dvl.rate_hz, physics_hz / s.sim.control_hz,
+            world.dvl.max_range_m, world.dvl.blanking_m, math.cos(geometry.beam_angle_rad),
+            g.distance_m, g.speed_mps, g.depth_m, g.lookahead_m, 1.0 if g.direction == "starboard" else 0.0,
+            brain.guidance.alpha_rad, brain.guidance.yaw_bias_rad, g.sigma, float(g.relative_velocity),
+            float(sup.enabled), float(sup.mode == "thesis"), sup.e_tol, sup.e_max, *sup.q,
+            float(gov.enabled), gov.slowdown_time_s, gov.recovery_time_s, cfg_b.net_timeout_s, brain.dt_s,
+            *geometry.p_dvl_b_m, physics_hz / 2.0, float(world.dvl.water_track),
+        ],
+        dtype=float,
+    )  # fmt: skip
+    order = ("surge", "sway", "depth", "heading")
+    gains = np.array(
+        [
+            [getattr(brain.controllers[d].gains, k) for d in order]
+            for k in ("kp", "ki", "kd", "antiwindup_time_s")
+        ]
+    )
+    alloc = brain.allocator
+    net = world.net
+    net_f = np.array([net.wall_depth_m, float(net.bottom == "floor"), float(net.bottom == "cone")])
+    n_thr = cfg_b.vehicle.thrusters.count
+    S = np.zeros(S_SIZE + n_thr)
+    S[S_RANGES : S_RANGES + 4] = np.nan
+    S[S_GOV] = S[S_GAMMA] = 1.0
+    S[S_VEL_T] = -math.inf
+    rows = int(math.ceil(chunk_s * s.sim.control_hz)) + 2
+    bufs = (
+        np.empty((rows, len(LOG_COLUMNS))), np.empty((rows, n_thr)), np.empty((rows, 4)),
+        np.empty((rows, 3)), np.empty((rows, len(TELEMETRY_FILLED))),
+        np.empty(rows, np.int64), np.empty(rows, np.int64),
+    )  # fmt: skip
+    dt = 1.0 / physics_hz
+    args = (
+        dt, world.params, world.env, cfg, gains, alloc.B_pinv, alloc.B, alloc.lo, alloc.hi,
+        geometry.unit_beams_d(), geometry.beam_vectors_d(), net_f,
+        *_outline_arrays(net.outline), *_outline_arrays(net.truth_outline or net.outline),
+    )  # fmt: skip
+    return _Prepared(
+        world.x.copy(), S, np.zeros(5, np.int64), args, bufs,
+        int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
+    )  # fmt: skip
+
+
+def warm_up(s, world, brain) -> None:
+    """Load (or compile) the kernel: a call that runs no step."""
+    p = _prepare(s, world, brain, chunk_s=1.0)
+    run_chunk(p.x, p.S, p.counts, 0, 0, p.total_steps, *p.args, *p.bufs)
+
+
+def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) -> int:
+    """Run scenario ``s`` on the compiled engine; rows go to ``log`` (a RunLog) chunk by
+    chunk. Returns the count of ticks where a cone bottom might have been nearer."""
+    from netpen.brain.brain import TELEMETRY_KEYS
+
+    p = _prepare(s, world, brain, chunk_s)
+    k = 0
+    while k <= p.total_steps:
+        k, rows = run_chunk(p.x, p.S, p.counts, k, k + p.steps_per_chunk, p.total_steps, *p.args, *p.bufs)
+        log_f, log_thr, log_rng, log_wat, log_tel, log_ph, log_nav = (b[:rows] for b in p.bufs)
+        cols: dict[str, object] = {name: log_f[:, i].copy() for i, name in enumerate(LOG_COLUMNS)}
+        for i in range(p.n_thr):
+            cols[f"thrust_{i + 1}_n"] = log_thr[:, i].copy()
+        for i in range(4):
+            cols[f"range_{i + 1}_m"] = log_rng[:, i].copy()
+        for i, name in enumerate(("water_n_mps", "water_e_mps", "water_d_mps")):
+            cols[name] = log_wat[:, i].copy()
+        for name in TELEMETRY_KEYS:
+            cols[name] = (
+                log_tel[:, TELEMETRY_FILLED.index(name)].copy()
+                if name in TELEMETRY_FILLED
+                else np.full(rows, np.nan)
+            )
+        cols["phase"] = [PHASES[c] for c in log_ph]
+        cols["nav_status"] = [NAV_STATUS[c] for c in log_nav]
+        log.append_columns(cols)
+        world.x[:] = p.x
+        world.t_s = min(k, p.total_steps) * p.dt
+        if progress is not None:
+            progress(min(k, p.total_steps) * p.dt, s.duration_s)
+    return int(p.S[S_CONE])

@@ -1,0 +1,71 @@
+"""The compiled engine against the reference (the brain and world objects): same trajectory."""
+
+import numpy as np
+import pytest
+
+import netpen
+from netpen.scenario import ScenarioError
+
+STATE = ("north_m", "east_m", "down_m", "roll_rad", "pitch_rad", "yaw_rad", "u_mps", "v_mps", "w_mps",
+         "p_radps", "q_radps", "r_radps")  # fmt: skip
+
+
+def _both(s):
+    ref = netpen.simulate(s.with_changes(**{"sim.engine": "python"}))
+    fast = netpen.simulate(s.with_changes(**{"sim.engine": "compiled"}))
+    return ref, fast
+
+
+CASES = {
+    "default cage": {"duration_s": 120.0},
+    "cage, current and waves": {
+        "duration_s": 120.0,
+        "current.speed_mps": 0.35,
+        "current.toward_deg": 200.0,
+        "waves.hs_m": 1.0,
+        "waves.tp_s": 8.0,
+        "guidance.speed_supervisor.enabled": True,
+    },
+    "wall to port, relative velocity with integral action": {
+        "duration_s": 90.0,
+        "net": {"kind": "wall"},
+        "vehicle.position_ned_m": [0.0, -4.0, 6.0],
+        "vehicle.euler_deg": [0.0, 0.0, 90.0],
+        "guidance.direction": "port",
+        "guidance.relative_velocity": True,
+        "guidance.sigma": 0.05,
+        "current.speed_mps": 0.2,
+        "current.toward_deg": 30.0,
+        "metrics.settle_s": 0.0,
+    },
+}
+
+
+@pytest.mark.parametrize("changes", CASES.values(), ids=CASES.keys())
+def test_compiled_and_reference_trajectories_agree_to_1e_9(changes):
+    ref, fast = _both(netpen.default_scenario().with_changes(**changes))
+    assert ref.log.column_names == fast.log.column_names
+    assert ref.log.num_rows == fast.log.num_rows
+    for name in (*STATE, "d_true_m", "d_est_m", "tau_cmd_x_n", "thrust_1_n", "range_1_m", "u_d_mps"):
+        a, b = ref.column(name), fast.column(name)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.nanmax(np.abs(a - b)) <= 1e-9, name
+    assert list(ref.column("phase")) == list(fast.column("phase"))
+    for key in ("crosstrack_true_max_abs_m", "min_true_distance_m", "laps"):
+        assert fast.metrics[key] == pytest.approx(ref.metrics[key], abs=1e-9, nan_ok=True), key
+    assert ref.metrics["engine"] == "python" and fast.metrics["engine"] == "compiled"
+
+
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"control.heading": "smc"}, "control.heading"),
+        ({"dvl.range_noise_std_m": 0.02}, "dvl.range_noise_std_m"),
+        ({"navigation.estimator": "kalman"}, "navigation.estimator"),
+        ({"faults.dvl_frozen_from_s": 10.0}, "faults.dvl_frozen_from_s"),
+    ],
+)
+def test_what_the_compiled_engine_cannot_run_is_named(changes, field):
+    s = netpen.default_scenario().with_changes(**{**changes, "sim.engine": "compiled", "duration_s": 1.0})
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        netpen.simulate(s)
