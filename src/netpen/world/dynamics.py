@@ -192,20 +192,129 @@ def plant_derivative(
     x: np.ndarray, t_s: float, n_cmd: np.ndarray, E: EnvParams, P: PlantParams
 ) -> np.ndarray:
     """x_dot for the 18-state plant: kinematics (2.6), kinetics (2.24), thruster lag."""
-    eta = x[0:6]
-    nu = x[6:12]
-    n_thr = x[12:]
-    f = thrust_from_spin(n_thr, P.thrust_forward_n, P.thrust_reverse_n)
-    tau = np.zeros(6)
-    for i in range(6):
-        for j in range(f.shape[0]):
-            tau[i] += P.thruster_matrix[i, j] * f[j]
     x_dot = np.empty(x.shape[0])
-    x_dot[0:6] = eta_dot_from_nu(eta, nu)
-    v_c_n, a_c_n = water_motion(eta[0:3], t_s, E)
-    x_dot[6:12] = nu_dot_from_forces(eta, nu, tau, v_c_n, a_c_n, P)
-    x_dot[12:] = (n_cmd - n_thr) / P.thruster_time_constant_s
+    plant_derivative_into(x, t_s, n_cmd, E, P, x_dot, np.empty(18 + x.shape[0]))
     return x_dot
+
+
+@njit
+def _subtract_coriolis(M: np.ndarray, nu: np.ndarray, off: int, rhs: np.ndarray) -> None:
+    """rhs -= C(nu) nu for the mass matrix M, nu = v[off:off + 6] (see coriolis_forces)."""
+    a0 = a1 = a2 = b0 = b1 = b2 = 0.0
+    for j in range(6):
+        vj = nu[off + j]
+        a0 += M[0, j] * vj
+        a1 += M[1, j] * vj
+        a2 += M[2, j] * vj
+        b0 += M[3, j] * vj
+        b1 += M[4, j] * vj
+        b2 += M[5, j] * vj
+    n0, n1, n2, n3, n4, n5 = nu[off], nu[off + 1], nu[off + 2], nu[off + 3], nu[off + 4], nu[off + 5]
+    rhs[0] -= n4 * a2 - n5 * a1
+    rhs[1] -= n5 * a0 - n3 * a2
+    rhs[2] -= n3 * a1 - n4 * a0
+    rhs[3] -= n1 * a2 - n2 * a1 + n4 * b2 - n5 * b1
+    rhs[4] -= n2 * a0 - n0 * a2 + n5 * b0 - n3 * b2
+    rhs[5] -= n0 * a1 - n1 * a0 + n3 * b1 - n4 * b0
+
+
+@njit
+def plant_derivative_into(
+    x: np.ndarray,
+    t_s: float,
+    n_cmd: np.ndarray,
+    E: EnvParams,
+    P: PlantParams,
+    out: np.ndarray,
+    ws: np.ndarray,
+) -> None:
+    """x_dot into ``out`` without temporaries (the hot path; ``ws``: scratch of 18 + len(x)).
+
+    The same equations as eta_dot_from_nu (2.6), water_motion, nu_dot_from_forces (2.24)
+    with Froude-Krylov, thrust_from_spin and the first-order thruster lag, written out
+    in scalars: small-array allocations, not arithmetic, are what a plant step costs.
+    """
+    phi, theta, psi = x[3], x[4], x[5]
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    tth = math.tan(theta)
+    # R_nb (2.7) and T_Theta (2.8), as in frames.py
+    R00, R01, R02 = cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth
+    R10, R11, R12 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
+    R20, R21, R22 = -sth, cth * sphi, cth * cphi
+    u, v, w, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11]
+    out[0] = R00 * u + R01 * v + R02 * w  # (2.6)
+    out[1] = R10 * u + R11 * v + R12 * w
+    out[2] = R20 * u + R21 * v + R22 * w
+    out[3] = p + sphi * tth * q + cphi * tth * r
+    out[4] = cphi * q - sphi * r
+    out[5] = sphi / cth * q + cphi / cth * r
+    # the water: current plus wave orbital motion at the vehicle (waves.wave_kinematics)
+    dn = E.wave_direction_ne
+    x_b = dn[0] * x[0] + dn[1] * x[1]
+    z = max(x[2], 0.0)
+    u_h = a_h = vz = az = 0.0
+    for i in range(E.wave_omega.shape[0]):
+        om = E.wave_omega[i]
+        th = E.wave_k[i] * x_b - om * t_s + E.wave_phase[i]
+        decay = E.wave_amp[i] * om * math.exp(-E.wave_k[i] * z)
+        c, s = math.cos(th), math.sin(th)
+        u_h += decay * c
+        vz -= decay * s
+        a_h += decay * om * s
+        az += decay * om * c
+    vc0, vc1, vc2 = u_h * dn[0] + E.current_n[0], u_h * dn[1] + E.current_n[1], vz + E.current_n[2]
+    ac0, ac1, ac2 = a_h * dn[0], a_h * dn[1], az
+    # nu_c = R^T v_c; nu_r = nu - nu_c (in ws[0:6]); a_c in {b}; nu_c_dot = R^T a_c - omega x nu_c
+    c0 = R00 * vc0 + R10 * vc1 + R20 * vc2
+    c1 = R01 * vc0 + R11 * vc1 + R21 * vc2
+    c2 = R02 * vc0 + R12 * vc1 + R22 * vc2
+    nu_r = ws
+    nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5] = u - c0, v - c1, w - c2, p, q, r
+    ab0 = R00 * ac0 + R10 * ac1 + R20 * ac2
+    ab1 = R01 * ac0 + R11 * ac1 + R21 * ac2
+    ab2 = R02 * ac0 + R12 * ac1 + R22 * ac2
+    ncd0 = ab0 - (q * c2 - r * c1)
+    ncd1 = ab1 - (r * c0 - p * c2)
+    ncd2 = ab2 - (p * c1 - q * c0)
+    # thrust: f = k |n| n (Fig. 9.3), tau = T f
+    rhs = ws[6:12]
+    n_thr = x.shape[0] - 12
+    for i in range(6):
+        acc = 0.0
+        for j in range(n_thr):
+            nj = x[12 + j]
+            k = P.thrust_forward_n if nj >= 0.0 else P.thrust_reverse_n
+            acc += P.thruster_matrix[i, j] * (k * abs(nj) * nj)
+        rhs[i] = acc
+    # (2.24): M nu_dot = tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) + M_A nu_c_dot + FK
+    _subtract_coriolis(P.M_RB, x, 6, rhs)
+    _subtract_coriolis(P.M_A, nu_r, 0, rhs)
+    for i in range(6):
+        rhs[i] -= (P.D_linear[i] + P.D_quadratic[i] * abs(nu_r[i])) * nu_r[i]
+    W, B = P.weight_n, P.buoyancy_n
+    xg, yg, zg = P.r_g_m[0], P.r_g_m[1], P.r_g_m[2]
+    xb, yb, zb = P.r_b_m[0], P.r_b_m[1], P.r_b_m[2]
+    rhs[0] -= (W - B) * sth  # g(eta) of (2.23)
+    rhs[1] -= -(W - B) * cth * sphi
+    rhs[2] -= -(W - B) * cth * cphi
+    rhs[3] -= -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi
+    rhs[4] -= (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi
+    rhs[5] -= -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth
+    for i in range(6):
+        rhs[i] += P.M_A[i, 0] * ncd0 + P.M_A[i, 1] * ncd1 + P.M_A[i, 2] * ncd2
+    m_fk = P.displaced_mass_kg  # Froude-Krylov: the pressure gradient that accelerates the water
+    rhs[0] += m_fk * ab0
+    rhs[1] += m_fk * ab1
+    rhs[2] += m_fk * ab2
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += P.M_inv[i, j] * rhs[j]
+        out[6 + i] = acc
+    for i in range(n_thr):
+        out[12 + i] = (n_cmd[i] - x[12 + i]) / P.thruster_time_constant_s
 
 
 @njit
@@ -214,14 +323,25 @@ def rk4_advance(
 ) -> np.ndarray:
     """Advance the plant from time t0 by ``steps`` fixed RK4 steps of ``dt_s`` with the
     command held. Returns a new state; the input is not modified."""
+    n = x.shape[0]
     x = x.copy()
+    k1, k2, k3, k4, xt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    ws = np.empty(18 + n)
+    h = 0.5 * dt_s
     for i in range(steps):
         t = t0_s + i * dt_s
-        k1 = plant_derivative(x, t, n_cmd, E, P)
-        k2 = plant_derivative(x + 0.5 * dt_s * k1, t + 0.5 * dt_s, n_cmd, E, P)
-        k3 = plant_derivative(x + 0.5 * dt_s * k2, t + 0.5 * dt_s, n_cmd, E, P)
-        k4 = plant_derivative(x + dt_s * k3, t + dt_s, n_cmd, E, P)
-        x = x + (dt_s / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        plant_derivative_into(x, t, n_cmd, E, P, k1, ws)
+        for j in range(n):
+            xt[j] = x[j] + h * k1[j]
+        plant_derivative_into(xt, t + h, n_cmd, E, P, k2, ws)
+        for j in range(n):
+            xt[j] = x[j] + h * k2[j]
+        plant_derivative_into(xt, t + h, n_cmd, E, P, k3, ws)
+        for j in range(n):
+            xt[j] = x[j] + dt_s * k3[j]
+        plant_derivative_into(xt, t + dt_s, n_cmd, E, P, k4, ws)
+        for j in range(n):
+            x[j] = x[j] + (dt_s / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return x
 
 
