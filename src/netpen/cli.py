@@ -13,6 +13,7 @@ Bad input gets one line on stderr naming the field, and exit code 2.
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -266,6 +267,95 @@ def sweep(
     for f in failures[:10]:
         console.print(f"[red]failed[/] {f}", markup=True)
     console.print(f"wrote {out}/results/ (one Parquet file a run) and {out}/results.parquet")
+
+
+@app.command()
+def tune(
+    spec: Annotated[Path, typer.Argument(help="Tuning TOML (scenarios, trials, set, params, objective).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/tune"),
+    workers: Annotated[int | None, typer.Option(help="Parallel trials (0: every core).")] = None,
+) -> None:
+    """Search controller and guidance gains with Optuna; writes best.toml and the history."""
+    from netpen.study.tune import load_tune, run_tuning
+
+    try:
+        job = load_tune(spec)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    with _bar("tuning", "trials") as bar:
+        task = bar.add_task("tuning", total=job.spec.trials)
+        best = run_tuning(job, out, workers, progress=lambda d, t: bar.update(task, completed=d))
+    table = Table(title=f"Best of {best['trials']} trials: objective {best['best_value']:.5g}")
+    table.add_column("parameter")
+    table.add_column("best", justify="right")
+    for k, v in best["best_params"].items():
+        table.add_row(k, f"{v:.5g}")
+    console.print(table)
+    console.print(f"wrote {out}/best.toml, {out}/history.csv, {out}/history.png")
+
+
+@app.command()
+def envelope(
+    scenario: Annotated[
+        Path | None, typer.Argument(help="Scenario TOML (default: the built-in cage).")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/envelope"),
+    directions: Annotated[int, typer.Option(help="Current directions, evenly round the compass.")] = 8,
+    sea: Annotated[
+        list[str] | None, typer.Option(help="Sea state 'HS,TP' (m, s); repeat for more. Default: calm.")
+    ] = None,
+    max_crosstrack: Annotated[float, typer.Option(help="Limit on max |crosstrack| (m).")] = 0.5,
+    min_distance: Annotated[float, typer.Option(help="Limit on the closest approach (m).")] = 1.5,
+    progress_fraction: Annotated[
+        float, typer.Option(help="Required along-net progress, share of U_d.")
+    ] = 0.5,
+    speed_max: Annotated[float, typer.Option(help="Highest current speed searched (m/s).")] = 1.0,
+    tolerance: Annotated[float, typer.Option(help="Bisection tolerance (m/s).")] = 0.02,
+    workers: Annotated[int, typer.Option(help="Worker processes (0: every core).")] = 0,
+) -> None:
+    """The operability envelope: per current direction and sea state, the highest current
+    speed at which net following keeps crosstrack, distance and progress within limits."""
+    from netpen.study.envelope import EnvelopeLimits, operability_envelope, write_envelope
+
+    s = _load(scenario)
+    if s.task != "net_following":
+        _fail(f"task: the envelope is for net_following, not {s.task!r}")
+    seas: list[tuple[float, float]] = []
+    for text in sea or ["0,0"]:
+        try:
+            hs, tp = (float(v) for v in text.split(","))
+        except ValueError:
+            _fail(f"--sea: {text!r} is not 'HS,TP' (e.g. 1.0,8)")
+        if hs < 0 or (hs > 0 and tp <= 0):
+            _fail(f"--sea: {text!r}: Hs must be >= 0 and Tp > 0")
+        seas.append((hs, tp))
+    if directions < 1 or not 0 < tolerance < speed_max:
+        _fail("--directions must be >= 1 and 0 < --tolerance < --speed-max")
+    limits = EnvelopeLimits(max_crosstrack, min_distance, progress_fraction)
+    dirs = [i * 360.0 / directions for i in range(directions)]
+    with _bar("envelope", "directions x seas") as bar:
+        task = bar.add_task("envelope", total=len(dirs) * len(seas))
+        points = operability_envelope(
+            s,
+            dirs,
+            seas,
+            limits,
+            speed_max,
+            tolerance,
+            workers,
+            progress=lambda d, t: bar.update(task, completed=d),
+        )
+    written = write_envelope(points, out, f"{s.name}: operability envelope")
+    table = Table(title=f"Operability envelope of {s.name} (limits: |y_e| <= {max_crosstrack:g} m, "
+                  f"d >= {min_distance:g} m, progress >= {progress_fraction:.0%} of U_d)")  # fmt: skip
+    for col in ("current toward", "sea", "max current", "fails at", "limited by"):
+        table.add_column(col)
+    for p in points:
+        sea_txt = "calm" if p.hs_m == 0 else f"Hs {p.hs_m:g} m / Tp {p.tp_s:g} s"
+        fails = "—" if math.isinf(p.first_failure_mps) else f"{p.first_failure_mps:.2f} m/s"
+        table.add_row(f"{p.toward_deg:05.1f}°", sea_txt, f"{p.max_speed_mps:.2f} m/s", fails, p.limited_by)
+    console.print(table)
+    console.print(f"wrote {out}/: {', '.join(written)}")
 
 
 def main() -> None:  # pragma: no cover - console entry point alternative
