@@ -37,7 +37,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--engine", default="python")
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run")
+    ap.add_argument("--duration", type=float, default=120.0, help="simulated seconds per run")
     args = ap.parse_args()
     c = campaign(args.runs, args.engine, args.duration)
     rates = {}

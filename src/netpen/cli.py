@@ -79,9 +79,17 @@ def run(
     seed: SeedOption = None,
     duration_s: DurationOption = None,
     figures: FiguresOption = True,
+    engine: Annotated[
+        str | None, typer.Option(help="python (every feature) or compiled (net following, ~20x faster).")
+    ] = None,
 ) -> None:
     """Run a scenario; writes log.parquet, metrics.json, scenario.toml, figures and report.html."""
-    _run(_load(scenario), out, seed, duration_s, figures, SUMMARY_ROWS)
+    s = _load(scenario)
+    if engine is not None:
+        if engine not in ("python", "compiled"):
+            _fail(f"--engine: {engine!r} is not python or compiled")
+        s = s.with_changes(**{"sim.engine": engine})
+    _run(s, out, seed, duration_s, figures, SUMMARY_ROWS)
 
 
 @app.command()
