@@ -46,3 +46,18 @@ def test_messages_carry_no_truth():
     for cls in (messages.DvlMessage, messages.DepthMessage, messages.AttitudeMessage):
         for f in dataclasses.fields(cls):
             assert not any(f.name == t or f.name.startswith(t + "_") for t in truthy), (cls, f.name)
+
+
+def test_the_compiled_engines_gnc_tick_reads_no_truth():
+    """In the fused kernel the plant state is ``x``; the GNC tick must read only what the
+    sensor blocks stored in ``S`` (the messages). Ideal sensors make truth and measurement
+    equal at sample times, so a leak would not show in the engines' comparison: check the
+    source instead."""
+    import inspect
+
+    from netpen.sim import compiled
+
+    src = inspect.getsource(compiled.run_chunk)
+    tick = src.split("# -- the control tick", 1)[1].split("# -- the row: truth", 1)[0]
+    assert "x[" not in tick and "E." not in tick and "P." not in tick
+    assert "S[S_YAW]" in tick and "S[S_DEPTH]" in tick  # it does read the messages

@@ -142,3 +142,11 @@ duration_s = 15.0
         )
 
     assert rows(tmp_path / "local") == rows(tmp_path / "dask")  # same runs, bit for bit
+
+
+def test_the_shipped_study_files_load():
+    from netpen.study.tune import load_tune
+
+    studies = Path(__file__).parents[2] / "examples" / "studies"
+    assert len(load_campaign(studies / "campaign.toml").runs) == 5 * 4 * 2 * 2
+    assert load_tune(studies / "tune.toml").spec.trials == 40
