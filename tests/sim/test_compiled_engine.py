@@ -26,6 +26,31 @@ CASES = {
         "waves.tp_s": 8.0,
         "guidance.speed_supervisor.enabled": True,
     },
+    "thesis controllers (heading SMC, others STA), current and waves": {
+        "duration_s": 120.0,
+        "control.heading": "smc",
+        "control.depth": "sta",
+        "control.surge": "sta",
+        "control.sway": "sta-shtessel",
+        "current.speed_mps": 0.3,
+        "current.toward_deg": 100.0,
+        "waves.hs_m": 0.8,
+        "waves.tp_s": 10.0,
+    },
+    "all SMC, basin": {
+        "duration_s": 80.0,
+        "net": {"kind": "basin"},
+        "vehicle.position_ned_m": [1.0, 2.0, 2.0],
+        "vehicle.euler_deg": [0.0, 0.0, -90.0],
+        "guidance.depth_m": 2.0,
+        "guidance.distance_m": 1.5,
+        "guidance.speed_mps": 0.2,
+        "control.heading": "smc",
+        "control.depth": "smc",
+        "control.surge": "smc",
+        "control.sway": "smc",
+        "metrics.settle_s": 0.0,
+    },
     "wall to port, relative velocity with integral action": {
         "duration_s": 90.0,
         "net": {"kind": "wall"},
@@ -46,10 +71,13 @@ def test_compiled_and_reference_trajectories_agree_to_1e_9(changes):
     ref, fast = _both(netpen.default_scenario().with_changes(**changes))
     assert ref.log.column_names == fast.log.column_names
     assert ref.log.num_rows == fast.log.num_rows
-    for name in (*STATE, "d_true_m", "d_est_m", "tau_cmd_x_n", "thrust_1_n", "range_1_m", "u_d_mps"):
+    names = (*STATE, "d_true_m", "d_est_m", "tau_cmd_x_n", "thrust_1_n", "range_1_m", "u_d_mps",
+             "s_heading", "s_sway", "alpha_surge", "alpha_sway")  # fmt: skip
+    for name in names:
         a, b = ref.column(name), fast.column(name)
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
-        assert np.nanmax(np.abs(a - b)) <= 1e-9, name
+        if not np.all(np.isnan(a)):  # (s and alpha exist only for the sliding laws)
+            assert np.nanmax(np.abs(a - b)) <= 1e-9, name
     assert list(ref.column("phase")) == list(fast.column("phase"))
     for key in ("crosstrack_true_max_abs_m", "min_true_distance_m", "laps"):
         assert fast.metrics[key] == pytest.approx(ref.metrics[key], abs=1e-9, nan_ok=True), key
@@ -59,7 +87,7 @@ def test_compiled_and_reference_trajectories_agree_to_1e_9(changes):
 @pytest.mark.parametrize(
     "changes, field",
     [
-        ({"control.heading": "smc"}, "control.heading"),
+        ({"guidance.net_model": "curved"}, "guidance.net_model"),
         ({"dvl.range_noise_std_m": 0.02}, "dvl.range_noise_std_m"),
         ({"navigation.estimator": "kalman"}, "navigation.estimator"),
         ({"faults.dvl_frozen_from_s": 10.0}, "faults.dvl_frozen_from_s"),

@@ -5,7 +5,8 @@ compiled functions), the same sensors, and a lean GNC tick that is a line-by-lin
 transcription of the brain's net-following path: the plane fit (6.2)-(6.11) and
 its hold/lost logic, the crabbing LOS (7.2)/(7.10) with the speed supervisor
 (7.14) and the thrust-limited speed governor, PID control with back-calculation
-anti-windup (8.1)-(8.3), and the saturating allocation (2.29). The runner with
+anti-windup (8.1)-(8.3), SMC (8.4)-(8.9) and adaptive super-twisting (8.25)-(8.28), and
+the saturating allocation (2.29). The runner with
 the brain and world objects (``sim.engine = "python"``) is the readable reference
 and the definition: ``tests/sim/test_compiled_engine.py`` runs both on the same
 scenarios and asserts the trajectories agree to 1e-9.
@@ -15,10 +16,10 @@ the streamed run log (so a crash or a kill loses at most the last chunk, well
 under a second of wall time) and the progress bar moves.
 
 It covers what campaigns, tuning and the envelope sweep: net following with
-the plane net model, PID on every DOF, wall/basin/cage nets (the cage's cone
+the plane net model, PID, SMC or STA on any DOF, wall/basin/cage nets (the cage's cone
 bottom out of the DVL's reach), constant current and waves, ideal sensors.
-Anything else (noise, faults, estimator, missions, SMC/STA, curved or map net
-models, deformed or meshed nets) gets a clear error naming the field that needs
+Anything else (noise, faults, estimator, missions, curved or map net models,
+deformed or meshed nets) gets a clear error naming the field that needs
 ``sim.engine = "python"``.
 """
 
@@ -46,6 +47,7 @@ TELEMETRY_FILLED = (
     "ur_est_mps", "vr_est_mps", "beams_used", "estimate_age_s", "tau_cmd_x_n", "tau_cmd_y_n",
     "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
     "velocity_stale", "d_fit_m",
+    "s_surge", "s_sway", "s_depth", "s_heading", "alpha_surge", "alpha_sway", "alpha_depth", "alpha_heading",
 )  # fmt: skip
 EPS = 1e-9
 VELOCITY_TIMEOUT_S = 1.0
@@ -59,8 +61,6 @@ VELOCITY_TIMEOUT_S = 1.0
     S_HOVER, S_HAVE_HOVER, S_HAVE_APPLIED, S_HAVE_REFS, S_REF_U, S_REF_V,
     S_YINT, S_GAMMA, S_GOV, S_HELD_X, S_HELD_Y,
 ) = range(37)  # fmt: skip
-S_INT = 37  # PID integrals [4]
-S_LAST = 41  # PID last commands [4]
 S_APPLIED = 45  # achieved [X, Y, Z, N] of the last allocation [4]
 S_RANGES = 49  # last DVL slant ranges [4]
 S_CONE = 53  # ticks where the cone bottom might have been nearer than the wall (see cone_reach)
@@ -205,6 +205,55 @@ def fit_plane_ranges(ranges, valid, beam_vectors_d, cos_gamma):
     return sol[0], sol[1], sol[2]
 
 
+PID, SMC, STA_THESIS, STA_SHTESSEL = 0, 1, 2, 3
+KIND_CODES = {"pid": PID, "smc": SMC, "sta": STA_THESIS, "sta-shtessel": STA_SHTESSEL}
+C_INT, C_LAST, C_S, C_ALPHA, C_V = range(5)  # controller state columns
+
+
+@njit
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+@njit
+def controller_step(kind, g, c, e, e_rate, dt, have_applied, applied) -> float:
+    """One DOF's control law, as brain/control.py: PID (8.1)-(8.3), SMC (8.4)-(8.9),
+    adaptive STA (8.25)-(8.28) or Shtessel's; back-calculation anti-windup from the
+    force the allocation delivered. ``g``: the gains row (see _gain_rows), ``c``: the
+    state row [integral, last command, s, alpha, v]."""
+    shortfall = applied - c[C_LAST] if have_applied else 0.0
+    if kind == PID:  # g = kp, ki, kd, T_aw
+        c[C_INT] += dt * (g[1] * e - shortfall / g[3])
+        tau = -g[0] * e - c[C_INT] - g[2] * e_rate
+    elif kind == SMC:  # g = lam, k_s, k_d, phi, T_aw, bias, integral surface
+        if g[6] > 0:
+            slope = g[0] * (g[2] + g[1] / g[3])
+            c[C_INT] += dt * (e - shortfall / (slope * g[4]))
+            sv = -g[0] * c[C_INT] - e
+        else:
+            sv = -g[0] * e - e_rate
+        c[C_S] = sv
+        tau = g[2] * sv + g[1] * max(-1.0, min(1.0, sv / g[3])) + g[5]
+    else:  # STA: g = lam, epsilon, gamma, omega, alpha_m, alpha_min, eta, T_aw, use_rate
+        sv = e + (e_rate if g[8] > 0 else 0.0)
+        c[C_S] = sv
+        rate = g[3] * math.sqrt(g[2] / 2.0)
+        if kind == STA_THESIS:
+            alpha_dot = rate if abs(sv) > g[4] else 0.0
+        else:
+            alpha_dot = rate * _sign(abs(sv) - g[4]) if c[C_ALPHA] > g[5] else g[6]
+        c[C_ALPHA] = c[C_ALPHA] + dt * alpha_dot
+        if kind == STA_SHTESSEL:
+            c[C_ALPHA] = max(c[C_ALPHA], 0.0)
+            beta = 2 * g[1] * c[C_ALPHA]
+        else:
+            beta = 2 * g[1] * c[C_ALPHA] + g[0] + 4 * g[1] ** 2
+        c[C_V] += dt * (-beta * _sign(sv) + shortfall / g[7])
+        tau = -c[C_ALPHA] * math.sqrt(abs(sv)) * _sign(sv) + c[C_V]
+    c[C_LAST] = tau
+    return tau
+
+
 @njit
 def _next_step(count, steps_per_event) -> int:
     return math.ceil(count * steps_per_event - 1e-9)
@@ -212,7 +261,7 @@ def _next_step(count, steps_per_event) -> int:
 
 @njit
 def run_chunk(
-    x, S, counts, k_start, k_stop, total_steps, dt, P, E, cfg, gains, B_pinv, B, lo, hi,
+    x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, kinds, gains, B_pinv, B, lo, hi,
     unit_beams, beam_vectors, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E,
     truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E,
     log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav,
@@ -373,12 +422,13 @@ def run_chunk(
                 stale = t - S[S_VEL_T] > VELOCITY_TIMEOUT_S and not use_w
                 for i in range(4):
                     if stale and i < 2:
-                        tau[i] = S[S_HELD_X + i]
+                        # no velocity: hold the slow average thrust; backing off adds a push away
+                        tau[i] = S[S_HELD_X + i] + (-30.0 if (i == 0 and u_d < 0) else 0.0)
                         continue
-                    shortfall = 0.0 if S[S_HAVE_APPLIED] == 0 else S[S_APPLIED + i] - S[S_LAST + i]
-                    S[S_INT + i] += dt_ctrl * (gains[1, i] * err[i] - shortfall / gains[3, i])
-                    tau[i] = -gains[0, i] * err[i] - S[S_INT + i] - gains[2, i] * rate[i]
-                    S[S_LAST + i] = tau[i]
+                    tau[i] = controller_step(
+                        kinds[i], gains[i], ctrl[i], err[i], rate[i], dt_ctrl,
+                        S[S_HAVE_APPLIED] > 0, S[S_APPLIED + i],
+                    )  # fmt: skip
                 if not stale:
                     for i in range(2):
                         S[S_HELD_X + i] += (dt_ctrl / 20.0) * (tau[i] - S[S_HELD_X + i])
@@ -408,6 +458,11 @@ def run_chunk(
                 )  # fmt: skip
                 for j in range(len(tel)):
                     log_tel[row, j] = tel[j]
+                for i in range(4):  # s of the sliding laws, alpha of the super-twisting ones
+                    if kinds[i] != PID:
+                        log_tel[row, len(tel) + i] = ctrl[i, C_S]
+                    if kinds[i] >= STA_THESIS:
+                        log_tel[row, len(tel) + 4 + i] = ctrl[i, C_ALPHA]
             # -- the row: truth ------------------------------------------------------------------
             log[row, 0] = t
             for i in range(6):
@@ -472,8 +527,6 @@ def unsupported_reason(s) -> str | None:
         (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
         (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
     ]
-    for dof in ("heading", "depth", "surge", "sway"):
-        checks.append((getattr(s.control, dof) == "pid", f"control.{dof}: only pid"))
     d = s.dvl
     for name in ("range_noise_std_m", "velocity_noise_std_mps", "range_noise_per_m", "ping_loss_probability",
                  "jump_probability", "fish_density"):  # fmt: skip
@@ -496,6 +549,28 @@ def unsupported_reason(s) -> str | None:
     return None
 
 
+def _controllers(s, brain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kind codes, gain rows and initial state rows of the four controllers, in the
+    kernel's DOF order (surge, sway, depth, heading), read from the brain's objects."""
+    order = ("surge", "sway", "depth", "heading")
+    kinds = np.array([KIND_CODES[getattr(s.control, d)] for d in order], np.int64)
+    gains = np.zeros((4, 10))
+    ctrl = np.zeros((4, 5))
+    for i, d in enumerate(order):
+        c = brain.controllers[d]
+        g = c.gains
+        if kinds[i] == PID:
+            row = [g.kp, g.ki, g.kd, g.antiwindup_time_s]
+        elif kinds[i] == SMC:
+            row = [g.lam, g.k_s, g.k_d, g.phi, g.antiwindup_time_s, c.bias, float(c.integral_surface)]
+        else:
+            row = [g.lam, g.epsilon, g.gamma, g.omega, g.alpha_m, g.alpha_min, g.eta, g.antiwindup_time_s,
+                   float(c.use_rate)]  # fmt: skip
+            ctrl[i, C_ALPHA] = c.alpha0
+        gains[i, : len(row)] = row
+    return kinds, gains, ctrl
+
+
 def _outline_arrays(outline) -> tuple[np.ndarray, ...]:
     def f(a):
         return np.ascontiguousarray(a, dtype=float).reshape(-1, 2)
@@ -512,6 +587,7 @@ class _Prepared:
     x: np.ndarray
     S: np.ndarray
     counts: np.ndarray
+    ctrl: np.ndarray
     args: tuple
     bufs: tuple
     total_steps: int
@@ -546,13 +622,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
         ],
         dtype=float,
     )  # fmt: skip
-    order = ("surge", "sway", "depth", "heading")
-    gains = np.array(
-        [
-            [getattr(brain.controllers[d].gains, k) for d in order]
-            for k in ("kp", "ki", "kd", "antiwindup_time_s")
-        ]
-    )
+    kinds, gains, ctrl = _controllers(s, brain)
     alloc = brain.allocator
     net = world.net
     net_f = np.array([net.wall_depth_m, float(net.bottom == "floor"), float(net.bottom == "cone")])
@@ -569,12 +639,12 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     )  # fmt: skip
     dt = 1.0 / physics_hz
     args = (
-        dt, world.params, world.env, cfg, gains, alloc.B_pinv, alloc.B, alloc.lo, alloc.hi,
+        dt, world.params, world.env, cfg, kinds, gains, alloc.B_pinv, alloc.B, alloc.lo, alloc.hi,
         geometry.unit_beams_d(), geometry.beam_vectors_d(), net_f,
         *_outline_arrays(net.outline), *_outline_arrays(net.truth_outline or net.outline),
     )  # fmt: skip
     return _Prepared(
-        world.x.copy(), S, np.zeros(5, np.int64), args, bufs,
+        world.x.copy(), S, np.zeros(5, np.int64), ctrl, args, bufs,
         int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
     )  # fmt: skip
 
@@ -582,7 +652,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
 def warm_up(s, world, brain) -> None:
     """Load (or compile) the kernel: a call that runs no step."""
     p = _prepare(s, world, brain, chunk_s=1.0)
-    run_chunk(p.x, p.S, p.counts, 0, 0, p.total_steps, *p.args, *p.bufs)
+    run_chunk(p.x, p.S, p.counts, p.ctrl, 0, 0, p.total_steps, *p.args, *p.bufs)
 
 
 def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) -> int:
@@ -593,7 +663,9 @@ def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) ->
     p = _prepare(s, world, brain, chunk_s)
     k = 0
     while k <= p.total_steps:
-        k, rows = run_chunk(p.x, p.S, p.counts, k, k + p.steps_per_chunk, p.total_steps, *p.args, *p.bufs)
+        k, rows = run_chunk(
+            p.x, p.S, p.counts, p.ctrl, k, k + p.steps_per_chunk, p.total_steps, *p.args, *p.bufs
+        )
         log_f, log_thr, log_rng, log_wat, log_tel, log_ph, log_nav = (b[:rows] for b in p.bufs)
         cols: dict[str, object] = {name: log_f[:, i].copy() for i, name in enumerate(LOG_COLUMNS)}
         for i in range(p.n_thr):
