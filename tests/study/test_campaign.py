@@ -121,8 +121,10 @@ def test_sigkill_then_rerun_completes_with_exactly_the_missing_runs(tmp_path):
     assert sorted(ids) == sorted(r.run_id for r in c.runs)  # every run, once
 
 
-def test_the_same_campaign_on_a_local_dask_cluster_gives_the_same_table(tmp_path):
-    pytest.importorskip("distributed")
+@pytest.mark.parametrize("engine, module", [("dask", "distributed"), ("ray", "ray")])
+def test_the_same_campaign_on_a_local_cluster_gives_the_same_table(tmp_path, engine, module):
+    """Dask is in the test extra; Ray is heavy and optional, so its case runs where it is installed."""
+    pytest.importorskip(module)
     text = """seeds = [1, 2]
 [set]
 duration_s = 15.0
@@ -132,8 +134,8 @@ duration_s = 15.0
 """
     c = load_campaign(_write(tmp_path, text))
     local = run_campaign(c, tmp_path / "local", engine="process", workers=2)
-    dask = run_campaign(c, tmp_path / "dask", engine="dask", workers=2)
-    assert local.ok == dask.ok == 4
+    cluster = run_campaign(c, tmp_path / engine, engine=engine, workers=2)
+    assert local.ok == cluster.ok == 4
 
     def rows(d):
         return sorted(
@@ -141,7 +143,7 @@ duration_s = 15.0
             for r in read_results(d).to_pylist()
         )
 
-    assert rows(tmp_path / "local") == rows(tmp_path / "dask")  # same runs, bit for bit
+    assert rows(tmp_path / "local") == rows(tmp_path / engine)  # same runs, bit for bit
 
 
 def test_the_shipped_study_files_load():

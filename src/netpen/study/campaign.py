@@ -117,7 +117,8 @@ def load_campaign(path: str | Path) -> Campaign:
     return expand_campaign(spec, base_dir=p.parent, source=p.name)
 
 
-def _base_scenario(name: str, base_dir: Path) -> Scenario:
+def base_scenario(name: str, base_dir: Path) -> Scenario:
+    """A base by name ("default", "inspection") or a scenario file (relative to base_dir)."""
     if name == "default":
         return default_scenario()
     if name == "inspection":
@@ -131,8 +132,8 @@ def run_id_of(changes: dict[str, Any]) -> str:
 
 
 def expand_campaign(spec: CampaignSpec, base_dir: Path = Path("."), source: str = "<campaign>") -> Campaign:
-    base = _base_scenario(spec.base, base_dir)
-    for path, (lo_hi) in (spec.random.uniform if spec.random else {}).items():
+    base = base_scenario(spec.base, base_dir)
+    for path, lo_hi in (spec.random.uniform if spec.random else {}).items():
         if len(lo_hi) != 2 or not lo_hi[0] <= lo_hi[1]:
             raise ScenarioError(f"{source}: random.uniform.{path}: needs [low, high] with low <= high")
     keys = list(spec.grid)

@@ -64,7 +64,7 @@ class TuneJob:
 
 
 def load_tune(path: str | Path) -> TuneJob:
-    from netpen.study.campaign import _base_scenario
+    from netpen.study.campaign import base_scenario
 
     p = Path(path)
     if not p.is_file():
@@ -79,7 +79,7 @@ def load_tune(path: str | Path) -> TuneJob:
     for name, ps in spec.params.items():
         if not ps.low < ps.high or (ps.log and ps.low <= 0):
             raise ScenarioError(f"{p.name}: params.{name}: needs low < high (and low > 0 with log)")
-    scenarios = [_base_scenario(name, p.parent).with_changes(**spec.set) for name in spec.scenarios]
+    scenarios = [base_scenario(name, p.parent).with_changes(**spec.set) for name in spec.scenarios]
     for s in scenarios:  # a bad path or value is reported before any trial runs
         try:
             s.with_changes(**{k: ps.low for k, ps in spec.params.items()})
