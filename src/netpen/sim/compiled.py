@@ -16,9 +16,12 @@ the streamed run log (so a crash or a kill loses at most the last chunk, well
 under a second of wall time) and the progress bar moves.
 
 It covers what campaigns, tuning and the envelope sweep: net following with
-the plane net model, PID, SMC or STA on any DOF, wall/basin/cage nets (the cage's cone
-bottom out of the DVL's reach), constant current and waves, ideal sensors.
-Anything else (noise, faults, estimator, missions, curved or map net models,
+the plane net model, PID, SMC or STA on any DOF, wall/basin/cage nets (beams reach
+the cage's cone bottom too: a fish echo needs only a target behind it), constant
+current and waves, sensor noise and the DVL's imperfections (ping loss, jumps, fish:
+the kernel draws from the sensors' own seeded generators in the same order, so a seed
+gives the same run on both engines).
+Anything else (faults, the Kalman estimator, missions, curved or map net models,
 deformed or meshed nets) gets a clear error naming the field that needs
 ``sim.engine = "python"``.
 """
@@ -63,7 +66,7 @@ VELOCITY_TIMEOUT_S = 1.0
 ) = range(37)  # fmt: skip
 S_APPLIED = 45  # achieved [X, Y, Z, N] of the last allocation [4]
 S_RANGES = 49  # last DVL slant ranges [4]
-S_CONE = 53  # ticks where the cone bottom might have been nearer than the wall (see cone_reach)
+S_CONE = 53  # ticks where the cone might have been nearer than the wall (truth uses the wall)
 S_REF_REL = 54  # the last references were relative to the water
 S_SIZE = 55  # then the held thruster commands [n_thr]
 
@@ -100,8 +103,56 @@ def outline_ray(o0, o1, d0, d1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) 
 
 
 @njit
-def net_ray(o, d, wall_depth_m, floor, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
-    """Net.ray_cast for a side wall with no bottom or a flat floor."""
+def _cone_level(p0, p1, p2, c0, c1, wall_depth_m, bottom_depth_m, line_A, line_e, arc_C, arc_rho, arc_n,
+                arc_mid) -> float:  # fmt: skip
+    """Net._cone_level: < 0 inside the cone bottom, 0 on it, > 0 outside."""
+    h0, h1 = p0 - c0, p1 - c1
+    s = (bottom_depth_m - p2) / (bottom_depth_m - wall_depth_m)
+    az = math.atan2(h1, h0)
+    radius = outline_ray(c0, c1, math.cos(az), math.sin(az), line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+    return math.hypot(h0, h1) - s * radius
+
+
+@njit
+def _ray_cone(o, d, t_max, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
+    """Net._ray_cone: the same scan in 0.1 m steps for the first entry into the outside of
+    the cone, then the root to 1e-13 m (the reference's brentq stops at 1e-10 m)."""
+    wall, bottom, c0, c1 = net_f[0], net_f[3], net_f[4], net_f[5]
+    t0 = max(0.0, (wall - o[2]) / d[2])
+    t1 = min(t_max, (bottom - o[2]) / d[2], 200.0)
+    if not t1 > t0:
+        return math.inf
+    n = max(3, int((t1 - t0) / 0.1) + 1)
+    step = (t1 - t0) / (n - 1)
+
+    def level(t):
+        return _cone_level(o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2], c0, c1, wall, bottom,
+                           line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)  # fmt: skip
+
+    f_prev = level(t0)
+    for i in range(1, n):
+        ta = t0 + (i - 1) * step
+        tb = t1 if i == n - 1 else t0 + i * step
+        f_next = level(tb)
+        if f_prev <= 0.0 < f_next:
+            lo, hi = ta, tb
+            while hi - lo > 1e-13:
+                mid = 0.5 * (lo + hi)
+                if level(mid) <= 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+                if mid == lo and mid == hi:
+                    break
+            return 0.5 * (lo + hi)
+        f_prev = f_next
+    return math.inf
+
+
+@njit
+def net_ray(o, d, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
+    """Net.ray_cast: a side wall on the outline, with no bottom, a flat floor or a cone."""
+    wall_depth_m, bottom = net_f[0], net_f[1]
     if o[2] < 0.0:
         return math.inf
     t_surface = -o[2] / d[2] if d[2] < -EPS else math.inf
@@ -110,8 +161,10 @@ def net_ray(o, d, wall_depth_m, floor, line_A, line_e, arc_C, arc_rho, arc_n, ar
         t = outline_ray(o[0], o[1], d[0], d[1], line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
         if math.isfinite(t) and o[2] + t * d[2] <= wall_depth_m + 1e-9:
             best = t
-    if floor and d[2] > EPS:
+    if bottom == 1.0 and d[2] > EPS:
         best = min(best, (wall_depth_m - o[2]) / d[2])
+    elif bottom == 2.0 and d[2] > EPS:
+        best = min(best, _ray_cone(o, d, best, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid))
     return best if best < t_surface else math.inf
 
 
@@ -262,7 +315,8 @@ def _next_step(count, steps_per_event) -> int:
 @njit
 def run_chunk(
     x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, kinds, gains, B_pinv, B, lo, hi,
-    unit_beams, beam_vectors, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E,
+    unit_beams, beam_vectors, net_f, noise, rng_att, rng_depth, rng_dvl,
+    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E,
     truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E,
     log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav,
 ):  # fmt: skip
@@ -276,7 +330,7 @@ def run_chunk(
     sup_on, sup_thesis, e_tol, e_max = cfg[16] > 0, cfg[17] > 0, cfg[18], cfg[19]
     q0, q1, q2 = cfg[20], cfg[21], cfg[22]
     gov_on, slowdown, recovery, net_timeout, dt_ctrl = cfg[23] > 0, cfg[24], cfg[25], cfg[26], cfg[27]
-    wall_depth, floor, cone = net_f[0], net_f[1] > 0, net_f[2] > 0
+    wall_depth, cone = net_f[0], net_f[1] == 2.0
     p_dvl = np.array([cfg[28], cfg[29], cfg[30]])
     n_thr = x.shape[0] - 12
     n_cmd = np.empty(n_thr)
@@ -291,44 +345,73 @@ def run_chunk(
     k = k_start
     while k <= total_steps and k < k_stop:
         t = k * dt
-        # -- sensors (ideal): attitude, depth, DVL ----------------------------------------------
+        # -- sensors: attitude, depth, DVL (world/sensors.py: the same draws, in the same order) --
         if k >= _next_step(counts[0], spe_att):
             counts[0] += 1
+            na = rng_att.standard_normal(3)
+            nw = rng_att.standard_normal(3)
             S[S_ATT_T] = t
-            S[S_ROLL], S[S_PITCH] = x[3], x[4]
-            S[S_YAW] = math.atan2(math.sin(x[5]), math.cos(x[5]))
-            S[S_P], S[S_Q], S[S_R] = x[9], x[10], x[11]
+            S[S_ROLL], S[S_PITCH] = x[3] + na[0] * noise[0], x[4] + na[1] * noise[0]
+            yaw = x[5] + na[2] * noise[0]
+            S[S_YAW] = math.atan2(math.sin(yaw), math.cos(yaw))  # a compass reports a wrapped heading
+            S[S_P], S[S_Q], S[S_R] = (
+                x[9] + nw[0] * noise[1],
+                x[10] + nw[1] * noise[1],
+                x[11] + nw[2] * noise[1],
+            )
             S[S_HAVE_ATT] = 1.0
         if k >= _next_step(counts[1], spe_depth):
             counts[1] += 1
+            depth_m = x[2] + rng_depth.standard_normal() * noise[2]
             if S[S_HAVE_DEPTH] > 0 and t > S[S_DEPTH_T]:
-                raw = (x[2] - S[S_DEPTH]) / (t - S[S_DEPTH_T])
+                raw = (depth_m - S[S_DEPTH]) / (t - S[S_DEPTH_T])
                 kf = min(1.0, (t - S[S_DEPTH_T]) / 0.5)
                 S[S_DEPTH_RATE] += kf * (raw - S[S_DEPTH_RATE])
-            S[S_DEPTH_T], S[S_DEPTH], S[S_HAVE_DEPTH] = t, x[2], 1.0
+            S[S_DEPTH_T], S[S_DEPTH], S[S_HAVE_DEPTH] = t, depth_m, 1.0
         if k >= _next_step(counts[2], spe_dvl):
             counts[2] += 1
             R = rotation_from_euler(x[3], x[4], x[5])
             o = np.empty(3)
             for i in range(3):
                 o[i] = x[i] + R[i, 0] * p_dvl[0] + R[i, 1] * p_dvl[1] + R[i, 2] * p_dvl[2]
-            n_valid = 0
+            true_r = np.empty(4)
             for j in range(4):
                 dj = np.empty(3)
                 for i in range(3):
                     dj[i] = (
                         R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
                     )
-                r = net_ray(o, dj, wall_depth, floor, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
-                valid[j] = math.isfinite(r) and r >= blanking and r <= max_range
-                ranges[j] = r if valid[j] else math.nan
+                true_r[j] = net_ray(o, dj, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+            # every draw happens every ping, whatever the settings (DvlSensor._measure)
+            rn, lost_u, jump_u = rng_dvl.standard_normal(4), rng_dvl.random(4), rng_dvl.random(4)
+            jump_n, fish_u, fish_frac = rng_dvl.standard_normal(4), rng_dvl.random(4), rng_dvl.random(4)
+            n_valid = 0
+            for j in range(4):
+                r = true_r[j]
+                r_or_0 = r if math.isfinite(r) else 0.0
+                m = r + rn[j] * (noise[3] + noise[4] * r_or_0)  # range noise grows with range
+                if jump_u[j] < noise[6]:
+                    m = m + noise[7] * jump_n[j]
+                if fish_u[j] < 1.0 - math.exp(-noise[8] * (r_or_0 / 5.0) ** 4):  # an early echo
+                    m = blanking + fish_frac[j] * (m - blanking)
+                valid[j] = math.isfinite(r) and not lost_u[j] < noise[5] and m >= blanking and m <= max_range
+                ranges[j] = m if valid[j] else math.nan
                 S[S_RANGES + j] = ranges[j]
                 n_valid += valid[j]
-            # bottom track of the transducer over the net, and water track
+            # bottom track of the transducer over the net (three beams needed), and water track
             v0 = x[6] + (x[10] * p_dvl[2] - x[11] * p_dvl[1])
             v1 = x[7] + (x[11] * p_dvl[0] - x[9] * p_dvl[2])
             v2 = x[8] + (x[9] * p_dvl[1] - x[10] * p_dvl[0])
+            v_sigma = noise[9] * (1.0 + 0.5 * (4 - n_valid))
+            vn = rng_dvl.standard_normal(3)
             w_n, _ = water_motion(x[0:3], t, E)
+            if cfg[32] > 0:
+                wn = rng_dvl.standard_normal(3)
+                Rt = R.T
+                wt0 = v0 - (Rt[0, 0] * w_n[0] + Rt[0, 1] * w_n[1] + Rt[0, 2] * w_n[2]) + wn[0] * noise[9]
+                wt1 = v1 - (Rt[1, 0] * w_n[0] + Rt[1, 1] * w_n[1] + Rt[1, 2] * w_n[2]) + wn[1] * noise[9]
+                wt2 = v2 - (Rt[2, 0] * w_n[0] + Rt[2, 1] * w_n[1] + Rt[2, 2] * w_n[2]) + wn[2] * noise[9]
+            v0, v1, v2 = v0 + vn[0] * v_sigma, v1 + vn[1] * v_sigma, v2 + vn[2] * v_sigma
             if S[S_HAVE_ATT] > 0:
                 # brain: the plane fit, then the velocities moved to the CO with the gyro rates
                 if n_valid < 3:
@@ -348,10 +431,7 @@ def run_chunk(
                 if n_valid >= 3:
                     S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = v0 - l0, v1 - l1, v2 - l2, t
                 if cfg[32] > 0:  # the device outputs water track
-                    Rt = R.T
-                    S[S_WX] = v0 - (Rt[0, 0] * w_n[0] + Rt[0, 1] * w_n[1] + Rt[0, 2] * w_n[2]) - l0
-                    S[S_WY] = v1 - (Rt[1, 0] * w_n[0] + Rt[1, 1] * w_n[1] + Rt[1, 2] * w_n[2]) - l1
-                    S[S_WZ] = v2 - (Rt[2, 0] * w_n[0] + Rt[2, 1] * w_n[1] + Rt[2, 2] * w_n[2]) - l2
+                    S[S_WX], S[S_WY], S[S_WZ] = wt0 - l0, wt1 - l1, wt2 - l2
                     S[S_HAVE_WATER] = 1.0
         if k >= _next_step(counts[4], spe_status):
             counts[4] += 1  # ESC telemetry: all healthy (no faults in this engine)
@@ -527,26 +607,25 @@ def unsupported_reason(s) -> str | None:
         (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
         (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
     ]
-    d = s.dvl
-    for name in ("range_noise_std_m", "velocity_noise_std_mps", "range_noise_per_m", "ping_loss_probability",
-                 "jump_probability", "fish_density"):  # fmt: skip
-        checks.append((getattr(d, name) == 0.0, f"dvl.{name}: only 0 (ideal sensors)"))
-    checks += [
-        (s.depth_sensor.noise_std_m == 0.0, "depth_sensor.noise_std_m: only 0 (ideal sensors)"),
-        (s.attitude_sensor.angle_noise_std_deg == 0.0, "attitude_sensor.angle_noise_std_deg: only 0"),
-        (s.attitude_sensor.rate_noise_std_degps == 0.0, "attitude_sensor.rate_noise_std_degps: only 0"),
-    ]
     no_faults = type(s.faults)()
     for name in type(s.faults).model_fields:
         same = getattr(s.faults, name) == getattr(no_faults, name)
         checks.append((same, f"faults.{name}: no faults in this engine"))
-    if s.net.kind == "cage":  # the DVL must not reach the cone bottom
-        reach = s.guidance.depth_m + s.dvl.max_range_m
-        checks.append((reach < s.net.wall_depth_m, "guidance.depth_m: the DVL could reach the cone bottom"))
     for ok, reason in checks:
         if not ok:
             return reason
     return None
+
+
+def _noise(world) -> np.ndarray:
+    """The sensors' noise and the DVL's imperfections, in the kernel's order."""
+    a, d, v = world.attitude_sensor, world.depth_sensor, world.dvl
+    i = v.imperfections
+    return np.array(
+        [a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m, v.range_noise_std_m,
+         i.range_noise_per_m, i.ping_loss_probability, i.jump_probability, i.jump_std_m, i.fish_density,
+         v.velocity_noise_std_mps]
+    )  # fmt: skip
 
 
 def _controllers(s, brain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -625,7 +704,9 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     kinds, gains, ctrl = _controllers(s, brain)
     alloc = brain.allocator
     net = world.net
-    net_f = np.array([net.wall_depth_m, float(net.bottom == "floor"), float(net.bottom == "cone")])
+    bottom = {None: 0.0, "floor": 1.0, "cone": 2.0}[net.bottom]
+    center = net.center_ne if net.center_ne is not None else np.zeros(2)
+    net_f = np.array([net.wall_depth_m, bottom, 0.0, net.bottom_depth_m, center[0], center[1]])
     n_thr = cfg_b.vehicle.thrusters.count
     S = np.zeros(S_SIZE + n_thr)
     S[S_RANGES : S_RANGES + 4] = np.nan
@@ -640,7 +721,8 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     dt = 1.0 / physics_hz
     args = (
         dt, world.params, world.env, cfg, kinds, gains, alloc.B_pinv, alloc.B, alloc.lo, alloc.hi,
-        geometry.unit_beams_d(), geometry.beam_vectors_d(), net_f,
+        geometry.unit_beams_d(), geometry.beam_vectors_d(), net_f, _noise(world),
+        world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng,
         *_outline_arrays(net.outline), *_outline_arrays(net.truth_outline or net.outline),
     )  # fmt: skip
     return _Prepared(
