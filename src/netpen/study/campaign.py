@@ -151,11 +151,15 @@ def expand_campaign(spec: CampaignSpec, base_dir: Path = Path("."), source: str 
             for seed in spec.seeds:
                 changes = {**spec.set, **point, **draw, "seed": seed}
                 runs.append(RunSpec(run_id_of(changes), changes))
+    from netpen.sim.compiled import unsupported_reason
+
     for run in runs:  # one clear message for a bad path or value, before anything runs
         try:
-            base.with_changes(**run.changes)
+            s = base.with_changes(**run.changes)
         except ScenarioError as exc:
             raise ScenarioError(f"{source}: run {run.changes}: {exc}") from None
+        if s.sim.engine == "compiled" and (reason := unsupported_reason(s)) is not None:
+            raise ScenarioError(f"{source}: sim.engine = 'compiled' cannot run {run.changes}: {reason}")
     ids = [r.run_id for r in runs]
     if len(set(ids)) != len(ids):
         raise ScenarioError(f"{source}: two runs have the same changes and seed (a repeated grid value?)")
