@@ -156,7 +156,7 @@ class MissionSupervisor:
             self._go(t, "abort", reason)
 
     def _watch_overpowered(
-        self, t: float, distance_m: float | None, net_heading_rad: float | None, horizontal_scale: float
+        self, t: float, distance_m: float | None, toward_net_rad: float, horizontal_scale: float
     ) -> None:
         """Escape early when saturated thrusters lose ground to the net: by the time the
         vehicle is at min_distance_m it is too late to turn away. Scale and distance are
@@ -188,7 +188,7 @@ class MissionSupervisor:
         ):
             self.escape(
                 t,
-                net_heading_rad if net_heading_rad is not None else 0.0,
+                toward_net_rad,
                 f"thrusters saturated for {t - t0:.0f} s and {lost:.2f} m lost to the net",
             )
 
@@ -214,6 +214,7 @@ class MissionSupervisor:
         the boresight, which counts for safety even before the estimate trusts the net."""
         p, st = self.params, self.state
         target = self.bands[min(st.band, len(self.bands) - 1)]
+        toward_net = net_heading_rad if net_heading_rad is not None else yaw_rad  # the bow faces the net
         # -- safety, in every phase but the last ones ------------------------------------------
         if st.phase not in ("abort", "aborted", "done", "ascend"):
             if depth_m > p.max_depth_m:
@@ -228,7 +229,7 @@ class MissionSupervisor:
                     self.note(t, "net lost: coasting on the last estimate")
             if nav_status != "lost":
                 st.lost_since = None
-            self._watch_overpowered(t, distance_m, net_heading_rad, horizontal_scale)
+            self._watch_overpowered(t, distance_m, toward_net, horizontal_scale)
             if horizontal_scale < 0.5:
                 st.saturated_since = t if st.saturated_since is None else st.saturated_since
                 if t - st.saturated_since > 5.0:
@@ -253,7 +254,6 @@ class MissionSupervisor:
                 # alone (a fish?) is enough to back off, never to abort the mission.
                 if distance_m is not None and math.isinf(st.back_off_entry_m):
                     st.back_off_entry_m = distance_m  # the first trusted distance while backing off
-                toward_net = net_heading_rad if net_heading_rad is not None else yaw_rad
                 if nearest is None or nearest > p.min_distance_m + 0.5:
                     self._go(t, st.resume_phase, "clear of the net again")
                 elif (
