@@ -152,4 +152,17 @@ def test_the_shipped_study_files_load():
 
     studies = Path(__file__).parents[2] / "examples" / "studies"
     assert len(load_campaign(studies / "campaign.toml").runs) == 5 * 4 * 2 * 2
+    assert len(load_campaign(studies / "dvl-monte-carlo.toml").runs) == 20 * 5
     assert load_tune(studies / "tune.toml").spec.trials == 40
+
+
+def test_sweep_cli_bad_campaign_is_one_line_and_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from netpen.cli import app
+
+    path = _write(tmp_path, '[grid]\n"current.sped_mps" = [0.1]\n')
+    r = CliRunner().invoke(app, ["sweep", str(path), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "current.sped_mps" in lines[0] and "unknown key" in lines[0]
