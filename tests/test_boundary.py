@@ -49,15 +49,18 @@ def test_messages_carry_no_truth():
 
 
 def test_the_compiled_engines_gnc_tick_reads_no_truth():
-    """In the fused kernel the plant state is ``x``; the GNC tick must read only what the
-    sensor blocks stored in ``S`` (the messages). Ideal sensors make truth and measurement
-    equal at sample times, so a leak would not show in the engines' comparison: check the
-    source instead."""
+    """In the fused kernel the plant state is ``x`` (with ``P``, ``E`` the plant and the water);
+    the brain's functions get only what the sensor functions stored in ``S`` (the messages).
+    Ideal sensors make truth and measurement equal at sample times, so a leak would not show
+    in the engines' comparison: check the functions instead."""
     import inspect
 
     from netpen.sim import compiled
 
-    src = inspect.getsource(compiled.run_chunk)
-    tick = src.split("# -- the control tick", 1)[1].split("# -- the row: truth", 1)[0]
-    assert "x[" not in tick and "E." not in tick and "P." not in tick
-    assert "S[S_YAW]" in tick and "S[S_DEPTH]" in tick  # it does read the messages
+    brain_side = (compiled._brain_on_dvl, compiled._references, compiled._control_tick,
+                  compiled.controller_step, compiled.allocate)  # fmt: skip
+    for fn in brain_side:
+        py = getattr(fn, "py_func", fn)
+        params = set(inspect.signature(py).parameters)
+        assert not params & {"x", "P", "E", "net_f", "truth", "outline"}, (fn.__name__, params)
+        assert "x[" not in inspect.getsource(py), fn.__name__

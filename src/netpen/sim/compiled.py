@@ -313,283 +313,298 @@ def _next_step(count, steps_per_event) -> int:
 
 
 @njit
-def run_chunk(
-    x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, kinds, gains, B_pinv, B, lo, hi,
-    unit_beams, beam_vectors, net_f, noise, rng_att, rng_depth, rng_dvl,
-    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E,
-    truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E,
-    log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav,
-):  # fmt: skip
-    """Advance the closed loop from physics step k_start until k_stop (or the end), logging
-    one row per control tick. Returns (k, rows written). The order of events per step is
-    the runner's: attitude, depth, DVL sensors, then the control tick, then RK4."""
-    spe_att, spe_depth, spe_dvl, spe_ctrl, spe_status = cfg[0], cfg[1], cfg[2], cfg[3], cfg[31]
-    max_range, blanking, cos_gamma = cfg[4], cfg[5], cfg[6]
-    d_d, U_d, depth_d, delta, starboard = cfg[7], cfg[8], cfg[9], cfg[10], cfg[11] > 0
+def _sample_attitude(x, t, S, rng, noise) -> None:
+    """AttitudeSensor.measure, then Brain.handle: the latest attitude message in S."""
+    na = rng.standard_normal(3)
+    nw = rng.standard_normal(3)
+    S[S_ATT_T] = t
+    S[S_ROLL], S[S_PITCH] = x[3] + na[0] * noise[0], x[4] + na[1] * noise[0]
+    yaw = x[5] + na[2] * noise[0]
+    S[S_YAW] = math.atan2(math.sin(yaw), math.cos(yaw))  # a compass reports a wrapped heading
+    S[S_P], S[S_Q], S[S_R] = x[9] + nw[0] * noise[1], x[10] + nw[1] * noise[1], x[11] + nw[2] * noise[1]
+    S[S_HAVE_ATT] = 1.0
+
+
+@njit
+def _sample_depth(x, t, S, rng, noise) -> None:
+    """DepthSensor.measure, then Brain.handle: depth, and its rate low-passed over 0.5 s."""
+    depth_m = x[2] + rng.standard_normal() * noise[2]
+    if S[S_HAVE_DEPTH] > 0 and t > S[S_DEPTH_T]:
+        raw = (depth_m - S[S_DEPTH]) / (t - S[S_DEPTH_T])
+        kf = min(1.0, (t - S[S_DEPTH_T]) / 0.5)
+        S[S_DEPTH_RATE] += kf * (raw - S[S_DEPTH_RATE])
+    S[S_DEPTH_T], S[S_DEPTH], S[S_HAVE_DEPTH] = t, depth_m, 1.0
+
+
+@njit
+def _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng, ranges, valid):
+    """DvlSensor._measure: slant ranges (NaN where invalid) into ``ranges``/``valid``; returns
+    (beams valid, bottom-track velocity, water-track velocity), both at the transducer in {d}."""
+    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid = outline[0], outline[1], outline[2], outline[3], \
+        outline[4], outline[5]  # fmt: skip
+    max_range, blanking = cfg[4], cfg[5]
+    p_dvl = (cfg[28], cfg[29], cfg[30])
+    R = rotation_from_euler(x[3], x[4], x[5])
+    o = np.empty(3)
+    for i in range(3):
+        o[i] = x[i] + R[i, 0] * p_dvl[0] + R[i, 1] * p_dvl[1] + R[i, 2] * p_dvl[2]
+    true_r = np.empty(4)
+    dj = np.empty(3)
+    for j in range(4):
+        for i in range(3):
+            dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
+        true_r[j] = net_ray(o, dj, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+    # every draw happens every ping, whatever the settings, in the sensor's order
+    rn, lost_u, jump_u = rng.standard_normal(4), rng.random(4), rng.random(4)
+    jump_n, fish_u, fish_frac = rng.standard_normal(4), rng.random(4), rng.random(4)
+    n_valid = 0
+    for j in range(4):
+        r = true_r[j]
+        r_or_0 = r if math.isfinite(r) else 0.0
+        m = r + rn[j] * (noise[3] + noise[4] * r_or_0)  # range noise grows with range
+        if jump_u[j] < noise[6]:
+            m = m + noise[7] * jump_n[j]
+        if fish_u[j] < 1.0 - math.exp(-noise[8] * (r_or_0 / 5.0) ** 4):  # an early echo
+            m = blanking + fish_frac[j] * (m - blanking)
+        valid[j] = math.isfinite(r) and not lost_u[j] < noise[5] and m >= blanking and m <= max_range
+        ranges[j] = m if valid[j] else math.nan
+        n_valid += valid[j]
+    # bottom track of the transducer over the net (three beams needed), and water track
+    v0 = x[6] + (x[10] * p_dvl[2] - x[11] * p_dvl[1])
+    v1 = x[7] + (x[11] * p_dvl[0] - x[9] * p_dvl[2])
+    v2 = x[8] + (x[9] * p_dvl[1] - x[10] * p_dvl[0])
+    v_sigma = noise[9] * (1.0 + 0.5 * (4 - n_valid))
+    vn = rng.standard_normal(3)
+    water = (math.nan, math.nan, math.nan)
+    if cfg[32] > 0:
+        w_n, _ = water_motion(x[0:3], t, E)
+        wn = rng.standard_normal(3)
+        water = (
+            v0 - (R[0, 0] * w_n[0] + R[1, 0] * w_n[1] + R[2, 0] * w_n[2]) + wn[0] * noise[9],
+            v1 - (R[0, 1] * w_n[0] + R[1, 1] * w_n[1] + R[2, 1] * w_n[2]) + wn[1] * noise[9],
+            v2 - (R[0, 2] * w_n[0] + R[1, 2] * w_n[1] + R[2, 2] * w_n[2]) + wn[2] * noise[9],
+        )
+    return n_valid, (v0 + vn[0] * v_sigma, v1 + vn[1] * v_sigma, v2 + vn[2] * v_sigma), water
+
+
+@njit
+def _brain_on_dvl(t, S, cfg, beam_vectors, ranges, valid, n_valid, velocity, water) -> None:
+    """Brain._on_dvl with the raw estimator: the plane fit (or hold), then the velocities
+    moved from the transducer to the CO with the gyro rates."""
+    if S[S_HAVE_ATT] == 0:
+        return  # cannot place the hits in {n} without attitude
+    p_dvl = (cfg[28], cfg[29], cfg[30])
+    if n_valid < 3:
+        if S[S_HAVE_EST] > 0:
+            S[S_EST_BEAMS], S[S_EST_FRESH] = n_valid, 0.0
+    else:
+        b, c, dd = fit_plane_ranges(ranges, valid, beam_vectors, cfg[6])
+        dist = abs(p_dvl[0] - b * p_dvl[1] - c * p_dvl[2] + dd) / math.sqrt(1.0 + b * b + c * c)  # (6.11)
+        Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
+        tn0 = Ra[0, 0] * 1.0 + Ra[0, 1] * (-b) + Ra[0, 2] * (-c)  # -n^n toward the net (6.5)
+        tn1 = Ra[1, 0] * 1.0 + Ra[1, 1] * (-b) + Ra[1, 2] * (-c)
+        S[S_HAVE_EST], S[S_FIT_T], S[S_EST_D] = 1.0, t, dist
+        S[S_EST_PSI], S[S_EST_BEAMS], S[S_EST_FRESH] = math.atan2(tn1, tn0), n_valid, 1.0
+    l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
+    l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
+    l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
+    if n_valid >= 3:
+        S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = velocity[0] - l0, velocity[1] - l1, velocity[2] - l2, t
+    if cfg[32] > 0:  # the device outputs water track
+        S[S_WX], S[S_WY], S[S_WZ] = water[0] - l0, water[1] - l1, water[2] - l2
+        S[S_HAVE_WATER] = 1.0
+
+
+@njit
+def _references(t, S, cfg):
+    """Brain._net_references with NetFollowingGuidance: (phase, psi_d, u_d, v_d)."""
+    d_d, U_d, delta, starboard = cfg[7], cfg[8], cfg[10], cfg[11] > 0
     alpha, yaw_bias, sigma, relative = cfg[12], cfg[13], cfg[14], cfg[15] > 0
     sup_on, sup_thesis, e_tol, e_max = cfg[16] > 0, cfg[17] > 0, cfg[18], cfg[19]
-    q0, q1, q2 = cfg[20], cfg[21], cfg[22]
-    gov_on, slowdown, recovery, net_timeout, dt_ctrl = cfg[23] > 0, cfg[24], cfg[25], cfg[26], cfg[27]
-    wall_depth, cone = net_f[0], net_f[1] == 2.0
-    p_dvl = np.array([cfg[28], cfg[29], cfg[30]])
+    if S[S_HAVE_EST] == 0:
+        return 1, S[S_HOVER], 0.0, 0.0  # "wait": hover on the first heading
+    if t - S[S_FIT_T] > cfg[26]:
+        return 2, S[S_EST_PSI], 0.0, 0.0  # "lost": hover facing the last net
+    phase = 3 if S[S_EST_FRESH] > 0 else 4
+    ue, ve = 0.0, 0.0  # velocity error against the last references (the supervisor's)
+    if S[S_HAVE_REFS] > 0:
+        use_w = S[S_REF_REL] > 0 and S[S_HAVE_WATER] > 0
+        ue = (S[S_WX] if use_w else S[S_VX]) - S[S_REF_U]
+        ve = (S[S_WY] if use_w else S[S_VY]) - S[S_REF_V]
+    dist = S[S_EST_D]
+    y_e = dist - d_d if starboard else d_d - dist  # (7.11)
+    psi_d = wrap_angle(S[S_EST_PSI] + yaw_bias)  # (7.1)
+    y_los = y_e
+    if relative and sigma > 0:  # (7.10)
+        y_los = y_e + sigma * S[S_YINT]
+        S[S_YINT] += cfg[27] * delta * y_e / (delta * delta + y_los * y_los)
+    gamma = 1.0
+    if sup_on:  # (7.14)
+        e = math.sqrt(cfg[20] * y_e * y_e + cfg[21] * ue * ue + cfg[22] * ve * ve)
+        gamma = 1.0 if e < e_tol else (0.0 if e > e_max else (e_max - e) / (e_max - e_tol))
+    S[S_GAMMA] = gamma
+    los = math.atan(y_los / delta)  # (7.2)
+    along, cross = U_d * math.cos(los), -U_d * math.sin(los)
+    along *= S[S_GOV]
+    if sup_on and sup_thesis:
+        along, cross = gamma * along, gamma * cross
+    else:
+        along = gamma * along
+    a = -wrap_angle(S[S_YAW] - psi_d) - alpha
+    return phase, psi_d, along * math.cos(a) - cross * math.sin(a), along * math.sin(a) + cross * math.cos(a)
+
+
+@njit
+def _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, achieved, tel):
+    """Brain.step for net following: references, the four controllers, allocation, the
+    governor and the telemetry row ``tel``. Returns (phase, nav_status) codes."""
+    B_pinv, B, lo, hi = alloc
+    d_d, depth_d, dt_ctrl, relative = cfg[7], cfg[9], cfg[27], cfg[15] > 0
+    for j in range(tel.shape[0]):
+        tel[j] = math.nan
+    if S[S_HAVE_ATT] == 0 or S[S_HAVE_DEPTH] == 0:
+        n_cmd[:] = 0.0
+        return 0, 0  # "init"
+    psi = S[S_YAW]
+    if S[S_HAVE_HOVER] == 0:
+        S[S_HOVER], S[S_HAVE_HOVER] = psi, 1.0
+    phase, psi_d, u_d, v_d = _references(t, S, cfg)
+    refs_relative = phase >= 3 and relative
+    S[S_REF_U], S[S_REF_V], S[S_REF_REL], S[S_HAVE_REFS] = u_d, v_d, 1.0 if refs_relative else 0.0, 1.0
+    use_w = refs_relative and S[S_HAVE_WATER] > 0
+    u = S[S_WX] if use_w else S[S_VX]
+    v = S[S_WY] if use_w else S[S_VY]
+    if t - S[S_VEL_T] <= VELOCITY_TIMEOUT_S:
+        Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
+        depth_rate = Ra[2, 0] * S[S_VX] + Ra[2, 1] * S[S_VY] + Ra[2, 2] * S[S_VZ]
+    else:
+        depth_rate = S[S_DEPTH_RATE]
+    err = (u - u_d, v - v_d, S[S_DEPTH] - depth_d, wrap_angle(psi - psi_d))
+    rate = (0.0, 0.0, depth_rate, S[S_R])
+    stale = t - S[S_VEL_T] > VELOCITY_TIMEOUT_S and not use_w
+    for i in range(4):
+        if stale and i < 2:
+            # no velocity: hold the slow average thrust; backing off adds a push away
+            tau[i] = S[S_HELD_X + i] + (-30.0 if (i == 0 and u_d < 0) else 0.0)
+        else:
+            tau[i] = controller_step(
+                kinds[i], gains[i], ctrl[i], err[i], rate[i], dt_ctrl, S[S_HAVE_APPLIED] > 0, S[S_APPLIED + i]
+            )
+    if not stale:
+        for i in range(2):
+            S[S_HELD_X + i] += (dt_ctrl / 20.0) * (tau[i] - S[S_HELD_X + i])
+    h_scale = allocate(tau, B_pinv, B, lo, hi, commands, achieved)
+    for i in range(4):
+        S[S_APPLIED + i] = achieved[i]
+    S[S_HAVE_APPLIED] = 1.0
+    if cfg[23] > 0:  # the thrust-limited speed governor
+        g = S[S_GOV]
+        if h_scale < 1.0 - 1e-9:
+            g -= dt_ctrl * (1.0 - h_scale) / cfg[24]
+        else:
+            g += dt_ctrl / cfg[25]
+        S[S_GOV] = min(1.0, max(0.0, g))
+    for i in range(n_cmd.shape[0]):
+        n_cmd[i] = min(max(commands[i], -1.0), 1.0)  # the ESC clips
+    has = S[S_HAVE_EST] > 0
+    d_est = S[S_EST_D] if has else math.nan
+    row = (
+        d_est, d_est - d_d, psi_d, u_d, v_d, depth_d, S[S_VX], S[S_VY],
+        S[S_WX] if S[S_HAVE_WATER] > 0 else math.nan, S[S_WY] if S[S_HAVE_WATER] > 0 else math.nan,
+        S[S_EST_BEAMS] if has else 0.0, t - S[S_FIT_T] if has else math.nan,
+        tau[0], tau[1], tau[2], tau[3], h_scale, S[S_GOV], S[S_GAMMA], S[S_YINT],
+        1.0 if stale else 0.0, d_est,
+    )  # fmt: skip
+    for j in range(len(row)):
+        tel[j] = row[j]
+    for i in range(4):  # s of the sliding laws, alpha of the super-twisting ones
+        if kinds[i] != PID:
+            tel[len(row) + i] = ctrl[i, C_S]
+        if kinds[i] >= STA_THESIS:
+            tel[len(row) + 4 + i] = ctrl[i, C_ALPHA]
+    return phase, 1 if not has else (2 if t - S[S_FIT_T] < cfg[26] else 3)
+
+
+@njit
+def _log_truth(t, x, S, P, E, cfg, net_f, truth, row, thrust_row, ranges_row, water_row) -> None:
+    """The truth half of the runner's log row (_log_row): state, d* and psi*, forces."""
+    wall_depth = net_f[0]
+    row[0] = t
+    for i in range(6):
+        row[1 + i] = x[i]
+    row[6] = math.atan2(math.sin(x[5]), math.cos(x[5]))
+    for i in range(6):
+        row[7 + i] = x[6 + i]
+    c0, c1 = outline_closest(x[0], x[1], *truth)
+    c2 = min(max(x[2], 0.0), wall_depth)
+    w0, w1, w2 = c0 - x[0], c1 - x[1], c2 - x[2]
+    d_true = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    row[13], row[14], row[15] = d_true, d_true - cfg[7], math.atan2(w1, w0)
+    if net_f[1] == 2.0 and wall_depth - x[2] < d_true:
+        S[S_CONE] += 1.0  # the cone bottom might have been nearer than the wall
+    thrust = thrust_from_spin(x[12:], P.thrust_forward_n, P.thrust_reverse_n)
+    thrust_row[:] = thrust
+    for jj, dof in enumerate((0, 1, 2, 5)):
+        acc = 0.0
+        for i in range(thrust.shape[0]):
+            acc += P.thruster_matrix[dof, i] * thrust[i]
+        row[16 + jj] = acc
+    for j in range(4):
+        ranges_row[j] = S[S_RANGES + j]
+    w_now, _ = water_motion(x[0:3], t, E)
+    water_row[:] = w_now
+
+
+@njit
+def run_chunk(x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, kinds, gains, alloc, beams,
+              net_f, outline, truth, noise, rngs, logs):  # fmt: skip
+    """Advance the closed loop from physics step k_start until k_stop (or the end), logging
+    one row per control tick. Returns (k, rows written). The order of events per step is
+    the runner's: attitude, depth, DVL, ESC telemetry, then the control tick, then RK4."""
+    log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav = logs
+    unit_beams, beam_vectors = beams
+    rng_att, rng_depth, rng_dvl = rngs
+    spe = (cfg[0], cfg[1], cfg[2], cfg[31], cfg[3])  # attitude, depth, DVL, ESC, control
     n_thr = x.shape[0] - 12
-    n_cmd = np.empty(n_thr)
-    for i in range(n_thr):
-        n_cmd[i] = S[S_SIZE + i]
-    commands = np.empty(n_thr)
-    achieved = np.empty(4)
-    tau = np.zeros(4)
-    valid = np.zeros(4, np.bool_)
-    ranges = np.empty(4)
+    n_cmd = S[S_SIZE : S_SIZE + n_thr].copy()
+    commands, achieved, tau = np.empty(n_thr), np.empty(4), np.zeros(4)
+    valid, ranges = np.zeros(4, np.bool_), np.empty(4)
     rows = 0
     k = k_start
     while k <= total_steps and k < k_stop:
         t = k * dt
-        # -- sensors: attitude, depth, DVL (world/sensors.py: the same draws, in the same order) --
-        if k >= _next_step(counts[0], spe_att):
+        if k >= _next_step(counts[0], spe[0]):
             counts[0] += 1
-            na = rng_att.standard_normal(3)
-            nw = rng_att.standard_normal(3)
-            S[S_ATT_T] = t
-            S[S_ROLL], S[S_PITCH] = x[3] + na[0] * noise[0], x[4] + na[1] * noise[0]
-            yaw = x[5] + na[2] * noise[0]
-            S[S_YAW] = math.atan2(math.sin(yaw), math.cos(yaw))  # a compass reports a wrapped heading
-            S[S_P], S[S_Q], S[S_R] = (
-                x[9] + nw[0] * noise[1],
-                x[10] + nw[1] * noise[1],
-                x[11] + nw[2] * noise[1],
-            )
-            S[S_HAVE_ATT] = 1.0
-        if k >= _next_step(counts[1], spe_depth):
+            _sample_attitude(x, t, S, rng_att, noise)
+        if k >= _next_step(counts[1], spe[1]):
             counts[1] += 1
-            depth_m = x[2] + rng_depth.standard_normal() * noise[2]
-            if S[S_HAVE_DEPTH] > 0 and t > S[S_DEPTH_T]:
-                raw = (depth_m - S[S_DEPTH]) / (t - S[S_DEPTH_T])
-                kf = min(1.0, (t - S[S_DEPTH_T]) / 0.5)
-                S[S_DEPTH_RATE] += kf * (raw - S[S_DEPTH_RATE])
-            S[S_DEPTH_T], S[S_DEPTH], S[S_HAVE_DEPTH] = t, depth_m, 1.0
-        if k >= _next_step(counts[2], spe_dvl):
+            _sample_depth(x, t, S, rng_depth, noise)
+        if k >= _next_step(counts[2], spe[2]):
             counts[2] += 1
-            R = rotation_from_euler(x[3], x[4], x[5])
-            o = np.empty(3)
-            for i in range(3):
-                o[i] = x[i] + R[i, 0] * p_dvl[0] + R[i, 1] * p_dvl[1] + R[i, 2] * p_dvl[2]
-            true_r = np.empty(4)
-            for j in range(4):
-                dj = np.empty(3)
-                for i in range(3):
-                    dj[i] = (
-                        R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
-                    )
-                true_r[j] = net_ray(o, dj, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
-            # every draw happens every ping, whatever the settings (DvlSensor._measure)
-            rn, lost_u, jump_u = rng_dvl.standard_normal(4), rng_dvl.random(4), rng_dvl.random(4)
-            jump_n, fish_u, fish_frac = rng_dvl.standard_normal(4), rng_dvl.random(4), rng_dvl.random(4)
-            n_valid = 0
-            for j in range(4):
-                r = true_r[j]
-                r_or_0 = r if math.isfinite(r) else 0.0
-                m = r + rn[j] * (noise[3] + noise[4] * r_or_0)  # range noise grows with range
-                if jump_u[j] < noise[6]:
-                    m = m + noise[7] * jump_n[j]
-                if fish_u[j] < 1.0 - math.exp(-noise[8] * (r_or_0 / 5.0) ** 4):  # an early echo
-                    m = blanking + fish_frac[j] * (m - blanking)
-                valid[j] = math.isfinite(r) and not lost_u[j] < noise[5] and m >= blanking and m <= max_range
-                ranges[j] = m if valid[j] else math.nan
-                S[S_RANGES + j] = ranges[j]
-                n_valid += valid[j]
-            # bottom track of the transducer over the net (three beams needed), and water track
-            v0 = x[6] + (x[10] * p_dvl[2] - x[11] * p_dvl[1])
-            v1 = x[7] + (x[11] * p_dvl[0] - x[9] * p_dvl[2])
-            v2 = x[8] + (x[9] * p_dvl[1] - x[10] * p_dvl[0])
-            v_sigma = noise[9] * (1.0 + 0.5 * (4 - n_valid))
-            vn = rng_dvl.standard_normal(3)
-            w_n, _ = water_motion(x[0:3], t, E)
-            if cfg[32] > 0:
-                wn = rng_dvl.standard_normal(3)
-                Rt = R.T
-                wt0 = v0 - (Rt[0, 0] * w_n[0] + Rt[0, 1] * w_n[1] + Rt[0, 2] * w_n[2]) + wn[0] * noise[9]
-                wt1 = v1 - (Rt[1, 0] * w_n[0] + Rt[1, 1] * w_n[1] + Rt[1, 2] * w_n[2]) + wn[1] * noise[9]
-                wt2 = v2 - (Rt[2, 0] * w_n[0] + Rt[2, 1] * w_n[1] + Rt[2, 2] * w_n[2]) + wn[2] * noise[9]
-            v0, v1, v2 = v0 + vn[0] * v_sigma, v1 + vn[1] * v_sigma, v2 + vn[2] * v_sigma
-            if S[S_HAVE_ATT] > 0:
-                # brain: the plane fit, then the velocities moved to the CO with the gyro rates
-                if n_valid < 3:
-                    if S[S_HAVE_EST] > 0:
-                        S[S_EST_BEAMS], S[S_EST_FRESH] = n_valid, 0.0
-                else:
-                    b, c, dd = fit_plane_ranges(ranges, valid, beam_vectors, cos_gamma)
-                    dist = abs(p_dvl[0] - b * p_dvl[1] - c * p_dvl[2] + dd) / math.sqrt(1.0 + b * b + c * c)
-                    Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
-                    tn0 = Ra[0, 0] * 1.0 + Ra[0, 1] * (-b) + Ra[0, 2] * (-c)
-                    tn1 = Ra[1, 0] * 1.0 + Ra[1, 1] * (-b) + Ra[1, 2] * (-c)
-                    S[S_HAVE_EST], S[S_FIT_T], S[S_EST_D] = 1.0, t, dist
-                    S[S_EST_PSI], S[S_EST_BEAMS], S[S_EST_FRESH] = math.atan2(tn1, tn0), n_valid, 1.0
-                l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
-                l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
-                l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
-                if n_valid >= 3:
-                    S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = v0 - l0, v1 - l1, v2 - l2, t
-                if cfg[32] > 0:  # the device outputs water track
-                    S[S_WX], S[S_WY], S[S_WZ] = wt0 - l0, wt1 - l1, wt2 - l2
-                    S[S_HAVE_WATER] = 1.0
-        if k >= _next_step(counts[4], spe_status):
-            counts[4] += 1  # ESC telemetry: all healthy (no faults in this engine)
-        # -- the control tick --------------------------------------------------------------------
-        if k >= _next_step(counts[3], spe_ctrl):
-            counts[3] += 1
-            row = rows
-            for j in range(log_tel.shape[1]):
-                log_tel[row, j] = math.nan
-            if S[S_HAVE_ATT] == 0 or S[S_HAVE_DEPTH] == 0:
-                phase, nav = 0, 0
-                for i in range(n_thr):
-                    n_cmd[i] = 0.0
-            else:
-                psi = S[S_YAW]
-                if S[S_HAVE_HOVER] == 0:
-                    S[S_HOVER], S[S_HAVE_HOVER] = psi, 1.0
-                # references
-                y_e = math.nan
-                if S[S_HAVE_EST] == 0:
-                    phase, psi_d, u_d, v_d = 1, S[S_HOVER], 0.0, 0.0
-                elif t - S[S_FIT_T] > net_timeout:
-                    phase, psi_d, u_d, v_d = 2, S[S_EST_PSI], 0.0, 0.0
-                else:
-                    phase = 3 if S[S_EST_FRESH] > 0 else 4
-                    ue, ve = 0.0, 0.0  # velocity error against the last references
-                    if S[S_HAVE_REFS] > 0:
-                        use_w = S[S_REF_REL] > 0 and S[S_HAVE_WATER] > 0
-                        fu = S[S_WX] if use_w else S[S_VX]
-                        fv = S[S_WY] if use_w else S[S_VY]
-                        ue, ve = fu - S[S_REF_U], fv - S[S_REF_V]
-                    dist = S[S_EST_D]
-                    y_e = dist - d_d if starboard else d_d - dist
-                    psi_d = wrap_angle(S[S_EST_PSI] + yaw_bias)
-                    y_los = y_e
-                    if relative and sigma > 0:
-                        y_los = y_e + sigma * S[S_YINT]
-                        S[S_YINT] += dt_ctrl * delta * y_e / (delta * delta + y_los * y_los)
-                    if sup_on:
-                        e = math.sqrt(q0 * y_e * y_e + q1 * ue * ue + q2 * ve * ve)
-                        gamma = 1.0 if e < e_tol else (0.0 if e > e_max else (e_max - e) / (e_max - e_tol))
-                    else:
-                        gamma = 1.0
-                    S[S_GAMMA] = gamma
-                    los = math.atan(y_los / delta)
-                    along, cross = U_d * math.cos(los), -U_d * math.sin(los)
-                    along *= S[S_GOV]
-                    if sup_on and sup_thesis:
-                        along, cross = gamma * along, gamma * cross
-                    else:
-                        along = gamma * along
-                    a = -wrap_angle(psi - psi_d) - alpha
-                    u_d = along * math.cos(a) - cross * math.sin(a)
-                    v_d = along * math.sin(a) + cross * math.cos(a)
-                refs_relative = phase >= 3 and relative
-                S[S_REF_U], S[S_REF_V], S[S_REF_REL] = u_d, v_d, 1.0 if refs_relative else 0.0
-                S[S_HAVE_REFS] = 1.0
-                use_w = refs_relative and S[S_HAVE_WATER] > 0
-                u = S[S_WX] if use_w else S[S_VX]
-                v = S[S_WY] if use_w else S[S_VY]
-                if t - S[S_VEL_T] <= VELOCITY_TIMEOUT_S:
-                    Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
-                    depth_rate = Ra[2, 0] * S[S_VX] + Ra[2, 1] * S[S_VY] + Ra[2, 2] * S[S_VZ]
-                else:
-                    depth_rate = S[S_DEPTH_RATE]
-                err = (u - u_d, v - v_d, S[S_DEPTH] - depth_d, wrap_angle(psi - psi_d))
-                rate = (0.0, 0.0, depth_rate, S[S_R])
-                stale = t - S[S_VEL_T] > VELOCITY_TIMEOUT_S and not use_w
-                for i in range(4):
-                    if stale and i < 2:
-                        # no velocity: hold the slow average thrust; backing off adds a push away
-                        tau[i] = S[S_HELD_X + i] + (-30.0 if (i == 0 and u_d < 0) else 0.0)
-                        continue
-                    tau[i] = controller_step(
-                        kinds[i], gains[i], ctrl[i], err[i], rate[i], dt_ctrl,
-                        S[S_HAVE_APPLIED] > 0, S[S_APPLIED + i],
-                    )  # fmt: skip
-                if not stale:
-                    for i in range(2):
-                        S[S_HELD_X + i] += (dt_ctrl / 20.0) * (tau[i] - S[S_HELD_X + i])
-                h_scale = allocate(tau, B_pinv, B, lo, hi, commands, achieved)
-                for i in range(4):
-                    S[S_APPLIED + i] = achieved[i]
-                S[S_HAVE_APPLIED] = 1.0
-                if gov_on:
-                    g = S[S_GOV]
-                    if h_scale < 1.0 - 1e-9:
-                        g -= dt_ctrl * (1.0 - h_scale) / slowdown
-                    else:
-                        g += dt_ctrl / recovery
-                    S[S_GOV] = min(1.0, max(0.0, g))
-                for i in range(n_thr):
-                    n_cmd[i] = min(max(commands[i], -1.0), 1.0)
-                has = S[S_HAVE_EST] > 0
-                d_est = S[S_EST_D] if has else math.nan
-                nav = 1 if not has else (2 if t - S[S_FIT_T] < net_timeout else 3)
-                tel = (
-                    d_est, d_est - d_d, psi_d, u_d, v_d, depth_d, S[S_VX], S[S_VY],
-                    S[S_WX] if S[S_HAVE_WATER] > 0 else math.nan,
-                    S[S_WY] if S[S_HAVE_WATER] > 0 else math.nan,
-                    S[S_EST_BEAMS] if has else 0.0, t - S[S_FIT_T] if has else math.nan,
-                    tau[0], tau[1], tau[2], tau[3], h_scale, S[S_GOV], S[S_GAMMA], S[S_YINT],
-                    1.0 if stale else 0.0, d_est,
-                )  # fmt: skip
-                for j in range(len(tel)):
-                    log_tel[row, j] = tel[j]
-                for i in range(4):  # s of the sliding laws, alpha of the super-twisting ones
-                    if kinds[i] != PID:
-                        log_tel[row, len(tel) + i] = ctrl[i, C_S]
-                    if kinds[i] >= STA_THESIS:
-                        log_tel[row, len(tel) + 4 + i] = ctrl[i, C_ALPHA]
-            # -- the row: truth ------------------------------------------------------------------
-            log[row, 0] = t
-            for i in range(6):
-                log[row, 1 + i] = x[i]
-            log[row, 6] = math.atan2(math.sin(x[5]), math.cos(x[5]))
-            for i in range(6):
-                log[row, 7 + i] = x[6 + i]
-            c0, c1 = outline_closest(
-                x[0], x[1], truth_A, truth_e, truth_C, truth_rho, truth_n, truth_mid, truth_S, truth_E
-            )
-            c2 = min(max(x[2], 0.0), wall_depth)
-            w0, w1, w2 = c0 - x[0], c1 - x[1], c2 - x[2]
-            d_true = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-            log[row, 13], log[row, 14], log[row, 15] = d_true, d_true - d_d, math.atan2(w1, w0)
-            if cone and wall_depth - x[2] < d_true:
-                S[S_CONE] += 1.0
-            thrust = thrust_from_spin(x[12:], P.thrust_forward_n, P.thrust_reverse_n)
-            for i in range(n_thr):
-                log_thrust[row, i] = thrust[i]
-            for jj, dof in enumerate((0, 1, 2, 5)):
-                acc = 0.0
-                for i in range(n_thr):
-                    acc += P.thruster_matrix[dof, i] * thrust[i]
-                log[row, 16 + jj] = acc
-            for j in range(4):
-                log_ranges[row, j] = S[S_RANGES + j]
-            w_now, _ = water_motion(x[0:3], t, E)
-            for i in range(3):
-                log_water[row, i] = w_now[i]
-            log_phase[row], log_nav[row] = phase, nav
+            n_valid, velocity, water = _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng_dvl,
+                                                 ranges, valid)  # fmt: skip
+            S[S_RANGES : S_RANGES + 4] = ranges
+            _brain_on_dvl(t, S, cfg, beam_vectors, ranges, valid, n_valid, velocity, water)
+        if k >= _next_step(counts[3], spe[3]):
+            counts[3] += 1  # ESC telemetry: all healthy (no faults in this engine)
+        if k >= _next_step(counts[4], spe[4]):
+            counts[4] += 1
+            phase, nav = _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, achieved,
+                                       log_tel[rows])  # fmt: skip
+            _log_truth(t, x, S, P, E, cfg, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
+                       log_water[rows])  # fmt: skip
+            log_phase[rows], log_nav[rows] = phase, nav
             rows += 1
-        # -- physics to the next event ---------------------------------------------------------
-        next_k = min(
-            total_steps + 1,
-            _next_step(counts[3], spe_ctrl),
-            _next_step(counts[0], spe_att),
-            _next_step(counts[1], spe_depth),
-            _next_step(counts[2], spe_dvl),
-            _next_step(counts[4], spe_status),
-        )
+        # physics to the next event
+        next_k = total_steps + 1
+        for i in range(5):
+            next_k = min(next_k, _next_step(counts[i], spe[i]))
         next_k = max(next_k, k + 1)
         x[:] = rk4_advance(x, t, n_cmd, E, dt, next_k - k, P)
         k = next_k
         if rows >= log.shape[0]:
             break
-    for i in range(n_thr):
-        S[S_SIZE + i] = n_cmd[i]
+    S[S_SIZE : S_SIZE + n_thr] = n_cmd
     return k, rows
 
 
@@ -720,10 +735,10 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     )  # fmt: skip
     dt = 1.0 / physics_hz
     args = (
-        dt, world.params, world.env, cfg, kinds, gains, alloc.B_pinv, alloc.B, alloc.lo, alloc.hi,
-        geometry.unit_beams_d(), geometry.beam_vectors_d(), net_f, _noise(world),
-        world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng,
-        *_outline_arrays(net.outline), *_outline_arrays(net.truth_outline or net.outline),
+        dt, world.params, world.env, cfg, kinds, gains, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
+        (geometry.unit_beams_d(), geometry.beam_vectors_d()), net_f,
+        _outline_arrays(net.outline)[:6], _outline_arrays(net.truth_outline or net.outline), _noise(world),
+        (world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng),
     )  # fmt: skip
     return _Prepared(
         world.x.copy(), S, np.zeros(5, np.int64), ctrl, args, bufs,
@@ -734,7 +749,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
 def warm_up(s, world, brain) -> None:
     """Load (or compile) the kernel: a call that runs no step."""
     p = _prepare(s, world, brain, chunk_s=1.0)
-    run_chunk(p.x, p.S, p.counts, p.ctrl, 0, 0, p.total_steps, *p.args, *p.bufs)
+    run_chunk(p.x, p.S, p.counts, p.ctrl, 0, 0, p.total_steps, *p.args, p.bufs)
 
 
 def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) -> int:
@@ -746,7 +761,7 @@ def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) ->
     k = 0
     while k <= p.total_steps:
         k, rows = run_chunk(
-            p.x, p.S, p.counts, p.ctrl, k, k + p.steps_per_chunk, p.total_steps, *p.args, *p.bufs
+            p.x, p.S, p.counts, p.ctrl, k, k + p.steps_per_chunk, p.total_steps, *p.args, p.bufs
         )
         log_f, log_thr, log_rng, log_wat, log_tel, log_ph, log_nav = (b[:rows] for b in p.bufs)
         cols: dict[str, object] = {name: log_f[:, i].copy() for i, name in enumerate(LOG_COLUMNS)}
