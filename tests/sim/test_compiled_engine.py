@@ -52,6 +52,18 @@ CASES = {
         "waves.hs_m": 0.6,
         "waves.tp_s": 8.0,
     },
+    "Kalman navigation, realistic DVL with fish, current": {
+        "duration_s": 150.0,
+        "seed": 4,
+        "navigation.estimator": "kalman",
+        "dvl.range_noise_std_m": 0.02,
+        "dvl.velocity_noise_std_mps": 0.01,
+        "dvl.ping_loss_probability": 0.05,
+        "dvl.jump_probability": 0.02,
+        "dvl.fish_density": 0.5,
+        "current.speed_mps": 0.3,
+        "current.toward_deg": 45.0,
+    },
     "all SMC, basin": {
         "duration_s": 80.0,
         "net": {"kind": "basin"},
@@ -87,13 +99,15 @@ def test_compiled_and_reference_trajectories_agree_to_1e_9(changes):
     assert ref.log.column_names == fast.log.column_names
     assert ref.log.num_rows == fast.log.num_rows
     names = (*STATE, "d_true_m", "d_est_m", "tau_cmd_x_n", "thrust_1_n", "range_1_m", "u_d_mps",
-             "s_heading", "s_sway", "alpha_surge", "alpha_sway")  # fmt: skip
+             "s_heading", "s_sway", "alpha_surge", "alpha_sway", "d_fit_m", "nav_rejected_beams",
+             "nav_time_since_fit_s", "beams_used")  # fmt: skip
     for name in names:
         a, b = ref.column(name), fast.column(name)
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
         if not np.all(np.isnan(a)):  # (s and alpha exist only for the sliding laws)
             assert np.nanmax(np.abs(a - b)) <= 1e-9, name
     assert list(ref.column("phase")) == list(fast.column("phase"))
+    assert list(ref.column("nav_status")) == list(fast.column("nav_status"))
     for key in ("crosstrack_true_max_abs_m", "min_true_distance_m", "laps"):
         assert fast.metrics[key] == pytest.approx(ref.metrics[key], abs=1e-9, nan_ok=True), key
     assert ref.metrics["engine"] == "python" and fast.metrics["engine"] == "compiled"
@@ -104,7 +118,7 @@ def test_compiled_and_reference_trajectories_agree_to_1e_9(changes):
     [
         ({"guidance.net_model": "curved"}, "guidance.net_model"),
         ({"faults.thruster_failed": 2}, "faults.thruster_failed"),
-        ({"navigation.estimator": "kalman"}, "navigation.estimator"),
+        ({"task": "inspection"}, "task"),
         ({"faults.dvl_frozen_from_s": 10.0}, "faults.dvl_frozen_from_s"),
     ],
 )

@@ -42,7 +42,7 @@ def test_runs_are_grid_times_samples_times_seeds_with_stable_ids():
     assert [r.run_id for r in a.runs] == [r.run_id for r in b.runs]  # same file, same ids
     assert len({r.run_id for r in a.runs}) == len(a.runs)
     hs = [r.changes["waves.hs_m"] for r in a.runs]
-    assert all(0.0 <= h <= 1.0 for h in hs) and len(set(hs)) == 2 * 3 * 4
+    assert all(0.0 <= h <= 1.0 for h in hs) and len(set(hs)) == 4  # the same draws at every grid point
 
 
 @pytest.mark.parametrize(
@@ -152,7 +152,7 @@ def test_the_shipped_study_files_load():
 
     studies = Path(__file__).parents[2] / "examples" / "studies"
     assert len(load_campaign(studies / "campaign.toml").runs) == 5 * 4 * 2 * 2
-    assert len(load_campaign(studies / "dvl-monte-carlo.toml").runs) == 20 * 5
+    assert len(load_campaign(studies / "dvl-monte-carlo.toml").runs) == 2 * 20 * 5
     assert load_tune(studies / "tune.toml").spec.trials == 40
 
 

@@ -3,13 +3,14 @@
 ``sim.engine = "compiled"`` runs the same plant (``world/dynamics.py``, the same
 compiled functions), the same sensors, and a lean GNC tick that is a line-by-line
 transcription of the brain's net-following path: the plane fit (6.2)-(6.11) and
-its hold/lost logic, the crabbing LOS (7.2)/(7.10) with the speed supervisor
-(7.14) and the thrust-limited speed governor, PID control with back-calculation
-anti-windup (8.1)-(8.3), SMC (8.4)-(8.9) and adaptive super-twisting (8.25)-(8.28), and
-the saturating allocation (2.29). The runner with
-the brain and world objects (``sim.engine = "python"``) is the readable reference
-and the definition: ``tests/sim/test_compiled_engine.py`` runs both on the same
-scenarios and asserts the trajectories agree to 1e-9.
+its hold/lost logic or the Kalman estimator (``compiled_nav.py``), the crabbing
+LOS (7.2)/(7.10) with the speed supervisor (7.14) and the thrust-limited speed
+governor, PID (8.1)-(8.3), SMC (8.4)-(8.9) and adaptive super-twisting
+(8.25)-(8.28) control with back-calculation anti-windup, and the saturating
+allocation (2.29). The runner with the brain and world objects (``sim.engine =
+"python"``) is the readable reference and the definition:
+``tests/sim/test_compiled_engine.py`` runs both on the same scenarios and asserts
+the trajectories agree to 1e-9.
 
 The kernel runs in chunks of simulated time; between chunks the log rows go to
 the streamed run log (so a crash or a kill loses at most the last chunk, well
@@ -21,8 +22,8 @@ the cage's cone bottom too: a fish echo needs only a target behind it), constant
 current and waves, sensor noise and the DVL's imperfections (ping loss, jumps, fish:
 the kernel draws from the sensors' own seeded generators in the same order, so a seed
 gives the same run on both engines).
-Anything else (faults, the Kalman estimator, missions, curved or map net models,
-deformed or meshed nets) gets a clear error naming the field that needs
+Anything else (faults, missions, curved or map net models, deformed or meshed
+nets) gets a clear error naming the field that needs
 ``sim.engine = "python"``.
 """
 
@@ -35,10 +36,24 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.frames import rotation_from_euler, wrap_angle
+from netpen.sim.compiled_nav import (
+    N_BEAMS,
+    N_D,
+    N_PSI,
+    N_RAW_D,
+    N_REJECTED,
+    N_TFIT,
+    N_VX,
+    initial_state,
+    nav_predict,
+    nav_status,
+    nav_update,
+    params_array,
+)
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
 
 PHASES = ("init", "wait", "lost", "follow", "hold")
-NAV_STATUS = ("", "searching", "ok", "lost")
+NAV_STATUS = ("", "searching", "ok", "lost", "coasting")
 # float log columns, in the kernel's row layout (phase and nav_status are int codes aside)
 LOG_COLUMNS = (
     "t_s", "north_m", "east_m", "down_m", "roll_rad", "pitch_rad", "yaw_rad",
@@ -49,7 +64,7 @@ TELEMETRY_FILLED = (
     "d_est_m", "ye_est_m", "psi_d_rad", "u_d_mps", "v_d_mps", "depth_d_m", "u_est_mps", "v_est_mps",
     "ur_est_mps", "vr_est_mps", "beams_used", "estimate_age_s", "tau_cmd_x_n", "tau_cmd_y_n",
     "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
-    "velocity_stale", "d_fit_m",
+    "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams",
     "s_surge", "s_sway", "s_depth", "s_heading", "alpha_surge", "alpha_sway", "alpha_depth", "alpha_heading",
 )  # fmt: skip
 EPS = 1e-9
@@ -384,17 +399,23 @@ def _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng, ranges, vali
             v1 - (R[0, 1] * w_n[0] + R[1, 1] * w_n[1] + R[2, 1] * w_n[2]) + wn[1] * noise[9],
             v2 - (R[0, 2] * w_n[0] + R[1, 2] * w_n[1] + R[2, 2] * w_n[2]) + wn[2] * noise[9],
         )
-    return n_valid, (v0 + vn[0] * v_sigma, v1 + vn[1] * v_sigma, v2 + vn[2] * v_sigma), water
+    fom = v_sigma if n_valid >= 3 else 10.0  # the device's figure of merit
+    return n_valid, (v0 + vn[0] * v_sigma, v1 + vn[1] * v_sigma, v2 + vn[2] * v_sigma), water, fom
 
 
 @njit
-def _brain_on_dvl(t, S, cfg, beam_vectors, ranges, valid, n_valid, velocity, water) -> None:
-    """Brain._on_dvl with the raw estimator: the plane fit (or hold), then the velocities
-    moved from the transducer to the CO with the gyro rates."""
+def _brain_on_dvl(t, S, N, cfg, nav_prm, beams, ranges, valid, n_valid, velocity, water, fom) -> None:
+    """Brain._on_dvl: the plane fit (or hold) of the raw estimator, or the Kalman
+    estimator's update; then the velocities moved from the transducer to the CO."""
     if S[S_HAVE_ATT] == 0:
         return  # cannot place the hits in {n} without attitude
+    unit_beams, beam_vectors = beams
     p_dvl = (cfg[28], cfg[29], cfg[30])
-    if n_valid < 3:
+    kalman = cfg[33] > 0
+    if kalman:
+        nav_update(N, t, ranges, valid, n_valid >= 3, velocity, fom, S[S_ROLL], S[S_PITCH], S[S_YAW], nav_prm,
+                   unit_beams, beam_vectors, cfg[6], p_dvl)  # fmt: skip
+    elif n_valid < 3:
         if S[S_HAVE_EST] > 0:
             S[S_EST_BEAMS], S[S_EST_FRESH] = n_valid, 0.0
     else:
@@ -408,11 +429,21 @@ def _brain_on_dvl(t, S, cfg, beam_vectors, ranges, valid, n_valid, velocity, wat
     l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
     l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
     l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
-    if n_valid >= 3:
-        S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = velocity[0] - l0, velocity[1] - l1, velocity[2] - l2, t
+    if n_valid >= 3:  # the filter's velocity with the Kalman estimator, the device's without
+        v0, v1, v2 = (N[N_VX], N[N_VX + 1], N[N_VX + 2]) if kalman else velocity
+        S[S_VX], S[S_VY], S[S_VZ], S[S_VEL_T] = v0 - l0, v1 - l1, v2 - l2, t
     if cfg[32] > 0:  # the device outputs water track
         S[S_WX], S[S_WY], S[S_WZ] = water[0] - l0, water[1] - l1, water[2] - l2
         S[S_HAVE_WATER] = 1.0
+
+
+@njit
+def _estimate_from_filter(t, S, N, yaw, nav_prm) -> None:
+    """Brain.step with the Kalman estimator: predict to now, and use its estimate."""
+    nav_predict(N, t, yaw, nav_prm)
+    S[S_HAVE_EST] = 1.0 if math.isfinite(N[N_D]) else 0.0
+    S[S_FIT_T], S[S_EST_D], S[S_EST_PSI], S[S_EST_BEAMS] = N[N_TFIT], N[N_D], N[N_PSI], N[N_BEAMS]
+    S[S_EST_FRESH] = 1.0 if t - N[N_TFIT] < 0.5 else 0.0
 
 
 @njit
@@ -455,7 +486,7 @@ def _references(t, S, cfg):
 
 
 @njit
-def _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, achieved, tel):
+def _control_tick(t, S, N, ctrl, cfg, nav_prm, kinds, gains, alloc, n_cmd, tau, commands, achieved, tel):
     """Brain.step for net following: references, the four controllers, allocation, the
     governor and the telemetry row ``tel``. Returns (phase, nav_status) codes."""
     B_pinv, B, lo, hi = alloc
@@ -468,6 +499,9 @@ def _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, ac
     psi = S[S_YAW]
     if S[S_HAVE_HOVER] == 0:
         S[S_HOVER], S[S_HAVE_HOVER] = psi, 1.0
+    kalman = cfg[33] > 0
+    if kalman:
+        _estimate_from_filter(t, S, N, psi, nav_prm)
     phase, psi_d, u_d, v_d = _references(t, S, cfg)
     refs_relative = phase >= 3 and relative
     S[S_REF_U], S[S_REF_V], S[S_REF_REL], S[S_HAVE_REFS] = u_d, v_d, 1.0 if refs_relative else 0.0, 1.0
@@ -513,7 +547,9 @@ def _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, ac
         S[S_WX] if S[S_HAVE_WATER] > 0 else math.nan, S[S_WY] if S[S_HAVE_WATER] > 0 else math.nan,
         S[S_EST_BEAMS] if has else 0.0, t - S[S_FIT_T] if has else math.nan,
         tau[0], tau[1], tau[2], tau[3], h_scale, S[S_GOV], S[S_GAMMA], S[S_YINT],
-        1.0 if stale else 0.0, d_est,
+        1.0 if stale else 0.0, N[N_RAW_D] if kalman else d_est,
+        (t - N[N_TFIT] if math.isfinite(N[N_TFIT]) else math.nan) if kalman else math.nan,
+        N[N_REJECTED] if kalman else math.nan,
     )  # fmt: skip
     for j in range(len(row)):
         tel[j] = row[j]
@@ -522,6 +558,8 @@ def _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, ac
             tel[len(row) + i] = ctrl[i, C_S]
         if kinds[i] >= STA_THESIS:
             tel[len(row) + 4 + i] = ctrl[i, C_ALPHA]
+    if kalman:
+        return phase, nav_status(N, t, nav_prm)
     return phase, 1 if not has else (2 if t - S[S_FIT_T] < cfg[26] else 3)
 
 
@@ -556,13 +594,13 @@ def _log_truth(t, x, S, P, E, cfg, net_f, truth, row, thrust_row, ranges_row, wa
 
 
 @njit
-def run_chunk(x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, kinds, gains, alloc, beams,
-              net_f, outline, truth, noise, rngs, logs):  # fmt: skip
+def run_chunk(x, S, N, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, nav_prm, kinds, gains,
+              alloc, beams, net_f, outline, truth, noise, rngs, logs):  # fmt: skip
     """Advance the closed loop from physics step k_start until k_stop (or the end), logging
     one row per control tick. Returns (k, rows written). The order of events per step is
     the runner's: attitude, depth, DVL, ESC telemetry, then the control tick, then RK4."""
     log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav = logs
-    unit_beams, beam_vectors = beams
+    unit_beams = beams[0]
     rng_att, rng_depth, rng_dvl = rngs
     spe = (cfg[0], cfg[1], cfg[2], cfg[31], cfg[3])  # attitude, depth, DVL, ESC, control
     n_thr = x.shape[0] - 12
@@ -581,16 +619,17 @@ def run_chunk(x, S, counts, ctrl, k_start, k_stop, total_steps, dt, P, E, cfg, k
             _sample_depth(x, t, S, rng_depth, noise)
         if k >= _next_step(counts[2], spe[2]):
             counts[2] += 1
-            n_valid, velocity, water = _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng_dvl,
-                                                 ranges, valid)  # fmt: skip
+            n_valid, velocity, water, fom = _dvl_ping(
+                x, t, E, cfg, net_f, outline, unit_beams, noise, rng_dvl, ranges, valid
+            )
             S[S_RANGES : S_RANGES + 4] = ranges
-            _brain_on_dvl(t, S, cfg, beam_vectors, ranges, valid, n_valid, velocity, water)
+            _brain_on_dvl(t, S, N, cfg, nav_prm, beams, ranges, valid, n_valid, velocity, water, fom)
         if k >= _next_step(counts[3], spe[3]):
             counts[3] += 1  # ESC telemetry: all healthy (no faults in this engine)
         if k >= _next_step(counts[4], spe[4]):
             counts[4] += 1
-            phase, nav = _control_tick(t, S, ctrl, cfg, kinds, gains, alloc, n_cmd, tau, commands, achieved,
-                                       log_tel[rows])  # fmt: skip
+            phase, nav = _control_tick(t, S, N, ctrl, cfg, nav_prm, kinds, gains, alloc, n_cmd, tau, commands,
+                                       achieved, log_tel[rows])  # fmt: skip
             _log_truth(t, x, S, P, E, cfg, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
                        log_water[rows])  # fmt: skip
             log_phase[rows], log_nav[rows] = phase, nav
@@ -616,7 +655,6 @@ def unsupported_reason(s) -> str | None:
         (s.guidance.net_model == "plane", "guidance.net_model: only plane"),
         (s.guidance.feedforward_rho_m == 0.0, "guidance.feedforward_rho_m: only 0"),
         (not s.guidance.compare_net_models, "guidance.compare_net_models: only false"),
-        (s.navigation.estimator == "none", "navigation.estimator: only none"),
         (s.net.kind in ("wall", "basin", "cage"), "net.kind: only wall, basin or cage"),
         (not getattr(s.net, "current_deformation", False), "net.current_deformation: only false"),
         (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
@@ -680,6 +718,7 @@ def _outline_arrays(outline) -> tuple[np.ndarray, ...]:
 class _Prepared:
     x: np.ndarray
     S: np.ndarray
+    N: np.ndarray  # the Kalman estimator's state (unused with the raw fit)
     counts: np.ndarray
     ctrl: np.ndarray
     args: tuple
@@ -712,7 +751,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
             brain.guidance.alpha_rad, brain.guidance.yaw_bias_rad, g.sigma, float(g.relative_velocity),
             float(sup.enabled), float(sup.mode == "thesis"), sup.e_tol, sup.e_max, *sup.q,
             float(gov.enabled), gov.slowdown_time_s, gov.recovery_time_s, cfg_b.net_timeout_s, brain.dt_s,
-            *geometry.p_dvl_b_m, physics_hz / 2.0, float(world.dvl.water_track),
+            *geometry.p_dvl_b_m, physics_hz / 2.0, float(world.dvl.water_track), float(brain.nav is not None),
         ],
         dtype=float,
     )  # fmt: skip
@@ -734,14 +773,15 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
         np.empty(rows, np.int64), np.empty(rows, np.int64),
     )  # fmt: skip
     dt = 1.0 / physics_hz
+    nav_prm = params_array(brain.nav.params) if brain.nav is not None else np.zeros(12)
     args = (
-        dt, world.params, world.env, cfg, kinds, gains, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
+        dt, world.params, world.env, cfg, nav_prm, kinds, gains, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
         (geometry.unit_beams_d(), geometry.beam_vectors_d()), net_f,
         _outline_arrays(net.outline)[:6], _outline_arrays(net.truth_outline or net.outline), _noise(world),
         (world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng),
     )  # fmt: skip
     return _Prepared(
-        world.x.copy(), S, np.zeros(5, np.int64), ctrl, args, bufs,
+        world.x.copy(), S, initial_state(), np.zeros(5, np.int64), ctrl, args, bufs,
         int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
     )  # fmt: skip
 
@@ -749,7 +789,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
 def warm_up(s, world, brain) -> None:
     """Load (or compile) the kernel: a call that runs no step."""
     p = _prepare(s, world, brain, chunk_s=1.0)
-    run_chunk(p.x, p.S, p.counts, p.ctrl, 0, 0, p.total_steps, *p.args, p.bufs)
+    run_chunk(p.x, p.S, p.N, p.counts, p.ctrl, 0, 0, p.total_steps, *p.args, p.bufs)
 
 
 def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) -> int:
@@ -761,7 +801,7 @@ def run_compiled(s, world, brain, log, progress=None, chunk_s: float = 600.0) ->
     k = 0
     while k <= p.total_steps:
         k, rows = run_chunk(
-            p.x, p.S, p.counts, p.ctrl, k, k + p.steps_per_chunk, p.total_steps, *p.args, p.bufs
+            p.x, p.S, p.N, p.counts, p.ctrl, k, k + p.steps_per_chunk, p.total_steps, *p.args, p.bufs
         )
         log_f, log_thr, log_rng, log_wat, log_tel, log_ph, log_nav = (b[:rows] for b in p.bufs)
         cols: dict[str, object] = {name: log_f[:, i].copy() for i, name in enumerate(LOG_COLUMNS)}

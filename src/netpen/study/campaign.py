@@ -9,7 +9,7 @@ A campaign file (TOML)::
     [grid]                            # every combination
     "current.speed_mps" = [0.0, 0.2, 0.4]
     "current.toward_deg" = [0.0, 90.0, 180.0, 270.0]
-    [random]                          # plus `samples` uniform draws per grid point
+    [random]                          # `samples` uniform draws, the same at every grid point
     samples = 10
     seed = 7
     uniform = { "waves.hs_m" = [0.0, 1.5] }
@@ -138,15 +138,16 @@ def expand_campaign(spec: CampaignSpec, base_dir: Path = Path("."), source: str 
             raise ScenarioError(f"{source}: random.uniform.{path}: needs [low, high] with low <= high")
     keys = list(spec.grid)
     points = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*spec.grid.values())]
-    rng = np.random.default_rng(spec.random.seed) if spec.random else None
+    # the same draws at every grid point (common random numbers): grid points compare paired
+    draws: list[dict[str, Any]] = [{}]
+    if spec.random is not None and spec.random.uniform:
+        rng = np.random.default_rng(spec.random.seed)
+        draws = [
+            {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in spec.random.uniform.items()}
+            for _ in range(spec.random.samples)
+        ]
     runs: list[RunSpec] = []
     for point in points or [{}]:
-        draws: list[dict[str, Any]] = [{}]
-        if spec.random is not None and spec.random.uniform:
-            draws = [
-                {k: float(rng.uniform(lo, hi)) for k, (lo, hi) in spec.random.uniform.items()}
-                for _ in range(spec.random.samples)
-            ]
         for draw in draws:
             for seed in spec.seeds:
                 changes = {**spec.set, **point, **draw, "seed": seed}
