@@ -235,7 +235,7 @@ def sweep(
     retry_failed: Annotated[bool, typer.Option(help="Run failed runs again.")] = False,
 ) -> None:
     """Run a campaign; finished runs are skipped, so a killed campaign resumes where it stopped."""
-    from netpen.study.campaign import load_campaign, run_campaign
+    from netpen.study.campaign import finished_run_ids, load_campaign, run_campaign
 
     if engine is not None and engine not in ("process", "dask", "ray"):
         _fail(f"--engine: {engine!r} is not one of process, dask, ray")
@@ -243,8 +243,10 @@ def sweep(
         c = load_campaign(campaign)
     except ScenarioError as exc:
         _fail(str(exc))
+    done = finished_run_ids(out, include_failed=not retry_failed)
     with _bar("campaign") as bar:
-        task = bar.add_task("campaign", total=len(c.runs))
+        # a resumed campaign starts where it stopped (no progress sample: the ETA stays honest)
+        task = bar.add_task("campaign", total=len(c.runs), completed=sum(r.run_id in done for r in c.runs))
         failures: list[str] = []
 
         def progress(done: int, to_do: int, row: dict) -> None:
@@ -252,7 +254,6 @@ def sweep(
             if row["status"] != "ok":
                 failures.append(f"{row['run_id']}: {str(row['error'])[:120]}")
 
-        bar.update(task, completed=0)
         try:
             summary = run_campaign(c, out, engine, workers, address, retry_failed, progress)
         except ScenarioError as exc:
