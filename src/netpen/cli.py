@@ -354,7 +354,7 @@ def envelope(
             workers,
             progress=lambda d, t: bar.update(task, completed=d),
         )
-    written = write_envelope(points, out, f"{s.name}: operability envelope")
+    written = write_envelope(points, out, f"{s.name}: operability envelope", s.waves.toward_deg)
     table = Table(title=f"Operability envelope of {s.name} (limits: |y_e| <= {max_crosstrack:g} m, "
                   f"d >= {min_distance:g} m, progress >= {progress_fraction:.0%} of U_d)")  # fmt: skip
     for col in ("current toward", "sea", "max current", "fails at", "limited by"):

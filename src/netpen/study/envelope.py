@@ -10,7 +10,8 @@ speed finds the highest speed at which a run passes every limit:
   time after settling (a vehicle that holds its distance but stalls inspects nothing).
 
 The run lasts long enough that, at that progress, a cage is gone round once: every
-current direction relative to the net is met. Bisection assumes failure is monotonic
+current direction relative to the net is met. Waves keep the scenario's direction
+(``waves.toward_deg``) while the current turns: the envelope is for that sea. Bisection assumes failure is monotonic
 in speed (true of the physics: drag grows with speed, thrust does not). Directions
 and sea states run in parallel, one bisection per worker process.
 """
@@ -166,7 +167,9 @@ def operability_envelope(
     return points
 
 
-def write_envelope(points: list[EnvelopePoint], out_dir: Path, title: str) -> list[str]:
+def write_envelope(
+    points: list[EnvelopePoint], out_dir: Path, title: str, waves_toward_deg: float = 0.0
+) -> list[str]:
     """envelope.csv (one row per direction and sea), evaluations.csv (every run) and
     envelope.png (polar plot, one closed curve per sea state)."""
     import csv
@@ -197,7 +200,7 @@ def write_envelope(points: list[EnvelopePoint], out_dir: Path, title: str) -> li
         sea = sorted((p for p in points if (p.hs_m, p.tp_s) == (hs, tp)), key=lambda p: p.toward_deg)
         th = np.radians([p.toward_deg for p in sea] + [sea[0].toward_deg])
         r = [p.max_speed_mps for p in sea] + [sea[0].max_speed_mps]
-        label = "calm" if hs == 0 else f"Hs {hs:g} m, Tp {tp:g} s"
+        label = "calm" if hs == 0 else f"Hs {hs:g} m, Tp {tp:g} s, waves toward {waves_toward_deg:03.0f}°"
         ax.plot(th, r, marker="o", label=label)
         ax.fill(th, r, alpha=0.12)
     ax.set_title(f"{title}\nhighest current speed (m/s) for net following, by the direction it flows toward")
