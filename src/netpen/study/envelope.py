@@ -11,9 +11,10 @@ speed finds the highest speed at which a run passes every limit:
 
 The run lasts long enough that, at that progress, a cage is gone round once: every
 current direction relative to the net is met. Waves keep the scenario's direction
-(``waves.toward_deg``) while the current turns: the envelope is for that sea. Bisection assumes failure is monotonic
-in speed (true of the physics: drag grows with speed, thrust does not). Directions
-and sea states run in parallel, one bisection per worker process.
+(``waves.toward_deg``) while the current turns: the envelope is for that sea.
+Bisection assumes failure is monotonic in speed (true of the physics: drag grows
+with speed, thrust does not). Directions and sea states run in parallel, one
+bisection per worker process.
 """
 
 from __future__ import annotations
