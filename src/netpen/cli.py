@@ -288,6 +288,10 @@ def tune(
     from netpen.study.tune import load_tune, run_tuning
 
     try:
+        import optuna  # noqa: F401
+    except ImportError:
+        _fail("netpen tune needs Optuna: pip install 'netpen[tune]'")
+    try:
         job = load_tune(spec)
     except ScenarioError as exc:
         _fail(str(exc))
@@ -322,8 +326,7 @@ def envelope(
     tolerance: Annotated[float, typer.Option(help="Bisection tolerance (m/s).")] = 0.02,
     workers: Annotated[int, typer.Option(help="Worker processes (0: every core).")] = 0,
 ) -> None:
-    """The operability envelope: per current direction and sea state, the highest current
-    speed at which net following keeps crosstrack, distance and progress within limits."""
+    """The operability envelope: the strongest current, per direction and sea state, for net following."""
     from netpen.study.envelope import EnvelopeLimits, operability_envelope, write_envelope
 
     s = _load(scenario)
