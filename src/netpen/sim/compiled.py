@@ -51,6 +51,7 @@ from netpen.sim.compiled_nav import (
     params_array,
 )
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
+from netpen.world.net_kernels import net_ray, outline_closest
 
 PHASES = ("init", "wait", "lost", "follow", "hold")
 NAV_STATUS = ("", "searching", "ok", "lost", "coasting")
@@ -67,7 +68,6 @@ TELEMETRY_FILLED = (
     "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams",
     "s_surge", "s_sway", "s_depth", "s_heading", "alpha_surge", "alpha_sway", "alpha_depth", "alpha_heading",
 )  # fmt: skip
-EPS = 1e-9
 VELOCITY_TIMEOUT_S = 1.0
 
 # -- indices into the carried state S (floats) ----------------------------------------------
@@ -84,132 +84,6 @@ S_RANGES = 49  # last DVL slant ranges [4]
 S_CONE = 53  # ticks where the cone might have been nearer than the wall (truth uses the wall)
 S_REF_REL = 54  # the last references were relative to the water
 S_SIZE = 55  # then the held thruster commands [n_thr]
-
-
-# -- geometry ----------------------------------------------------------------------------------
-@njit
-def outline_ray(o0, o1, d0, d1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
-    """Outline.ray_intersect: smallest t > 0 with o + t d on a line segment or a minor arc."""
-    best = math.inf
-    for i in range(line_A.shape[0]):
-        e0, e1 = line_e[i, 0], line_e[i, 1]
-        den = d0 * e1 - d1 * e0
-        if abs(den) > EPS:
-            w0, w1 = line_A[i, 0] - o0, line_A[i, 1] - o1
-            t = (w0 * e1 - w1 * e0) / den
-            s = (w0 * d1 - w1 * d0) / den
-            if t > EPS and s >= -EPS and s <= 1 + EPS and t < best:
-                best = t
-    a = d0 * d0 + d1 * d1
-    for i in range(arc_C.shape[0]):
-        oc0, oc1 = o0 - arc_C[i, 0], o1 - arc_C[i, 1]
-        b = oc0 * d0 + oc1 * d1
-        c = oc0 * oc0 + oc1 * oc1 - arc_rho[i] ** 2
-        disc = b * b - a * c
-        if disc < 0:
-            continue
-        sq = math.sqrt(disc)
-        for t in ((-b - sq) / a, (-b + sq) / a):
-            q0, q1 = o0 + t * d0, o1 + t * d1
-            on_arc = (q0 - arc_mid[i, 0]) * arc_n[i, 0] + (q1 - arc_mid[i, 1]) * arc_n[i, 1] >= -1e-9
-            if t > EPS and on_arc and t < best:
-                best = t
-    return best
-
-
-@njit
-def _cone_level(p0, p1, p2, c0, c1, wall_depth_m, bottom_depth_m, line_A, line_e, arc_C, arc_rho, arc_n,
-                arc_mid) -> float:  # fmt: skip
-    """Net._cone_level: < 0 inside the cone bottom, 0 on it, > 0 outside."""
-    h0, h1 = p0 - c0, p1 - c1
-    s = (bottom_depth_m - p2) / (bottom_depth_m - wall_depth_m)
-    az = math.atan2(h1, h0)
-    radius = outline_ray(c0, c1, math.cos(az), math.sin(az), line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
-    return math.hypot(h0, h1) - s * radius
-
-
-@njit
-def _ray_cone(o, d, t_max, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
-    """Net._ray_cone: the same scan in 0.1 m steps for the first entry into the outside of
-    the cone, then the root to 1e-13 m (the reference's brentq stops at 1e-10 m)."""
-    wall, bottom, c0, c1 = net_f[0], net_f[3], net_f[4], net_f[5]
-    t0 = max(0.0, (wall - o[2]) / d[2])
-    t1 = min(t_max, (bottom - o[2]) / d[2], 200.0)
-    if not t1 > t0:
-        return math.inf
-    n = max(3, int((t1 - t0) / 0.1) + 1)
-    step = (t1 - t0) / (n - 1)
-
-    def level(t):
-        return _cone_level(o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2], c0, c1, wall, bottom,
-                           line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)  # fmt: skip
-
-    f_prev = level(t0)
-    for i in range(1, n):
-        ta = t0 + (i - 1) * step
-        tb = t1 if i == n - 1 else t0 + i * step
-        f_next = level(tb)
-        if f_prev <= 0.0 < f_next:
-            lo, hi = ta, tb
-            while hi - lo > 1e-13:
-                mid = 0.5 * (lo + hi)
-                if level(mid) <= 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-                if mid == lo and mid == hi:
-                    break
-            return 0.5 * (lo + hi)
-        f_prev = f_next
-    return math.inf
-
-
-@njit
-def net_ray(o, d, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid) -> float:
-    """Net.ray_cast: a side wall on the outline, with no bottom, a flat floor or a cone."""
-    wall_depth_m, bottom = net_f[0], net_f[1]
-    if o[2] < 0.0:
-        return math.inf
-    t_surface = -o[2] / d[2] if d[2] < -EPS else math.inf
-    best = math.inf
-    if d[0] * d[0] + d[1] * d[1] > 1e-12:
-        t = outline_ray(o[0], o[1], d[0], d[1], line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
-        if math.isfinite(t) and o[2] + t * d[2] <= wall_depth_m + 1e-9:
-            best = t
-    if bottom == 1.0 and d[2] > EPS:
-        best = min(best, (wall_depth_m - o[2]) / d[2])
-    elif bottom == 2.0 and d[2] > EPS:
-        best = min(best, _ray_cone(o, d, best, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid))
-    return best if best < t_surface else math.inf
-
-
-@njit
-def outline_closest(q0, q1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_S, arc_E):
-    """Outline.closest_point: the nearest outline point to (q0, q1)."""
-    best0, best1, best_d2 = math.nan, math.nan, math.inf
-    for i in range(line_A.shape[0]):
-        e0, e1 = line_e[i, 0], line_e[i, 1]
-        s = ((q0 - line_A[i, 0]) * e0 + (q1 - line_A[i, 1]) * e1) / (e0 * e0 + e1 * e1)
-        s = min(max(s, 0.0), 1.0)
-        p0, p1 = line_A[i, 0] + s * e0, line_A[i, 1] + s * e1
-        d2 = (p0 - q0) ** 2 + (p1 - q1) ** 2
-        if d2 < best_d2:
-            best0, best1, best_d2 = p0, p1, d2
-    for i in range(arc_C.shape[0]):
-        v0, v1 = q0 - arc_C[i, 0], q1 - arc_C[i, 1]
-        norm = math.sqrt(v0 * v0 + v1 * v1)
-        k = arc_rho[i] / max(norm, EPS)
-        r0, r1 = arc_C[i, 0] + k * v0, arc_C[i, 1] + k * v1
-        if (r0 - arc_mid[i, 0]) * arc_n[i, 0] + (r1 - arc_mid[i, 1]) * arc_n[i, 1] >= 0:
-            p0, p1 = r0, r1
-        else:
-            ds = (arc_S[i, 0] - q0) ** 2 + (arc_S[i, 1] - q1) ** 2
-            de = (arc_E[i, 0] - q0) ** 2 + (arc_E[i, 1] - q1) ** 2
-            p0, p1 = (arc_S[i, 0], arc_S[i, 1]) if ds <= de else (arc_E[i, 0], arc_E[i, 1])
-        d2 = (p0 - q0) ** 2 + (p1 - q1) ** 2
-        if d2 < best_d2:
-            best0, best1, best_d2 = p0, p1, d2
-    return best0, best1
 
 
 # -- the GNC pieces ----------------------------------------------------------------------------
@@ -703,17 +577,6 @@ def _controllers(s, brain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return kinds, gains, ctrl
 
 
-def _outline_arrays(outline) -> tuple[np.ndarray, ...]:
-    def f(a):
-        return np.ascontiguousarray(a, dtype=float).reshape(-1, 2)
-
-    return (
-        f(outline._line_A), f(outline._line_e), f(outline._arc_C),
-        np.ascontiguousarray(outline._arc_rho, dtype=float), f(outline._arc_n_out), f(outline._arc_mid),
-        f(outline._arc_starts), f(outline._arc_ends),
-    )  # fmt: skip
-
-
 @dataclass
 class _Prepared:
     x: np.ndarray
@@ -758,9 +621,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     kinds, gains, ctrl = _controllers(s, brain)
     alloc = brain.allocator
     net = world.net
-    bottom = {None: 0.0, "floor": 1.0, "cone": 2.0}[net.bottom]
-    center = net.center_ne if net.center_ne is not None else np.zeros(2)
-    net_f = np.array([net.wall_depth_m, bottom, 0.0, net.bottom_depth_m, center[0], center[1]])
+    net_f = net.kernel_params
     n_thr = cfg_b.vehicle.thrusters.count
     S = np.zeros(S_SIZE + n_thr)
     S[S_RANGES : S_RANGES + 4] = np.nan
@@ -777,7 +638,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     args = (
         dt, world.params, world.env, cfg, nav_prm, kinds, gains, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
         (geometry.unit_beams_d(), geometry.beam_vectors_d()), net_f,
-        _outline_arrays(net.outline)[:6], _outline_arrays(net.truth_outline or net.outline), _noise(world),
+        net.outline.kernel_arrays[:6], (net.truth_outline or net.outline).kernel_arrays, _noise(world),
         (world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng),
     )  # fmt: skip
     return _Prepared(

@@ -17,9 +17,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import minimize_scalar
 
-_EPS = 1e-9
+from netpen.world.net_kernels import net_ray, outline_closest, outline_ray
 
 
 def _sq_dist(points: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -43,77 +43,35 @@ class Outline:
     closed: bool
 
     def __post_init__(self):
-        # Derived once: the hot path (4 rays per ping, 1 closest point per tick) reuses them.
+        # Derived once, as the flat contiguous arrays of the compiled kernels (net_kernels.py):
+        # the hot path (4 rays per ping, 1 closest point per tick) reuses them.
         is_arc = np.isfinite(self.radii)
         mid = 0.5 * (self.starts + self.ends)
         n_out = mid - self.centers
         n_out[is_arc] /= np.linalg.norm(n_out[is_arc], axis=1, keepdims=True)
-        derived = {
-            "is_arc": is_arc,
-            "any_arc": bool(is_arc.any()),
-            "any_line": bool((~is_arc).any()),
-            "_line_A": self.starts[~is_arc],
-            "_line_e": self.ends[~is_arc] - self.starts[~is_arc],
-            "_arc_C": self.centers[is_arc],
-            "_arc_rho": self.radii[is_arc],
-            "_arc_mid": mid[is_arc],
-            "_arc_n_out": n_out[is_arc],
-            "_arc_starts": self.starts[is_arc],
-            "_arc_ends": self.ends[is_arc],
-        }
-        for k, v in derived.items():
-            object.__setattr__(self, k, v)
+
+        def flat(a):
+            return np.ascontiguousarray(a, dtype=float)
+
+        arrays = (
+            flat(self.starts[~is_arc]).reshape(-1, 2),  # line_A
+            flat(self.ends[~is_arc] - self.starts[~is_arc]).reshape(-1, 2),  # line_e
+            flat(self.centers[is_arc]).reshape(-1, 2),  # arc_C
+            flat(self.radii[is_arc]),  # arc_rho
+            flat(n_out[is_arc]).reshape(-1, 2),  # arc_n
+            flat(mid[is_arc]).reshape(-1, 2),  # arc_mid
+            flat(self.starts[is_arc]).reshape(-1, 2),  # arc_S
+            flat(self.ends[is_arc]).reshape(-1, 2),  # arc_E
+        )
+        object.__setattr__(self, "kernel_arrays", arrays)
 
     def ray_intersect(self, o: np.ndarray, d: np.ndarray) -> float:
         """Smallest t > 0 with o + t d on the outline (o, d: 2-vectors, d need not be unit)."""
-        best = math.inf
-        if self.any_line:
-            A, e = self._line_A, self._line_e
-            den = d[0] * e[:, 1] - d[1] * e[:, 0]
-            ok = np.abs(den) > _EPS
-            w = A - o
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
-                s = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
-            hit = ok & (t > _EPS) & (s >= -_EPS) & (s <= 1 + _EPS)
-            if hit.any():
-                best = min(best, float(t[hit].min()))
-        if self.any_arc:
-            C, rho, n_out, mid = self._arc_C, self._arc_rho, self._arc_n_out, self._arc_mid
-            a = d @ d
-            oc = o - C
-            b = oc @ d
-            c = np.einsum("ij,ij->i", oc, oc) - rho**2
-            disc = b * b - a * c
-            real = disc >= 0
-            sq = np.sqrt(np.where(real, disc, 0.0))
-            for t in ((-b - sq) / a, (-b + sq) / a):
-                q = o + t[:, None] * d
-                on_arc = np.einsum("ij,ij->i", q - mid, n_out) >= -1e-9
-                hit = real & (t > _EPS) & on_arc
-                if hit.any():
-                    best = min(best, float(t[hit].min()))
-        return best
+        return outline_ray(float(o[0]), float(o[1]), float(d[0]), float(d[1]), *self.kernel_arrays[:6])
 
     def closest_point(self, q: np.ndarray) -> np.ndarray:
         """Nearest outline point to the 2-vector q."""
-        candidates = []
-        if self.any_line:
-            A, e = self._line_A, self._line_e
-            s = np.clip(np.einsum("ij,ij->i", q - A, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-            candidates.append(A + s[:, None] * e)
-        if self.any_arc:
-            C, rho, n_out, mid = self._arc_C, self._arc_rho, self._arc_n_out, self._arc_mid
-            S, E = self._arc_starts, self._arc_ends
-            v = q - C
-            norm = np.sqrt(np.einsum("ij,ij->i", v, v))
-            radial = C + (rho / np.maximum(norm, _EPS))[:, None] * v
-            on_arc = np.einsum("ij,ij->i", radial - mid, n_out) >= 0
-            ds, de = _sq_dist(S, q), _sq_dist(E, q)
-            endpoint = np.where((ds <= de)[:, None], S, E)
-            candidates.append(np.where(on_arc[:, None], radial, endpoint))
-        pts = candidates[0] if len(candidates) == 1 else np.vstack(candidates)
-        return pts[np.argmin(_sq_dist(pts, q))]
+        return np.array(outline_closest(float(q[0]), float(q[1]), *self.kernel_arrays))
 
     def sample(self, points_per_segment: int = 24) -> np.ndarray:
         """Points along the outline (m, 2), for plots."""
@@ -149,50 +107,24 @@ class Net:
     center_ne: np.ndarray | None = None
     truth_outline: Outline | None = None
 
+    def __post_init__(self):
+        # net_f of net_kernels: [wall depth, bottom (0 none, 1 floor, 2 cone), cone tip depth, centre n, e]
+        c = self.center_ne if self.center_ne is not None else np.zeros(2)
+        bottom = {None: 0.0, "floor": 1.0, "cone": 2.0}[self.bottom]
+        params = np.array([self.wall_depth_m, bottom, self.bottom_depth_m, c[0], c[1]], dtype=float)
+        object.__setattr__(self, "kernel_params", params)
+
     # -- DVL ---------------------------------------------------------------------------
     def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray) -> float:
         """Range (m) along the unit ray to the first underwater surface; inf if none."""
-        o, d = np.asarray(origin_n, float), np.asarray(direction_n, float)
-        if o[2] < 0.0:
-            return math.inf  # the transducer is out of the water
-        t_surface = -o[2] / d[2] if d[2] < -_EPS else math.inf
-        best = math.inf
-        dh = d[:2]
-        if dh @ dh > 1e-12:
-            t = self.outline.ray_intersect(o[:2], dh)
-            if math.isfinite(t) and o[2] + t * d[2] <= self.wall_depth_m + 1e-9:
-                best = t
-        if self.bottom == "floor" and d[2] > _EPS:
-            best = min(best, (self.wall_depth_m - o[2]) / d[2])
-        elif self.bottom == "cone" and d[2] > _EPS:
-            best = min(best, self._ray_cone(o, d, best))
-        return best if best < t_surface else math.inf
+        o = np.ascontiguousarray(origin_n, dtype=float)
+        d = np.ascontiguousarray(direction_n, dtype=float)
+        return net_ray(o, d, self.kernel_params, *self.outline.kernel_arrays[:6])
 
     def _radius_at(self, azimuth_rad: float) -> float:
         """Distance from the centre to the outline along a compass azimuth."""
         c = self.center_ne
         return self.outline.ray_intersect(c, np.array([math.cos(azimuth_rad), math.sin(azimuth_rad)]))
-
-    def _cone_level(self, p: np.ndarray) -> float:
-        """Implicit cone function: < 0 inside the net, 0 on the cone, > 0 outside."""
-        c = self.center_ne
-        h = p[:2] - c
-        s = (self.bottom_depth_m - p[2]) / (self.bottom_depth_m - self.wall_depth_m)
-        return float(np.hypot(*h) - s * self._radius_at(math.atan2(h[1], h[0])))
-
-    def _ray_cone(self, o: np.ndarray, d: np.ndarray, t_max: float) -> float:
-        t0 = max(0.0, (self.wall_depth_m - o[2]) / d[2])
-        t1 = min(t_max, (self.bottom_depth_m - o[2]) / d[2], 200.0)
-        if not t1 > t0:
-            return math.inf
-        ts = np.linspace(t0, t1, max(3, int((t1 - t0) / 0.1) + 1))
-        f_prev = self._cone_level(o + ts[0] * d)
-        for ta, tb in zip(ts[:-1], ts[1:], strict=True):
-            f_next = self._cone_level(o + tb * d)
-            if f_prev <= 0.0 < f_next:
-                return brentq(lambda t: self._cone_level(o + t * d), ta, tb, xtol=1e-10)
-            f_prev = f_next
-        return math.inf
 
     # -- ground truth ------------------------------------------------------------------
     def closest_point(self, p_n: np.ndarray) -> np.ndarray:
