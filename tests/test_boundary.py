@@ -55,10 +55,11 @@ def test_the_compiled_engines_gnc_tick_reads_no_truth():
     in the engines' comparison: check the functions instead."""
     import inspect
 
+    from netpen.brain.allocation import allocate_into
     from netpen.sim import compiled, compiled_nav
 
     brain_side = (compiled._brain_on_dvl, compiled._estimate_from_filter, compiled._references,
-                  compiled._control_tick, compiled.controller_step, compiled.allocate,
+                  compiled._control_tick, compiled.controller_step, allocate_into,
                   compiled_nav.nav_predict, compiled_nav.nav_update)  # fmt: skip
     for fn in brain_side:
         py = getattr(fn, "py_func", fn)

@@ -13,10 +13,12 @@ vertical demand and the horizontal force gets what is left.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from netpen._jit import njit
 from netpen.vehicle_config import ThrusterConfig
 
 CONTROLLED_DOFS = (0, 1, 2, 5)  # X, Y, Z, N in SNAME order
@@ -31,15 +33,54 @@ class Allocation:
     vertical_scale: float
 
 
+@njit
 def _max_scale(base: np.ndarray, direction: np.ndarray, lo: float, hi: float) -> float:
     """Largest s in [0, 1] with lo <= base + s * direction <= hi elementwise."""
     s = 1.0
-    for b, d in zip(base, direction, strict=True):
+    for i in range(base.shape[0]):
+        b, d = base[i], direction[i]
         if d > 1e-12:
             s = min(s, (hi - b) / d)
         elif d < -1e-12:
             s = min(s, (lo - b) / d)
     return max(0.0, s)
+
+
+@njit
+def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved) -> tuple[float, float]:
+    """The allocation into ``forces``, ``commands`` and ``achieved`` (see the module docstring);
+    returns (horizontal scale, vertical scale). Compiled: the brain and the compiled engine
+    share it."""
+    n = B_pinv.shape[0]
+    vertical = np.empty(n)
+    horizontal = np.empty(n)
+    for i in range(n):
+        vertical[i] = B_pinv[i, 2] * tau[2]
+    s_v = _max_scale(np.zeros(n), vertical, lo, hi)
+    base = s_v * vertical
+    if yaw_first:
+        yaw = np.empty(n)
+        for i in range(n):
+            yaw[i] = B_pinv[i, 3] * tau[3]
+        base = base + _max_scale(base, yaw, lo, hi) * yaw
+        for i in range(n):
+            horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1]
+    else:
+        for i in range(n):
+            horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
+    s_h = _max_scale(base, horizontal, lo, hi)
+    for i in range(n):
+        f = min(max(base[i] + s_h * horizontal[i], lo), hi)
+        forces[i] = f
+        k = hi if f >= 0.0 else -lo
+        sign = 1.0 if f > 0 else (-1.0 if f < 0 else 0.0)
+        commands[i] = min(max(sign * math.sqrt(abs(f) / k), -1.0), 1.0)  # f = k |n| n inverted
+    for j in range(B.shape[0]):
+        acc = 0.0
+        for i in range(n):
+            acc += B[j, i] * forces[i]
+        achieved[j] = acc
+    return s_h, s_v
 
 
 class ThrustAllocator:
@@ -58,28 +99,10 @@ class ThrustAllocator:
         self.hi = thrusters.max_forward_n
 
     def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False) -> Allocation:
-        tau = np.asarray(tau_xyzn, float)
-        vertical = self.B_pinv @ np.array([0.0, 0.0, tau[2], 0.0])
-        s_v = _max_scale(np.zeros_like(vertical), vertical, self.lo, self.hi)
-        base = s_v * vertical
-        if yaw_first:
-            yaw = self.B_pinv @ np.array([0.0, 0.0, 0.0, tau[3]])
-            base = base + _max_scale(base, yaw, self.lo, self.hi) * yaw
-            horizontal = self.B_pinv @ np.array([tau[0], tau[1], 0.0, 0.0])
-        else:
-            horizontal = self.B_pinv @ np.array([tau[0], tau[1], 0.0, tau[3]])
-        s_h = _max_scale(base, horizontal, self.lo, self.hi)
-        forces = np.clip(base + s_h * horizontal, self.lo, self.hi)
-        return Allocation(
-            forces_n=forces,
-            commands=self.commands_from_forces(forces),
-            tau_achieved=self.B @ forces,
-            horizontal_scale=s_h,
-            vertical_scale=s_v,
+        tau = np.ascontiguousarray(tau_xyzn, dtype=float)
+        n = self.B_pinv.shape[0]
+        forces, commands, achieved = np.empty(n), np.empty(n), np.empty(4)
+        s_h, s_v = allocate_into(
+            tau, self.B_pinv, self.B, self.lo, self.hi, yaw_first, forces, commands, achieved
         )
-
-    def commands_from_forces(self, forces_n: np.ndarray) -> np.ndarray:
-        """Invert f = k |n| n (k = forward or reverse maximum by the sign)."""
-        f = np.asarray(forces_n, float)
-        k = np.where(f >= 0.0, self.hi, -self.lo)
-        return np.clip(np.sign(f) * np.sqrt(np.abs(f) / k), -1.0, 1.0)
+        return Allocation(forces, commands, achieved, s_h, s_v)

@@ -21,6 +21,8 @@ from typing import Protocol
 
 import numpy as np
 
+from netpen._jit import njit
+
 DOFS = ("heading", "depth", "surge", "sway")
 
 
@@ -45,7 +47,9 @@ def _sat(x: float) -> float:
     return max(-1.0, min(1.0, x))
 
 
-def _sign(x: float) -> float:
+@njit
+def signum(x: float) -> float:
+    """sgn(x), 0 at 0 (shared with the compiled engine)."""
     return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
@@ -206,13 +210,13 @@ class StaController:
         if self.law == "thesis":
             alpha_dot = rate if abs(s) > g.alpha_m else 0.0
         else:
-            alpha_dot = rate * _sign(abs(s) - g.alpha_m) if self.alpha > g.alpha_min else g.eta
+            alpha_dot = rate * signum(abs(s) - g.alpha_m) if self.alpha > g.alpha_min else g.eta
         self.alpha = self.alpha + dt_s * alpha_dot
         if self.law == "shtessel":
             self.alpha = max(self.alpha, 0.0)
         shortfall = 0.0 if applied is None else applied - self.last_command
-        self.v += dt_s * (-self.beta * _sign(s) + shortfall / g.antiwindup_time_s)
-        tau = -self.alpha * math.sqrt(abs(s)) * _sign(s) + self.v
+        self.v += dt_s * (-self.beta * signum(s) + shortfall / g.antiwindup_time_s)
+        tau = -self.alpha * math.sqrt(abs(s)) * signum(s) + self.v
         self.last_command = tau
         return tau
 

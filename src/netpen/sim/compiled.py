@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from netpen._jit import njit
+from netpen.brain.allocation import allocate_into
+from netpen.brain.control import signum
 from netpen.frames import rotation_from_euler, wrap_angle
 from netpen.sim.compiled_nav import (
     N_BEAMS,
@@ -44,11 +46,15 @@ from netpen.sim.compiled_nav import (
     N_REJECTED,
     N_TFIT,
     N_VX,
+    fit_points,
     initial_state,
     nav_predict,
     nav_status,
     nav_update,
     params_array,
+    plane_distance,
+    plane_heading,
+    plane_points,
 )
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
 from netpen.world.net_kernels import net_ray, outline_closest
@@ -87,74 +93,9 @@ S_SIZE = 55  # then the held thruster commands [n_thr]
 
 
 # -- the GNC pieces ----------------------------------------------------------------------------
-@njit
-def _max_scale(base, direction, lo, hi) -> float:
-    s = 1.0
-    for i in range(base.shape[0]):
-        b, d = base[i], direction[i]
-        if d > 1e-12:
-            s = min(s, (hi - b) / d)
-        elif d < -1e-12:
-            s = min(s, (lo - b) / d)
-    return max(0.0, s)
-
-
-@njit
-def allocate(tau, B_pinv, B, lo, hi, commands, achieved) -> float:
-    """ThrustAllocator.allocate (vertical first, then the horizontal demand scaled as one)."""
-    n = B_pinv.shape[0]
-    vertical = np.empty(n)
-    horizontal = np.empty(n)
-    for i in range(n):
-        vertical[i] = B_pinv[i, 2] * tau[2]
-        horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
-    s_v = _max_scale(np.zeros(n), vertical, lo, hi)
-    base = s_v * vertical
-    s_h = _max_scale(base, horizontal, lo, hi)
-    forces = np.empty(n)
-    for i in range(n):
-        f = min(max(base[i] + s_h * horizontal[i], lo), hi)
-        forces[i] = f
-        k = hi if f >= 0.0 else -lo
-        sign = 1.0 if f > 0 else (-1.0 if f < 0 else 0.0)
-        commands[i] = min(max(sign * math.sqrt(abs(f) / k), -1.0), 1.0)
-    for j in range(4):
-        acc = 0.0
-        for i in range(n):
-            acc += B[j, i] * forces[i]
-        achieved[j] = acc
-    return s_h
-
-
-@njit
-def fit_plane_ranges(ranges, valid, beam_vectors_d, cos_gamma):
-    """(b, c, d) of x = b y + c z + d through the valid hits (6.1)-(6.3), least squares."""
-    k = 0
-    for j in range(4):
-        k += valid[j]
-    A = np.empty((k, 3))
-    x = np.empty(k)
-    row = 0
-    for j in range(4):
-        if valid[j]:
-            a = ranges[j] * cos_gamma
-            x[row] = a * beam_vectors_d[j, 0]
-            A[row, 0] = a * beam_vectors_d[j, 1]
-            A[row, 1] = a * beam_vectors_d[j, 2]
-            A[row, 2] = 1.0
-            row += 1
-    sol = np.linalg.lstsq(A, x, rcond=-1.0)[0]
-    return sol[0], sol[1], sol[2]
-
-
 PID, SMC, STA_THESIS, STA_SHTESSEL = 0, 1, 2, 3
 KIND_CODES = {"pid": PID, "smc": SMC, "sta": STA_THESIS, "sta-shtessel": STA_SHTESSEL}
 C_INT, C_LAST, C_S, C_ALPHA, C_V = range(5)  # controller state columns
-
-
-@njit
-def _sign(x: float) -> float:
-    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
 @njit
@@ -183,15 +124,15 @@ def controller_step(kind, g, c, e, e_rate, dt, have_applied, applied) -> float:
         if kind == STA_THESIS:
             alpha_dot = rate if abs(sv) > g[4] else 0.0
         else:
-            alpha_dot = rate * _sign(abs(sv) - g[4]) if c[C_ALPHA] > g[5] else g[6]
+            alpha_dot = rate * signum(abs(sv) - g[4]) if c[C_ALPHA] > g[5] else g[6]
         c[C_ALPHA] = c[C_ALPHA] + dt * alpha_dot
         if kind == STA_SHTESSEL:
             c[C_ALPHA] = max(c[C_ALPHA], 0.0)
             beta = 2 * g[1] * c[C_ALPHA]
         else:
             beta = 2 * g[1] * c[C_ALPHA] + g[0] + 4 * g[1] ** 2
-        c[C_V] += dt * (-beta * _sign(sv) + shortfall / g[7])
-        tau = -c[C_ALPHA] * math.sqrt(abs(sv)) * _sign(sv) + c[C_V]
+        c[C_V] += dt * (-beta * signum(sv) + shortfall / g[7])
+        tau = -c[C_ALPHA] * math.sqrt(abs(sv)) * signum(sv) + c[C_V]
     c[C_LAST] = tau
     return tau
 
@@ -229,8 +170,6 @@ def _sample_depth(x, t, S, rng, noise) -> None:
 def _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng, ranges, valid):
     """DvlSensor._measure: slant ranges (NaN where invalid) into ``ranges``/``valid``; returns
     (beams valid, bottom-track velocity, water-track velocity), both at the transducer in {d}."""
-    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid = outline[0], outline[1], outline[2], outline[3], \
-        outline[4], outline[5]  # fmt: skip
     max_range, blanking = cfg[4], cfg[5]
     p_dvl = (cfg[28], cfg[29], cfg[30])
     R = rotation_from_euler(x[3], x[4], x[5])
@@ -242,7 +181,7 @@ def _dvl_ping(x, t, E, cfg, net_f, outline, unit_beams, noise, rng, ranges, vali
     for j in range(4):
         for i in range(3):
             dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
-        true_r[j] = net_ray(o, dj, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+        true_r[j] = net_ray(o, dj, net_f, *outline)
     # every draw happens every ping, whatever the settings, in the sensor's order
     rn, lost_u, jump_u = rng.standard_normal(4), rng.random(4), rng.random(4)
     jump_n, fish_u, fish_frac = rng.standard_normal(4), rng.random(4), rng.random(4)
@@ -293,13 +232,10 @@ def _brain_on_dvl(t, S, N, cfg, nav_prm, beams, ranges, valid, n_valid, velocity
         if S[S_HAVE_EST] > 0:
             S[S_EST_BEAMS], S[S_EST_FRESH] = n_valid, 0.0
     else:
-        b, c, dd = fit_plane_ranges(ranges, valid, beam_vectors, cfg[6])
-        dist = abs(p_dvl[0] - b * p_dvl[1] - c * p_dvl[2] + dd) / math.sqrt(1.0 + b * b + c * c)  # (6.11)
+        b, c, dd = fit_points(plane_points(ranges, beam_vectors, cfg[6]), valid)
         Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
-        tn0 = Ra[0, 0] * 1.0 + Ra[0, 1] * (-b) + Ra[0, 2] * (-c)  # -n^n toward the net (6.5)
-        tn1 = Ra[1, 0] * 1.0 + Ra[1, 1] * (-b) + Ra[1, 2] * (-c)
-        S[S_HAVE_EST], S[S_FIT_T], S[S_EST_D] = 1.0, t, dist
-        S[S_EST_PSI], S[S_EST_BEAMS], S[S_EST_FRESH] = math.atan2(tn1, tn0), n_valid, 1.0
+        S[S_HAVE_EST], S[S_FIT_T], S[S_EST_D] = 1.0, t, plane_distance(b, c, dd, p_dvl)
+        S[S_EST_PSI], S[S_EST_BEAMS], S[S_EST_FRESH] = plane_heading(b, c, Ra), n_valid, 1.0
     l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
     l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
     l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
@@ -401,7 +337,8 @@ def _control_tick(t, S, N, ctrl, cfg, nav_prm, kinds, gains, alloc, n_cmd, tau, 
     if not stale:
         for i in range(2):
             S[S_HELD_X + i] += (dt_ctrl / 20.0) * (tau[i] - S[S_HELD_X + i])
-    h_scale = allocate(tau, B_pinv, B, lo, hi, commands, achieved)
+    forces = np.empty(commands.shape[0])
+    h_scale, _ = allocate_into(tau, B_pinv, B, lo, hi, False, forces, commands, achieved)
     for i in range(4):
         S[S_APPLIED + i] = achieved[i]
     S[S_HAVE_APPLIED] = 1.0

@@ -80,8 +80,19 @@ def nav_predict(N, t, yaw, prm) -> None:
 
 
 @njit
-def _fit(points, mask):
-    """fit_plane over the masked points: (b, c, d) of x = b y + c z + d."""
+def plane_points(ranges, beam_vectors, cos_gamma) -> np.ndarray:
+    """DvlGeometry.points_from_slant_ranges: the (4, 3) beam hits in {d} (6.1)."""
+    points = np.empty((4, 3))
+    for j in range(4):
+        a = ranges[j] * cos_gamma
+        for i in range(3):
+            points[j, i] = a * beam_vectors[j, i]
+    return points
+
+
+@njit
+def fit_points(points, mask):
+    """fit_plane over the masked points: (b, c, d) of x = b y + c z + d, least squares (6.3)."""
     k = 0
     for j in range(4):
         k += mask[j]
@@ -97,12 +108,13 @@ def _fit(points, mask):
 
 
 @njit
-def _distance(b, c, d, p_dvl) -> float:
+def plane_distance(b, c, d, p_dvl) -> float:
     return abs(p_dvl[0] - b * p_dvl[1] - c * p_dvl[2] + d) / math.sqrt(1.0 + b**2 + c**2)  # (6.11)
 
 
 @njit
-def _heading(b, c, R) -> float:
+def plane_heading(b, c, R) -> float:
+    """net_heading_from_plane (6.5): yaw of -n^n, from the ROV toward the net."""
     return math.atan2(
         R[1, 0] * 1.0 + R[1, 1] * (-b) + R[1, 2] * (-c), R[0, 0] * 1.0 + R[0, 1] * (-b) + R[0, 2] * (-c)
     )
@@ -145,17 +157,13 @@ def nav_update(N, t, ranges, valid_in, velocity_valid, velocity, fom, roll, pitc
                 k = N[N_PVX + i] / (N[N_PVX + i] + r)
                 N[N_VX + i] = N[N_VX + i] + k * innov
                 N[N_PVX + i] = (1.0 - k) * N[N_PVX + i]
-    points = np.empty((4, 3))
-    for j in range(4):
-        a = ranges[j] * cos_gamma
-        for i in range(3):
-            points[j, i] = a * beam_vectors[j, i]
+    points = plane_points(ranges, beam_vectors, cos_gamma)
     n_valid = 0
     for j in range(4):
         n_valid += valid[j]
     if n_valid >= 3:
-        b, c, d = _fit(points, valid)
-        N[N_RAW_D] = _distance(b, c, d, p_dvl)
+        b, c, d = fit_points(points, valid)
+        N[N_RAW_D] = plane_distance(b, c, d, p_dvl)
     else:
         N[N_RAW_D] = math.nan
     # gate each beam against the range the estimate predicts
@@ -190,12 +198,12 @@ def nav_update(N, t, ranges, valid_in, velocity_valid, velocity, fom, roll, pitc
     confirmed = False
     cb = cc = cd = cdist = cpsi = 0.0
     if n_valid == 4:
-        cb, cc, cd = _fit(points, valid)
+        cb, cc, cd = fit_points(points, valid)
         worst = 0.0
         for j in range(4):
             worst = max(worst, abs(points[j, 0] - (cb * points[j, 1] + cc * points[j, 2] + cd)))
         if worst <= prm[E_RESIDUAL]:
-            cdist, cpsi = _distance(cb, cc, cd, p_dvl), _heading(cb, cc, R)
+            cdist, cpsi = plane_distance(cb, cc, cd, p_dvl), plane_heading(cb, cc, R)
             confirmed = (
                 N[N_HAVE_CAND] > 0
                 and t - N[N_CAND_T] <= prm[E_CONFIRM_T]
@@ -216,8 +224,8 @@ def nav_update(N, t, ranges, valid_in, velocity_valid, velocity, fom, roll, pitc
     if acquiring or n_acc < 3:
         N[N_BEAMS] = n_acc if not acquiring else 0.0
         return
-    b, c, d = _fit(points, accepted)
-    d_meas, psi_meas = _distance(b, c, d, p_dvl), _heading(b, c, R)
+    b, c, d = fit_points(points, accepted)
+    d_meas, psi_meas = plane_distance(b, c, d, p_dvl), plane_heading(b, c, R)
     N[N_BEAMS] = n_acc
     r_d = prm[E_SIGMA] ** 2 * (2.0 if n_acc == 3 else 1.0)
     r_psi = (prm[E_SIGMA] / 0.7) ** 2 * (2.0 if n_acc == 3 else 1.0)
