@@ -206,19 +206,6 @@ def camera_config(s: Scenario) -> CameraConfig:
 
 
 def _mission(s: Scenario) -> MissionParams:
-    m = s.mission
-    return MissionParams(
-        depths_m=tuple(m.depths_m),
-        first_depth_m=m.first_depth_m,
-        last_depth_m=m.last_depth_m,
-        footprint_overlap=m.footprint_overlap,
-        min_distance_m=m.min_distance_m,
-        max_depth_m=m.max_depth_m,
-        lap_margin_deg=m.lap_margin_deg,
-        lost_net_timeout_s=m.lost_net_timeout_s,
-        saturation_abort_s=m.saturation_abort_s,
-        search_speed_mps=m.search_speed_mps,
-        search_leg_s=m.search_leg_s,
-        search_timeout_s=m.search_timeout_s,
-        abort_on_thruster_failure=m.abort_on_thruster_failure,
-    )
+    """The [mission] table as the supervisor's parameters (every scenario key is one of them)."""
+    m = s.mission.model_dump()
+    return MissionParams(**{**m, "depths_m": tuple(m["depths_m"])})
