@@ -710,6 +710,21 @@ class MetricsSpec(_Model):
     """A true distance to the net below this is a collision."""
 
 
+class OperatorActionSpec(_Model):
+    """One operator command at a given time, as the console would send it
+    (:mod:`netpen.brain.operator`)."""
+
+    t_s: NonNegFloat
+    """When the command reaches the brain (it applies at the next tick), s."""
+    command: Literal[
+        "hold", "stop", "resume", "abort", "manual", "set_distance", "set_speed", "set_depth", "set_direction"
+    ]
+    """What the operator does (``manual``: sticks; ``set_*``: a new d_d, U_d, z_d or direction)."""
+    value: float | str | list[float] | None = None
+    """The new setting (m, m/s, "starboard"/"port"), the manual sticks [surge, sway, heave, yaw]
+    as fractions in [-1, 1], or nothing."""
+
+
 class Scenario(_Model):
     """One simulation run: the world, the vehicle, the brain's settings and the scoring."""
 
@@ -763,10 +778,20 @@ class Scenario(_Model):
     sim: SimSpec = SimSpec()
     """Simulation settings."""
     metrics: MetricsSpec = MetricsSpec()
+    operator: list[OperatorActionSpec] = []
+    """Operator commands at given times (``[[operator]]`` tables), e.g. the field trial's changes
+    of distance, speed and direction during net following (appendix A). Python engine only."""
     """Scoring."""
 
     @model_validator(mode="after")
     def _check(self):
+        from netpen.operator_input import OperatorCommandError, validate
+
+        for i, action in enumerate(self.operator):
+            try:
+                validate(action.command, action.value, self)
+            except OperatorCommandError as err:
+                raise ValueError(f"operator.{i}.{err}") from None
         if self.task == "path_following" and not self.positioning.enabled:
             raise ValueError("positioning.enabled: path following needs acoustic positioning")
         physics_hz = self.sim.physics_hz
@@ -871,6 +896,7 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (not getattr(s.net, "current_deformation", False), "net.current_deformation: only false"),
         (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
         (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
+        (not s.operator, "operator: operator commands need the python engine"),
     ]
     no_faults = FaultsSpec()
     for name in FaultsSpec.model_fields:

@@ -184,6 +184,15 @@ def _doc(cls: type) -> str:
     return inspect.cleandoc(cls.__doc__) if cls.__dict__.get("__doc__") else ""
 
 
+def _list_item_model(annotation) -> type[BaseModel] | None:
+    """The table type of an array of tables (``list[SomeSpec]``), else None."""
+    if typing.get_origin(annotation) is list:
+        (item,) = typing.get_args(annotation)
+        if isinstance(item, type) and issubclass(item, BaseModel):
+            return item
+    return None
+
+
 class _Writer:
     def __init__(self) -> None:
         self.lines: list[str] = []
@@ -218,7 +227,11 @@ class _Writer:
             prefix = f"{path}.{name}" if path else name
             sub = _model_of(field.annotation)
             variants = _union_models(field.annotation)
-            if variants:
+            item = _list_item_model(field.annotation)
+            if item is not None:  # an array of tables: its row here, its keys in their own table
+                rows.append((prefix, field))
+                subs.append(("array", prefix, item, field.description or ""))
+            elif variants:
                 subs.append(("union", prefix, variants, field))
             elif sub is not None:
                 if sub in done:
@@ -242,6 +255,8 @@ class _Writer:
                 for variant in target:
                     (value,) = typing.get_args(variant.model_fields[tag].annotation)
                     self.model(variant, prefix, f'`[{prefix}]` with `{tag} = "{value}"`')
+            elif kind == "array":
+                self.model(target, prefix, f"`[[{prefix}]]` (each entry)")
             else:
                 self.model(target, prefix, f"`[{prefix}]`", extra)
 

@@ -148,6 +148,15 @@ TEXTS = {
         (0.4, 7.2, 0.012),
         f"water current {0.4:.2f} m/s toward {7.2:03.0f} deg (was {0.012:.2f} m/s)",
     ),
+    EventCode.OPERATOR_HOLD: ((), "operator: hold"),
+    EventCode.OPERATOR_RESUME: ((), "operator: autonomy resumed"),
+    EventCode.OPERATOR_MANUAL: ((), "operator: manual control"),
+    EventCode.OPERATOR_RELEASED: ((), "operator: manual input released: holding"),
+    EventCode.OPERATOR_ABORT: ((), "operator: abort to the surface"),
+    EventCode.OPERATOR_DISTANCE: ((2.5, 3.0), "operator: desired distance 2.5 m (was 3 m)"),
+    EventCode.OPERATOR_SPEED: ((0.2, 0.35), "operator: desired speed 0.2 m/s (was 0.35 m/s)"),
+    EventCode.OPERATOR_DEPTH: ((8.0, 6.0), "operator: desired depth 8 m (was 6 m)"),
+    EventCode.OPERATOR_DIRECTION: ((-1.0, 1.0), "operator: travel to port (was starboard)"),
 }
 
 

@@ -57,6 +57,10 @@ class ControlStage:
         self.allocator = ThrustAllocator(vehicle.thrusters)
         # escape push: three quarters of the forward surge force, leaving the rest for turning
         self.escape_force_n = 0.75 * float(self.allocator.allocate(np.array([1e6, 0, 0, 0])).tau_achieved[0])
+        # full stick per axis: what the allocation delivers of a demand on that axis alone
+        self.authority_n = np.array(
+            [float(self.allocator.allocate(1e6 * np.eye(4)[i]).tau_achieved[i]) for i in range(4)]
+        )
         self.governor = ThrustLimitedSpeed(governor)
         self.reset()
 
@@ -170,6 +174,32 @@ class ControlStage:
         self.tau_achieved = alloc.tau_achieved
         self.horizontal_scale = alloc.horizontal_scale
         self.governor.update(alloc.horizontal_scale, dt_s)
+        return tau, alloc
+
+    def direct(self, fractions: np.ndarray) -> tuple[np.ndarray, Allocation]:
+        """Manual control: [X, Y, Z, N] as fractions of :attr:`authority_n`, allocated directly.
+
+        The laws do not run; they are reset, so the hold that follows a release starts afresh
+        rather than from a state that integrated while the operator drove.
+
+        Parameters
+        ----------
+        fractions : numpy.ndarray, shape (4,)
+            Surge, sway, heave (down positive) and yaw demand, each in [-1, 1].
+
+        Returns
+        -------
+        tau : numpy.ndarray, shape (4,)
+            Demanded [X, Y, Z, N], N and N m, body frame.
+        alloc : Allocation
+            The thruster commands and the force they deliver.
+        """
+        tau = np.clip(np.asarray(fractions, float), -1.0, 1.0) * self.authority_n
+        for c in self.controllers.values():
+            c.reset()
+        alloc = self.allocator.allocate(tau)
+        self.tau_achieved = None  # no anti-windup history across the hand-over
+        self.horizontal_scale = alloc.horizontal_scale
         return tau, alloc
 
     def sliding_telemetry(self) -> dict[str, float]:

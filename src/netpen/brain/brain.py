@@ -12,11 +12,13 @@ Each job has its module:
   (reference tracking reads a :class:`~netpen.brain.references.ReferenceSchedule`);
 - :mod:`netpen.brain.mission`: the inspection's supervisor (glued in here);
 - :mod:`netpen.brain.actuation`: control with its overrides, allocation, the governor;
-- :mod:`netpen.brain.telemetry`: what it reports.
+- :mod:`netpen.brain.telemetry`: what it reports;
+- :mod:`netpen.brain.operator`: what an operator may command (:meth:`Brain.command`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -28,8 +30,16 @@ from netpen.brain.current_estimate import REPORT_CHANGED, REPORT_FIRST, WaterCur
 from netpen.brain.estimator import EstimatorParams
 from netpen.brain.frontend import SensorFrontEnd
 from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams
-from netpen.brain.mission import CameraConfig, EventCode, MissionParams, MissionSupervisor
+from netpen.brain.mission import (
+    CameraConfig,
+    EventCode,
+    MissionEvent,
+    MissionParams,
+    MissionSupervisor,
+    describe,
+)
 from netpen.brain.net_navigation import NetNavigation
+from netpen.brain.operator import MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
 from netpen.brain.paths import Path
 from netpen.brain.references import References, ReferenceSchedule
 from netpen.brain.tasks import NetFollowingReferences, PathReferences
@@ -205,6 +215,12 @@ class Brain:
         self._escape_away_rad: float | None = None
         self._hover_heading: float | None = None
         self._last_refs: References | None = None
+        self.operator_mode = "auto"  # netpen.brain.operator.MODES
+        self._operator_queue: list[OperatorCommand] = []
+        self._operator_events: list[MissionEvent] = []
+        self._manual: tuple[float, np.ndarray] | None = None  # (t received, sticks)
+        self._hold: tuple[float, float] | None = None  # (heading, depth) held without a net estimate
+        self._last_phase = "init"
 
     # -- messages in ---------------------------------------------------------------------
     def handle(self, msg: SensorMessage) -> None:
@@ -266,6 +282,85 @@ class Brain:
                     msg.t_s, self.front.velocity_b, self.front.water_velocity_b, attitude.yaw_rad
                 )
         self.net_following.on_ping(raw, msg.beam_valid, self.config.dvl.p_dvl_b_m, attitude)
+
+    # -- operator -------------------------------------------------------------------------
+    def command(self, cmd: OperatorCommand) -> None:
+        """Queue an operator command (:mod:`netpen.brain.operator`); the next tick applies it.
+
+        Parameters
+        ----------
+        cmd : OperatorCommand
+            A checked command (:func:`netpen.operator_input.validate`); vehicle commands
+            (arm, disarm) are not the brain's and are ignored.
+        """
+        self._operator_queue.append(cmd)
+
+    def _operator_note(self, t_s: float, to_phase: str, code: EventCode, *args: float) -> None:
+        self._operator_events.append(
+            MissionEvent(t_s, self._last_phase, to_phase, describe(code, args), code, args)
+        )
+
+    def _enter(self, t_s: float, mode: str, code: EventCode) -> None:
+        if mode in ("hold", "abort"):
+            att, refs = self.front.attitude, self._last_refs
+            depth = refs.depth_d_m if refs is not None and mode == "hold" else self.front.depth.depth_m
+            self._hold = (att.yaw_rad, 0.0 if mode == "abort" else depth)
+        self.operator_mode = mode
+        self._operator_note(t_s, f"operator_{mode}" if mode != "auto" else self._last_phase, code)
+
+    def _apply_operator(self, t_s: float) -> None:
+        cfg = self.config
+        for cmd in self._operator_queue:
+            k, mode = cmd.kind, self.operator_mode
+            if mode == "abort":
+                continue  # latched
+            if k in ("hold", "stop") and mode != "hold":
+                self._enter(t_s, "hold", EventCode.OPERATOR_HOLD)
+            elif k == "resume" and mode != "auto":
+                self._enter(t_s, "auto", EventCode.OPERATOR_RESUME)
+            elif k == "abort":
+                self._enter(t_s, "abort", EventCode.OPERATOR_ABORT)
+            elif k == "manual":
+                sticks = np.asarray(cmd.value, float)
+                if np.any(sticks != 0.0):
+                    self._manual = (t_s, sticks)
+                    if mode != "manual":
+                        self._enter(t_s, "manual", EventCode.OPERATOR_MANUAL)
+                elif mode == "manual":
+                    self._manual = None
+                    self._enter(t_s, "hold", EventCode.OPERATOR_RELEASED)
+            elif k in ("set_distance", "set_speed", "set_depth", "set_direction"):
+                g = cfg.guidance
+                name, code = {
+                    "set_distance": ("distance_m", EventCode.OPERATOR_DISTANCE),
+                    "set_speed": ("speed_mps", EventCode.OPERATOR_SPEED),
+                    "set_depth": ("depth_m", EventCode.OPERATOR_DEPTH),
+                    "set_direction": ("direction", EventCode.OPERATOR_DIRECTION),
+                }[k]
+                was, new = getattr(g, name), cmd.value
+                if new == was:
+                    continue
+                cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(g, **{name: new}))
+                self.net_following.retarget(cfg.guidance)
+                self.navigation.plane.direction = cfg.guidance.direction
+                if self.mission is not None and name == "distance_m":
+                    self.mission.plan = self.mission.plan._replace(distance_m=float(new))
+                if name == "direction":
+                    new, was = (1.0 if v == "starboard" else -1.0 for v in (new, was))
+                self._operator_note(t_s, self._last_phase, code, float(new), float(was))
+        self.config = cfg
+        self._operator_queue.clear()
+        if self.operator_mode == "manual" and t_s - self._manual[0] > MANUAL_TIMEOUT_S:
+            self._manual = None
+            self._enter(t_s, "hold", EventCode.OPERATOR_RELEASED)
+
+    def _operator_references(self, t_s: float) -> References:
+        """Hold: face the net (or keep the held heading) at the held depth; abort: surface."""
+        heading, depth = self._hold
+        est = self.navigation.estimate(t_s)
+        if self.operator_mode == "hold" and est is not None:
+            heading = est.net_heading_rad
+        return References(heading, 0.0, 0.0, depth)
 
     # -- references -----------------------------------------------------------------------
     def _velocity_error(self) -> tuple[float, float]:
@@ -370,6 +465,10 @@ class Brain:
             self.net_following.propagate(front.velocity_b, psi)
         self.navigation.predict(t_s, psi)
         extra: dict[str, float] = {}
+        self._apply_operator(t_s)
+        cfg = self.config
+        if self.operator_mode != "auto":
+            return self._operator_step(t_s, att, depth.depth_m, extra)
         if cfg.task == "inspection":
             phase, refs = self._inspection_references(t_s, psi, depth.depth_m, extra)
         elif cfg.task == "reference_tracking":
@@ -393,12 +492,53 @@ class Brain:
             self._escape_away_rad,
         )  # fmt: skip
         telemetry = self._telemetry(t_s, phase, refs, tau, alloc.horizontal_scale, stale, extra)
-        events, done = (), False
+        events, done = self._events(), False
         if self.mission is not None:
-            events = tuple(self.mission.events[self._events_reported :])
-            self._events_reported = len(self.mission.events)
             done = self.mission.state.phase in ("done", "aborted")
+        self._last_phase = phase
         return BrainOutput(ThrusterCommand(t_s, alloc.commands), telemetry, events, done)
+
+    def _events(self) -> tuple:
+        events = tuple(self._operator_events)
+        self._operator_events.clear()
+        if self.mission is not None:
+            events = tuple(self.mission.events[self._events_reported :]) + events
+            self._events_reported = len(self.mission.events)
+        return events
+
+    def _operator_step(self, t_s: float, att, depth_m: float, extra: dict) -> BrainOutput:
+        """A tick the operator drives: manual thrust, hold or the surfacing of an abort."""
+        front, mode = self.front, self.operator_mode
+        phase = f"operator_{mode}"
+        refs = (
+            self._operator_references(t_s) if mode != "manual" else References(att.yaw_rad, 0.0, 0.0, depth_m)
+        )
+        u, v = front.feedback_velocity(False)
+        stale = front.velocity_stale(t_s, False)
+        if mode == "manual":
+            tau, alloc = self.control.direct(self._manual[1])
+        else:
+            tau, alloc = self.control.step(
+                refs,
+                phase,
+                self.dt_s,
+                att.yaw_rad,
+                att.r_radps,
+                depth_m,
+                front.depth_rate(t_s),
+                u,
+                v,
+                stale,
+                None,
+            )
+        self._last_refs = refs
+        telemetry = self._telemetry(t_s, phase, refs, tau, alloc.horizontal_scale, stale, extra)
+        done = mode == "abort" and depth_m <= SURFACE_DEPTH_M
+        if done and self._last_phase != phase + "_done":
+            self._operator_note(t_s, "aborted", EventCode.AT_SURFACE)
+            phase = telemetry["phase"] = phase + "_done"
+        self._last_phase = phase
+        return BrainOutput(ThrusterCommand(t_s, alloc.commands), telemetry, self._events(), done)
 
     def _telemetry(self, t_s, phase, refs, tau, horizontal_scale, stale, extra) -> dict[str, float | str]:
         cfg, front, nav = self.config, self.front, self.navigation

@@ -578,10 +578,28 @@ class NetFollowingGuidance:
     """
 
     def __init__(self, params: GuidanceParams):
+        self.los = CrabbingLos(params, 0.0)
+        self.retarget(params)
+
+    def retarget(self, params: GuidanceParams) -> None:
+        """Take new parameters (an operator's d_d, U_d, z_d or direction) without a reset.
+
+        The LOS state is kept, except that a change of direction clears its integral, whose
+        crosstrack changes sign with the direction.
+
+        Parameters
+        ----------
+        params : GuidanceParams
+            The new guidance parameters.
+        """
+        turned = params.direction != self.los.params.direction
         self.params = params
         self.yaw_bias_rad = params.look_ahead_yaw_rad * (1.0 if params.direction == "starboard" else -1.0)
         self.alpha_rad = side_angle(params.direction) + self.yaw_bias_rad
-        self.los = CrabbingLos(params, self.alpha_rad)
+        self.los.params, self.los.alpha_rad = params, self.alpha_rad
+        self.los.record = los_params(params, self.alpha_rad)
+        if turned:
+            self.los.reset()
 
     def reset(self) -> None:
         """Reset the LOS law's state."""

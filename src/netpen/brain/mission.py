@@ -223,12 +223,15 @@ EVENT_DTYPE = np.dtype(
 
 
 class _Formatter(string.Formatter):
-    """str.format plus the spec ``mask``: a bit mask of thrusters, shown 1-based ("1, 3")."""
+    """str.format plus the specs ``mask`` (a bit mask of thrusters, shown 1-based: "1, 3") and
+    ``side`` (+1 starboard, -1 port)."""
 
     def format_field(self, value, format_spec):
         if format_spec == "mask":
             bits = int(value)
             return ", ".join(str(i + 1) for i in range(63) if bits >> i & 1)
+        if format_spec == "side":  # +1 starboard, -1 port
+            return "starboard" if value > 0 else "port"
         return format(value, format_spec)
 
 
@@ -296,6 +299,16 @@ class EventCode(IntEnum):
         29,
         "water current {speed_mps:.2f} m/s toward {toward_deg:03.0f} deg (was {was_mps:.2f} m/s)",
     )
+    # operator actions (netpen.brain.operator), in every task
+    OPERATOR_HOLD = 30, "operator: hold"
+    OPERATOR_RESUME = 31, "operator: autonomy resumed"
+    OPERATOR_MANUAL = 32, "operator: manual control"
+    OPERATOR_RELEASED = 33, "operator: manual input released: holding"
+    OPERATOR_ABORT = 34, "operator: abort to the surface"
+    OPERATOR_DISTANCE = 35, "operator: desired distance {distance_m:g} m (was {was_m:g} m)"
+    OPERATOR_SPEED = 36, "operator: desired speed {speed_mps:g} m/s (was {was_mps:g} m/s)"
+    OPERATOR_DEPTH = 37, "operator: desired depth {depth_m:g} m (was {was_m:g} m)"
+    OPERATOR_DIRECTION = 38, "operator: travel to {side:side} (was {was:side})"
 
 
 assert all(0 <= c < 63 and len(c.arg_names) <= N_EVENT_ARGS for c in EventCode)

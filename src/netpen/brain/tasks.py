@@ -80,6 +80,17 @@ class NetFollowingReferences:
         self.net_map = NetPointMap(map_memory_s)
         self.reset()
 
+    def retarget(self, params: GuidanceParams) -> None:
+        """New guidance parameters from the operator (:meth:`NetFollowingGuidance.retarget`).
+
+        Parameters
+        ----------
+        params : GuidanceParams
+            The new guidance parameters.
+        """
+        self.params = params
+        self.guidance.retarget(params)
+
     def reset(self) -> None:
         """Reset the guidance, empty the map and forget the cached curved path."""
         self.guidance.reset()

@@ -21,6 +21,7 @@ import pyarrow as pa
 
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.frames import wrap_angle
+from netpen.operator_input import validate
 from netpen.scenario import Scenario
 from netpen.sim.build import build_brain, build_world
 from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, RunLog, columns_of, thrust_columns
@@ -185,6 +186,10 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
     progress_every = max(1, total_steps // 200)
     events: list = []
     events_file = _events_file(s, out)
+    operator = sorted(
+        ((a.t_s, i, validate(a.command, a.value, s, source="scenario")) for i, a in enumerate(s.operator)),
+        key=lambda x: x[:2],
+    )
     k = 0
     try:
         while k <= total_steps:
@@ -196,6 +201,8 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
                     if hasattr(msg, "slant_range_m"):
                         last_ranges = msg.slant_range_m
             if control.fire_if_due(k):
+                while operator and operator[0][0] <= t:
+                    brain.command(operator.pop(0)[2])
                 output = brain.step(t)
                 world.command(output.command.normalized)
                 log.append(_log_row(t, world, output.telemetry, last_ranges, thruster_matrix, d_d))
