@@ -81,6 +81,42 @@ def _silencer(a50_port: int, ticks: Path, stop: threading.Event, record: dict) -
             record["off_s" if not enabled else "on_s"] = _last_tick_s(ticks)
 
 
+OPERATOR_SCRIPT = (  # (brain time from the first tick, command, value): after the DVL silence
+    (130.0, "set_distance", -1.0),  # refused: the schema's message
+    (131.0, "hold", None),
+    (135.0, "resume", None),
+)
+
+
+class _ScriptedOperator:
+    """A viewer that submits OPERATOR_SCRIPT through the run's OperatorLink, as the console does."""
+
+    def __init__(self):
+        self.answers: list[tuple[float, dict]] = []
+        self._stop = threading.Event()
+
+    def attach(self, link) -> None:
+        self._thread = threading.Thread(target=self._run, args=(link,), daemon=True)
+        self._thread.start()
+
+    def _run(self, link) -> None:
+        t_first = None
+        for t_at, kind, value in OPERATOR_SCRIPT:
+            while not self._stop.wait(0.005):
+                _, row = link.latest()
+                if row is not None:
+                    t_first = row["t_s"] if t_first is None else t_first
+                    if row["t_s"] - t_first >= t_at:
+                        break
+            else:
+                return
+            self.answers.append((t_at, link.submit(kind, value, source="test script")))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+
+
 def _start_sil(truth: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
     """``netpen sil`` in its own process (its own session) on ephemeral loopback ports; the
     ports it prints when ready, by device label."""
@@ -140,6 +176,7 @@ def live_run(tmp_path_factory):
         )
         silencer.start()
         s = default_scenario()
+        operator = _ScriptedOperator()
         summary = run_live(
             s,
             f"waterlinked+tcp://127.0.0.1:{ports['A50 JSON']}",
@@ -148,13 +185,21 @@ def live_run(tmp_path_factory):
             rate=RATE,
             duration_s=DURATION_S,
             stop=stop,
+            viewers=[operator],
         )
         stop.set()
         timer.cancel()
         silencer.join(5.0)
     finally:
         _stop_sil(proc)
-    return {"scenario": s, "summary": summary, "out": out, "truth": truth, "silenced": silenced}
+    return {
+        "scenario": s,
+        "summary": summary,
+        "out": out,
+        "truth": truth,
+        "silenced": silenced,
+        "operator": operator.answers,
+    }
 
 
 def _columns(table) -> dict[str, np.ndarray]:
@@ -201,6 +246,29 @@ def test_dvl_silence_holds_then_resumes(live_run):
     assert resumed.size > 0 and t[resumed[0]] - on <= 1.0, "commanding again once the DVL is back"
     assert not np.any(state == "abort")
     assert live_run["summary"]["holds"] == 1
+
+
+def test_operator_commands_apply_at_the_next_tick_and_are_logged(live_run):
+    answers = live_run["operator"]
+    assert [a["ok"] for _, a in answers] == [False, True, True]
+    assert answers[0][1]["error"] == "guidance.distance_m: Input should be greater than 0 (got -1.0)"
+    assert live_run["summary"]["operator_rejected"] == 1
+    events = [json.loads(line) for line in (live_run["out"] / "events.jsonl").read_text().splitlines()]
+    (rejected,) = [e for e in events if e["event"] == "rejected"]
+    assert "guidance.distance_m" in rejected["detail"] and "test script" in rejected["detail"]
+    c = _columns(pq.read_table(live_run["out"] / "log.parquet"))
+    period_s = 1.0 / live_run["scenario"].sim.control_hz
+    for (_, answer), kind, phase in zip(
+        answers[1:], ("hold", "resume"), ("operator_hold", "follow"), strict=True
+    ):
+        (i,) = np.flatnonzero(c["operator_command"] == kind)
+        assert c["phase"][i] == phase  # applied at this tick, the brain's phase says so
+        assert 0.0 <= c["t_s"][i] - answer["t_s"] <= period_s + 1e-9  # the next tick after arrival
+    held = c["phase"] == "operator_hold"
+    assert 30 <= held.sum() <= 45  # 131 s to 135 s of brain time at 10 Hz
+    brain = [e for e in events if e["event"] == "brain"]
+    assert [e["code"] for e in brain][-2:] == ["OPERATOR_HOLD", "OPERATOR_RESUME"]
+    assert brain[-2]["from_phase"] == "follow" and brain[-2]["to_phase"] == "operator_hold"
 
 
 def test_replay_reproduces_the_live_commands(live_run, tmp_path):

@@ -39,7 +39,7 @@ from netpen.brain.mission import (
     describe,
 )
 from netpen.brain.net_navigation import NetNavigation
-from netpen.brain.operator import MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
+from netpen.brain.operator import ASCENT_RATE_MPS, MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
 from netpen.brain.paths import Path
 from netpen.brain.references import References, ReferenceSchedule
 from netpen.brain.tasks import NetFollowingReferences, PathReferences
@@ -304,7 +304,8 @@ class Brain:
         if mode in ("hold", "abort"):
             att, refs = self.front.attitude, self._last_refs
             depth = refs.depth_d_m if refs is not None and mode == "hold" else self.front.depth.depth_m
-            self._hold = (att.yaw_rad, 0.0 if mode == "abort" else depth)
+            self._hold = (att.yaw_rad, depth)
+            self._hold_t_s = t_s
         self.operator_mode = mode
         self._operator_note(t_s, f"operator_{mode}" if mode != "auto" else self._last_phase, code)
 
@@ -355,12 +356,20 @@ class Brain:
             self._enter(t_s, "hold", EventCode.OPERATOR_RELEASED)
 
     def _operator_references(self, t_s: float) -> References:
-        """Hold: face the net (or keep the held heading) at the held depth; abort: surface."""
+        """Hold: face the net (or keep the held heading) at the held depth; abort: up a depth ramp
+        at :data:`ASCENT_RATE_MPS` to the surface (a step of several metres would saturate the
+        depth loop and wind its integral up)."""
         heading, depth = self._hold
         est = self.navigation.estimate(t_s)
-        if self.operator_mode == "hold" and est is not None:
-            heading = est.net_heading_rad
-        return References(heading, 0.0, 0.0, depth)
+        if self.operator_mode == "hold":
+            if est is not None:
+                heading = est.net_heading_rad
+            return References(heading, 0.0, 0.0, depth)
+        t_abort = self._hold_t_s
+        ramp = depth - ASCENT_RATE_MPS * (t_s - t_abort)
+        if ramp <= 0.0:
+            return References(heading, 0.0, 0.0, 0.0)
+        return References(heading, 0.0, 0.0, ramp, depth_rate_d_mps=-ASCENT_RATE_MPS)
 
     # -- references -----------------------------------------------------------------------
     def _velocity_error(self) -> tuple[float, float]:

@@ -16,7 +16,8 @@ An :class:`OperatorCommand` comes from the console (or a script) and is applied 
     by the brain. Input older than :data:`MANUAL_TIMEOUT_S`, or all sticks at zero,
     is a release: **hold**, never autonomy (resuming autonomy takes ``resume``).
 ``abort``
-    to the surface (depth reference 0, no horizontal motion); the task is done at
+    to the surface (the depth reference ramps up at :data:`ASCENT_RATE_MPS`, no horizontal
+    motion, the heading it had); the task is done at
     :data:`SURFACE_DEPTH_M`. Latched: only a new run leaves it.
 
 Parameter changes (``set_distance``, ``set_speed``, ``set_depth``, ``set_direction``)
@@ -35,6 +36,7 @@ from dataclasses import dataclass
 MODES = ("auto", "hold", "manual", "abort")
 MANUAL_TIMEOUT_S = 0.5  # manual input older than this is a release (the console sends at 10 Hz)
 SURFACE_DEPTH_M = 0.5  # an operator abort is over this close to the surface
+ASCENT_RATE_MPS = 0.2  # an abort's depth ramp: a diver's ascent rate, well within the heave authority
 BRAIN_COMMANDS = (
     "hold",
     "stop",  # = hold (stop net following or the mission where it is)
@@ -94,6 +96,7 @@ class OperatorCommand:
 __all__ = [
     "BRAIN_COMMANDS",
     "COMMANDS",
+    "ASCENT_RATE_MPS",
     "MANUAL_TIMEOUT_S",
     "MODES",
     "MISSION_OWNS",

@@ -68,6 +68,18 @@ Watchdogs (all on the brain's clock)
   runner armed, every file closed.
 State changes are events (``events.jsonl``, the summary).
 
+Operators and viewers
+---------------------
+Every run has an :class:`~netpen.live.operator_link.OperatorLink`: each tick publishes its
+log row there, and the commands submitted since the previous tick (checked against the
+scenario when they arrive) are applied before the brain steps: brain commands
+(:mod:`netpen.brain.operator`) go to :meth:`Brain.command`, ``arm``/``disarm`` to the
+vehicle (in a worker thread: the acknowledgement wait must not stall the ticks). The
+commands applied are in the log (``operator_command``) and ``ticks.jsonl`` (so
+:func:`replay` applies them at the same ticks), and with the brain's own events
+(mission and operator, typed) in ``events.jsonl``. ``viewers`` (the console, a
+Foxglove feed) are attached to the link before the first tick and closed at the end.
+
 Output folder
 -------------
 ``log.parquet`` (``log.arrows`` while running): the simulation's columns
@@ -94,7 +106,7 @@ import json
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -102,6 +114,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
+from netpen.brain.operator import VEHICLE_COMMANDS, OperatorCommand
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
@@ -109,6 +122,7 @@ from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick
 from netpen.devices.framing import RejectCounter
 from netpen.devices.links import Chunk, RawRecorder, TcpClientLink, read_recording
 from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forward
+from netpen.live.operator_link import OperatorLink
 from netpen.messages import DvlMessage
 from netpen.scenario import Scenario, scenario_from_dict
 from netpen.sim.build import build_brain
@@ -149,6 +163,8 @@ LIVE_COLUMNS = (
     "overrun",
     "dvl_chunks",  # chunks consumed so far (cumulative)
     "mavlink_chunks",
+    "dvl_reports",  # bottom-track reports parsed so far (cumulative; the console's DVL rate)
+    "operator_command",  # the operator commands applied at this tick ("; "-separated, "" when none)
 )
 FILES = {
     "dvl": "dvl.raw.jsonl",
@@ -331,7 +347,13 @@ class _Pipeline:
     """Bytes -> messages -> brain -> watchdogs -> command; the same code for live and replay."""
 
     def __init__(
-        self, scenario: Scenario, dvl_kind: str, t0_mono_s: float, rate: float, options: LiveOptions
+        self,
+        scenario: Scenario,
+        dvl_kind: str,
+        t0_mono_s: float,
+        rate: float,
+        options: LiveOptions,
+        on_event: Callable[[dict[str, Any]], None] | None = None,
     ):
         from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -362,6 +384,7 @@ class _Pipeline:
         self.state = "waiting"
         self.aborted = False
         self.events: list[dict[str, Any]] = []
+        self.on_event = on_event
         self.counts = {"hold": 0, "abort": 0, "vehicle_lost": 0, "operator": 0, "run": 0}
         self.commands_sent = 0
         self.dvl_chunks = 0
@@ -404,12 +427,22 @@ class _Pipeline:
             self.decoder._handle(m)  # counts BAD_DATA, foreign systems, non-finite values
         return self.decoder.drain_messages()
 
-    def _note(self, t_s: float, event: str, detail: str = "") -> None:
-        self.events.append({"t_s": t_s, "event": event, "detail": detail})
+    def _note(self, t_s: float, event: str, detail: str = "", **extra: Any) -> None:
+        ev = {"t_s": t_s, "event": event, "detail": detail, **extra}
+        self.events.append(ev)
+        if self.on_event is not None:
+            self.on_event(ev)
 
     # -- one tick
-    def tick(self, t_s: float, dvl_chunks: list[Chunk], mav_chunks: list[Chunk]) -> dict[str, Any]:
-        """Consume the chunks, step the brain at ``t_s``; the log row (without the timing columns)."""
+    def tick(
+        self,
+        t_s: float,
+        dvl_chunks: list[Chunk],
+        mav_chunks: list[Chunk],
+        commands: tuple[OperatorCommand, ...] = (),
+    ) -> dict[str, Any]:
+        """Consume the chunks, apply the operator's commands, step the brain at ``t_s``; the log
+        row (without the timing columns; ``_vehicle_commands``: arm/disarm for the runner)."""
         if self._first_tick_s is None:
             self._first_tick_s = t_s
         self.dvl_chunks += len(dvl_chunks)
@@ -439,7 +472,18 @@ class _Pipeline:
                 self._last_dvl = key
                 self.last_ranges = np.where(m.beam_valid, m.slant_range_m, np.nan)
             brain.handle(m)
+        vehicle_commands = []
+        for cmd in commands:
+            self._note(t_s, "operator", f"{cmd.describe()} from {cmd.source}: applied")
+            if cmd.kind in VEHICLE_COMMANDS:
+                vehicle_commands.append(cmd.kind)
+            else:
+                brain.command(cmd)
         out = brain.step(t_s)
+        for ev in out.events:  # the mission's and the operator's, typed
+            self._note(
+                ev.t_s, "brain", ev.reason, code=ev.code.name, from_phase=ev.from_phase, to_phase=ev.to_phase
+            )
         tel = out.telemetry
         tau = np.array(
             [
@@ -511,8 +555,11 @@ class _Pipeline:
                 "overrun": 0.0,
                 "dvl_chunks": float(self.dvl_chunks),
                 "mavlink_chunks": float(self.mavlink_chunks),
+                "dvl_reports": float(self.dvl_counts.get("bottom_track", 0)),
+                "operator_command": "; ".join(c.describe() for c in commands),
             }
         )
+        row["_vehicle_commands"] = vehicle_commands
         row["_send"] = send
         row["_tau"] = tau
         row["_done"] = bool(out.done)
@@ -589,6 +636,7 @@ def run_live(
     vehicle_timeout_s: float = 10.0,
     say: Callable[[str], None] | None = None,
     warm_up: bool = True,
+    viewers: Sequence[Any] = (),
 ) -> dict[str, Any]:
     """Fly ``scenario``'s brain against the devices at ``dvl_url`` and ``vehicle_url`` (module notes).
 
@@ -618,6 +666,10 @@ def run_live(
     warm_up : bool
         Load the brain's compiled kernels before the clock starts (a throwaway brain on the
         scenario's world), so the first ticks are not late.
+    viewers : sequence
+        Objects with ``attach(link)`` and ``close()`` (e.g. :class:`netpen.console.Console`):
+        attached to the run's :class:`~netpen.live.operator_link.OperatorLink` before the
+        first tick, closed at the end.
 
     Returns
     -------
@@ -649,8 +701,14 @@ def run_live(
         say("loading the brain's kernels")
         _warm_up(scenario)
     t0 = time.monotonic()
-    pipe = _Pipeline(scenario, dvl.kind, t0, rate, options)
+
+    def clock() -> float:
+        return (time.monotonic() - t0) * rate
+
+    link = OperatorLink(scenario, clock)
+    pipe = _Pipeline(scenario, dvl.kind, t0, rate, options, on_event=lambda ev: link.event(**ev))
     period_s = 1.0 / (scenario.sim.control_hz * rate)
+    link.info = _viewer_info(scenario, pipe, rate, dvl_url, vehicle_url)
     _write_json(
         out / FILES["meta"],
         {
@@ -677,13 +735,10 @@ def run_live(
             mav_rec.record(t, data)
             mav_pending.append((t, data))
 
-    def clock() -> float:
-        return (time.monotonic() - t0) * rate
-
     log = RunLog(out)
     ticks_f = open(out / FILES["ticks"], "w", encoding="ascii")  # noqa: SIM115 - closed in finally
     events_f = open(out / FILES["events"], "w", encoding="ascii")  # noqa: SIM115
-    link = TcpClientLink(dvl.host, dvl.port)
+    dvl_link = TcpClientLink(dvl.host, dvl.port)
     client = _RecordingClient(
         veh.pymavlink(), clock=clock, js_gain=options.js_gain, start=False, on_bytes=on_datagram
     )
@@ -700,7 +755,17 @@ def run_live(
     events_written = 0
     dvl_pending: list[Chunk] = []
     wall_start = time.monotonic()
+    vehicle_jobs: list[threading.Thread] = []
+
+    def vehicle_command(kind: str) -> None:  # arm/disarm wait for an acknowledgement: not on the tick
+        nonlocal armed_by_us
+        res = client.arm() if kind == "arm" else client.disarm()
+        armed_by_us = armed_by_us or (kind == "arm" and res.accepted)
+        link.event(clock(), "vehicle", f"{kind}: {'accepted' if res.accepted else 'refused'} ({res.result})")
+
     try:
+        for viewer in viewers:
+            viewer.attach(link)
         client.start()
         if client.wait_for_vehicle(vehicle_timeout_s) is None:
             raise LiveError(f"no vehicle heartbeat from {vehicle_url} within {vehicle_timeout_s} s")
@@ -724,7 +789,7 @@ def run_live(
                 break
             now = time.monotonic()
             if now < deadline:
-                for t, data in link.read(min(deadline - now, 0.05)):
+                for t, data in dvl_link.read(min(deadline - now, 0.05)):
                     dvl_rec.record(t, data)
                     dvl_pending.append((t, data))
                 continue
@@ -736,35 +801,36 @@ def run_live(
                 mav_chunks = list(mav_pending)
                 mav_pending.clear()
             dvl_chunks, dvl_pending = dvl_pending, []
-            row = pipe.tick(t_s, dvl_chunks, mav_chunks)
+            commands = tuple(sub.command for sub in link.take())
+            row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands)
             if row["_send"]:
                 client.send_body_force(row["_tau"], pipe.authority_n)
+            for kind in row["_vehicle_commands"]:
+                job = threading.Thread(target=vehicle_command, args=(kind,), daemon=True)
+                job.start()
+                vehicle_jobs.append(job)
             done_at = time.monotonic()
             overrun = done_at > deadline + period_s
             overruns += int(overrun)
             max_late = max(max_late, late)
             row.update({"wall_s": now - t0, "tick_late_s": late, "overrun": float(overrun)})
-            log.append(_log_row(row))
-            ticks_f.write(
-                json.dumps(
-                    {
-                        "k": n_ticks,
-                        "t_s": t_s,
-                        "wall_s": now - t0,
-                        "late_s": late,
-                        "overrun": bool(overrun),
-                        "dvl_n": pipe.dvl_chunks,
-                        "mav_n": pipe.mavlink_chunks,
-                    }
-                )
-                + "\n"
-            )
+            log_row = _log_row(row)
+            log.append(log_row)
+            link.publish(log_row)
+            tick = {
+                "k": n_ticks,
+                "t_s": t_s,
+                "wall_s": now - t0,
+                "late_s": late,
+                "overrun": bool(overrun),
+                "dvl_n": pipe.dvl_chunks,
+                "mav_n": pipe.mavlink_chunks,
+            }
+            if commands:
+                tick["ops"] = [_command_json(c) for c in commands]
+            ticks_f.write(json.dumps(tick) + "\n")
             ticks_f.flush()
-            for ev in pipe.events[events_written:]:
-                events_f.write(json.dumps(ev) + "\n")
-                say(f"t {ev['t_s']:8.2f} s  {ev['event']}: {ev['detail']}")
-            events_f.flush()
-            events_written = len(pipe.events)
+            events_written = _write_events(link, events_written, events_f, say)
             n_ticks += 1
             deadline += period_s
             behind = time.monotonic() - deadline
@@ -790,13 +856,17 @@ def run_live(
                 res = client.disarm()
                 summary["disarm_accepted"] = res.accepted
         client.close()
-        link.close()
+        dvl_link.close()
+        for viewer in viewers:
+            with contextlib.suppress(Exception):
+                viewer.close()
         with rec_lock:
             mav_rec.close()
         dvl_rec.close()
         ticks_f.close()
-        for ev in pipe.events[events_written:]:
-            events_f.write(json.dumps(ev) + "\n")
+        for job in vehicle_jobs:
+            job.join(timeout=5.0)
+        _write_events(link, events_written, events_f, say)
         events_f.close()
         log.close()
         summary.update(_summary(pipe, n_ticks, overruns, skipped, max_late))
@@ -805,7 +875,8 @@ def run_live(
                 "armed_by_us": armed_by_us,
                 "interrupted": interrupted,
                 "wall_time_s": time.monotonic() - wall_start,
-                "dvl_link": dict(link.counters),
+                "dvl_link": dict(dvl_link.counters),
+                "operator_rejected": link.rejected,
                 "vehicle_client": {
                     "received": client.stats.received,
                     "malformed": client.stats.malformed,
@@ -816,6 +887,49 @@ def run_live(
         )
         _write_json(out / FILES["summary"], summary)
     return summary
+
+
+def _command_json(cmd: OperatorCommand) -> list:
+    value = list(cmd.value) if isinstance(cmd.value, tuple) else cmd.value
+    return [cmd.kind, value, cmd.source]
+
+
+def _command_from_json(item: list) -> OperatorCommand:
+    kind, value, source = item
+    return OperatorCommand(kind, tuple(value) if isinstance(value, list) else value, source)
+
+
+def _write_events(link: OperatorLink, written: int, events_f, say: Callable[[str], None]) -> int:
+    """Append the link's new events to events.jsonl (flushed) and say them; the new count."""
+    total, new = link.events_since(written)
+    for ev in new:
+        events_f.write(json.dumps(ev) + "\n")
+        say(f"t {ev['t_s']:8.2f} s  {ev['event']}: {ev['detail']}")
+    events_f.flush()
+    return total
+
+
+def _viewer_info(scenario: Scenario, pipe: _Pipeline, rate: float, dvl_url: str, vehicle_url: str) -> dict:
+    """What a viewer needs once: the scenario, the beams and thrusters, the log's columns."""
+    brain = pipe.brain
+    geometry = brain.config.dvl
+    return {
+        "name": scenario.name,
+        "task": scenario.task,
+        "rate": rate,
+        "control_hz": scenario.sim.control_hz,
+        "dvl_url": dvl_url,
+        "vehicle_url": vehicle_url,
+        "n_thrusters": pipe.n_thrusters,
+        "authority_n": [float(v) for v in pipe.authority_n],
+        "beam_unit_vectors_d": [
+            [float(x) for x in r] for r in geometry.unit_beams_d()
+        ],  # {d} is aligned with {b}
+        "p_dvl_b_m": [float(x) for x in geometry.p_dvl_b_m],
+        "guidance": scenario.guidance.model_dump(),
+        "columns": list(pipe.columns),
+        "scenario": _scenario_dict(scenario),
+    }
 
 
 def _summary(pipe: _Pipeline, n_ticks: int, overruns: int, skipped: int, max_late: float) -> dict[str, Any]:
@@ -906,7 +1020,8 @@ def replay(
     try:
         for tk in ticks:
             dn, mn = int(tk["dvl_n"]), int(tk["mav_n"])
-            row = pipe.tick(float(tk["t_s"]), dvl_chunks[di:dn], mav_chunks[mi:mn])
+            commands = tuple(_command_from_json(c) for c in tk.get("ops", ()))
+            row = pipe.tick(float(tk["t_s"]), dvl_chunks[di:dn], mav_chunks[mi:mn], commands)
             di, mi = dn, mn
             overrun = bool(tk["overrun"])
             overruns += int(overrun)

@@ -224,8 +224,10 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
 
 
 def _events_file(s: Scenario, out: Path | None):
-    """events.jsonl of an inspection run with a folder, open for writing (else None)."""
-    return open(out / "events.jsonl", "w") if out is not None and s.task == "inspection" else None  # noqa: SIM115
+    """events.jsonl of a run with a folder and events (an inspection, operator commands), open
+    for writing (else None)."""
+    has_events = s.task == "inspection" or bool(s.operator)
+    return open(out / "events.jsonl", "w") if out is not None and has_events else None  # noqa: SIM115
 
 
 def _write_events(events_file, events) -> None:
