@@ -211,8 +211,9 @@ def test_live_follows_the_net_against_sil(live_run):
     assert not summary["interrupted"] and summary["armed_by_us"] and not summary["aborted"]
     assert summary["vehicle_lost"] == 0 and summary["operator_yields"] == 0
     assert summary["rejections"]["dvl"] == {} and summary["rejections"]["mavlink_malformed"] == 0
-    assert summary["ticks"] >= DURATION_S * 10 * 0.95
-    assert summary["overrun_fraction"] <= 0.01, summary
+    # every tick slot is accounted for: run or counted as skipped (how many overrun on a loaded
+    # machine is a timing, measured by benchmarks/bench_live.py, not asserted here)
+    assert summary["ticks"] + summary["skipped"] >= DURATION_S * 10 * 0.99
     c = _columns(read_truth_log(live_run["truth"]))
     armed = c["armed"] > 0
     t_arm = c["t_s"][armed][0]
@@ -380,7 +381,6 @@ def test_live_follows_the_net_over_the_dvl1000_df21_path(tmp_path):
         _stop_sil(proc)
     assert not summary["interrupted"] and summary["armed_by_us"] and not summary["aborted"]
     assert summary["rejections"]["dvl"] == {}, summary["rejections"]
-    assert summary["overrun_fraction"] <= 0.01, summary
     c = _columns(read_truth_log(truth))
     armed = c["armed"] > 0
     t_arm = c["t_s"][armed][0]

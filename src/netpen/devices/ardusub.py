@@ -1023,11 +1023,22 @@ class ArduSubClient:
             if msg is None:
                 continue
             try:
-                self._handle(msg)
+                self.handle_message(msg)
             except Exception:  # a message with impossible content: count and go on
                 self.stats.malformed += 1
 
-    def _handle(self, msg) -> None:
+    def handle_message(self, msg) -> None:
+        """Take one parsed MAVLink message as if it had arrived on the link.
+
+        The reception thread calls it for every message; :func:`netpen.live.replay` and the live
+        runner's recorded-stream pipeline call it with messages they parsed from recorded bytes,
+        so both go through the same checks (garbage, foreign systems, non-finite values).
+
+        Parameters
+        ----------
+        msg : pymavlink.dialects.v20.ardupilotmega.MAVLink_message
+            The message (``BAD_DATA`` and unknown ids are counted as malformed).
+        """
         mtype = msg.get_type()
         self.stats.received += 1
         if mtype == "BAD_DATA" or mtype.startswith("UNKNOWN_"):

@@ -10,8 +10,10 @@ through :class:`~netpen.devices.links.TcpClientLink` (reconnects with backoff); 
 ArduSub vehicle through :class:`~netpen.devices.ardusub.ArduSubClient`. Connections go to
 those URLs only; the defaults are loopback. Every byte received goes through the drivers'
 total parsers (pymavlink's robust parser and the client's checks for MAVLink); rejections
-are counted in the summary; nothing received is evaluated. Only bottom-track DVL reports
-reach the brain (water-track reports are counted and not used in this first version).
+are counted in the summary; nothing received is evaluated. Bottom-track DVL reports reach the
+brain as pings; a water-track report (A50 ``velocity_water``, DVL1000 water-track records) has
+no ranges, so its velocity rides on the next ping (``water_velocity_d_mps``) if it is at most
+``WATER_TRACK_MAX_AGE_S`` old, feeding the brain's water-relative velocity and current estimate.
 
 Clock
 -----
@@ -102,6 +104,7 @@ with other gains it is the field trial re-flown by another brain (same inputs, n
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import threading
@@ -143,6 +146,7 @@ __all__ = [
 
 DEFAULT_DVL_URL = "waterlinked+tcp://127.0.0.1:16171"
 DEFAULT_VEHICLE_URL = "mavlink+udpout://127.0.0.1:14550"
+WATER_TRACK_MAX_AGE_S = 1.0  # a water-track velocity older than this is not paired with a ping
 DVL_KINDS = {"waterlinked": wl.JSON_PORT, "nortek": 9002}
 VEHICLE_TRANSPORTS = ("udpout", "udpin", "tcp")
 LIVE_COLUMNS = (
@@ -354,6 +358,7 @@ class _Pipeline:
         rate: float,
         options: LiveOptions,
         on_event: Callable[[dict[str, Any]], None] | None = None,
+        datagrams: bool = True,
     ):
         from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -370,14 +375,20 @@ class _Pipeline:
         else:
             self.dvl_parser = nk.BinaryStreamDecoder()
             self.mounting = nortek_dvl1000_forward(beam_angle_deg=beam_deg)
-        self.dvl_counts = RejectCounter()  # bottom_track, water_track_ignored, other_ignored, frozen_repeats
-        self._mav = mavlink2.MAVLink(None)
-        self._mav.robust_parsing = True
+        self.dvl_counts = (
+            RejectCounter()
+        )  # bottom_track, water_track(_paired, _invalid), other_ignored, ...frozen_repeats
+        # UDP: each datagram holds whole packets, so each gets a fresh parser (garbage in one
+        # must not swallow the next); TCP is one byte stream with one parser.
+        self._new_parser = lambda: _robust_parser(mavlink2)
+        self.datagrams = datagrams
+        self._mav = self._new_parser()
         self._now = 0.0
         # The client's own checks (vehicle tracking, finite values, depth source), fed by hand.
         self.decoder = ArduSubClient(clock=lambda: self._now, js_gain=options.js_gain, start=False)
         self.mav_parse_errors = 0
         self.last_ranges = np.full(4, np.nan)
+        self._water: tuple[float, np.ndarray] | None = None  # (t, velocity in {d}) of the last water track
         self._last_dvl: tuple[np.ndarray, np.ndarray] | None = None
         self._last_change_s: float | None = None
         self._first_tick_s: float | None = None
@@ -403,28 +414,44 @@ class _Pipeline:
                 if not isinstance(item, wl.VelocityReport):
                     self.dvl_counts.count("other_ignored")
                     continue
-                if item.type != "velocity":
-                    self.dvl_counts.count("water_track_ignored")
-                    continue
                 msg = wl.dvl_message_from_velocity(item, self.mounting, t)
+                water = item.type == "velocity_water"
             else:
-                if item.water_track:
-                    self.dvl_counts.count("water_track_ignored")
-                    continue
                 msg = nk.dvl_message_from_bottom_track(item, self.mounting, t)
+                water = item.water_track
+            if water:
+                self._on_water_track(msg)
+                continue
             self.dvl_counts.count("bottom_track")
-            out.append(msg)
+            out.append(self._with_water_track(msg))
         return out
+
+    def _on_water_track(self, msg: DvlMessage) -> None:
+        """Keep a water-track report's velocity for the next bottom-track ping (it has no ranges)."""
+        v = msg.water_velocity_d_mps
+        if v is not None and np.all(np.isfinite(v)):
+            self._water = (msg.t_s, np.asarray(v, float))
+            self.dvl_counts.count("water_track")
+        else:
+            self.dvl_counts.count("water_track_invalid")
+
+    def _with_water_track(self, msg: DvlMessage) -> DvlMessage:
+        """The ping with the latest water track attached, if it is younger than WATER_TRACK_MAX_AGE_S."""
+        if self._water is None or msg.t_s - self._water[0] > WATER_TRACK_MAX_AGE_S:
+            return msg
+        self.dvl_counts.count("water_track_paired")
+        return dataclasses.replace(msg, water_velocity_d_mps=self._water[1])
 
     def _mav_messages(self, t_mono_s: float, data: bytes) -> list:
         self._now = self.brain_time(t_mono_s)
+        parser = self._new_parser() if self.datagrams else self._mav
         try:
-            msgs = self._mav.parse_buffer(data) or []
+            msgs = parser.parse_buffer(data) or []
         except Exception:  # pymavlink's robust parser should not raise; count if it does
             self.mav_parse_errors += 1
             return []
         for m in msgs:
-            self.decoder._handle(m)  # counts BAD_DATA, foreign systems, non-finite values
+            self.decoder.handle_message(m)  # counts BAD_DATA, foreign systems, non-finite values
         return self.decoder.drain_messages()
 
     def _note(self, t_s: float, event: str, detail: str = "", **extra: Any) -> None:
@@ -496,8 +523,7 @@ class _Pipeline:
         since = self._last_change_s if self._last_change_s is not None else self._first_tick_s
         dvl_age = t_s - since
         if not self.aborted and dvl_age > o.abort_after_s:
-            self.aborted = True
-            self._note(t_s, "abort", f"DVL silent or frozen for {dvl_age:.2f} s: surfacing")
+            self.aborted = True  # the state change below says so, once
         if self.aborted:
             state = "abort"
             tau = np.array([0.0, 0.0, -o.abort_up_fraction * self.authority_n[2], 0.0])
@@ -520,7 +546,7 @@ class _Pipeline:
                 "vehicle_lost": f"no vehicle heartbeat for {hb_age:.2f} s: not commanding",
                 "operator": f"MANUAL_CONTROL from another GCS (sysid {op.system_id if op else 0}): yielding",
                 "run": "commanding",
-                "abort": "surfacing",
+                "abort": f"DVL silent or frozen for {dvl_age:.2f} s: surfacing",
             }
             self._note(t_s, state, details.get(state, ""))
             if state in self.counts:
@@ -569,6 +595,12 @@ class _Pipeline:
         dvl = _rejections(self.dvl_parser.counters, ("ok", "lines", "records"))
         st = self.decoder.stats
         return {"dvl": dvl, "mavlink_malformed": int(st.malformed) + self.mav_parse_errors}
+
+
+def _robust_parser(mavlink2):
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    return parser
 
 
 def _log_row(row: dict[str, Any]) -> dict[str, Any]:
@@ -706,7 +738,15 @@ def run_live(
         return (time.monotonic() - t0) * rate
 
     link = OperatorLink(scenario, clock)
-    pipe = _Pipeline(scenario, dvl.kind, t0, rate, options, on_event=lambda ev: link.event(**ev))
+    pipe = _Pipeline(
+        scenario,
+        dvl.kind,
+        t0,
+        rate,
+        options,
+        on_event=lambda ev: link.event(**ev),
+        datagrams=veh.transport != "tcp",
+    )
     period_s = 1.0 / (scenario.sim.control_hz * rate)
     link.info = _viewer_info(scenario, pipe, rate, dvl_url, vehicle_url)
     _write_json(
@@ -1010,7 +1050,15 @@ def replay(
     mav_chunks = (
         list(read_recording(rec / FILES["mavlink"], bad)) if (rec / FILES["mavlink"]).is_file() else []
     )
-    pipe = _Pipeline(scenario, meta["dvl_kind"], float(meta["t0_monotonic_s"]), float(meta["rate"]), options)
+    datagrams = parse_vehicle_url(meta["vehicle_url"]).transport != "tcp"
+    pipe = _Pipeline(
+        scenario,
+        meta["dvl_kind"],
+        float(meta["t0_monotonic_s"]),
+        float(meta["rate"]),
+        options,
+        datagrams=datagrams,
+    )
     out.mkdir(parents=True, exist_ok=True)
     log = RunLog(out)
     wall_start = time.monotonic()
