@@ -304,6 +304,12 @@ def test_urls():
             parse_dvl_url(bad)
     with pytest.raises(ValueError):
         parse_vehicle_url("mavlink+serial://h:1")
+    u = parse_dvl_url("waterlinked+serial:///dev/ttyUSB0?baud=230400")
+    assert (u.kind, u.transport, u.host, u.baud) == ("waterlinked", "serial", "/dev/ttyUSB0", 230400)
+    assert parse_dvl_url("nortek+serial:socket://127.0.0.1:9002").host == "socket://127.0.0.1:9002"
+    for bad in ("nortek+serial:", "sonar+serial:/dev/ttyS0", "nortek+serial:/dev/ttyS0?parity=E"):
+        with pytest.raises(ValueError):
+            parse_dvl_url(bad)
 
 
 def test_options_are_checked():
@@ -356,7 +362,9 @@ def test_no_vehicle_is_an_error_and_closes_everything(tmp_path):
 
 def test_live_follows_the_net_over_the_dvl1000_df21_path(tmp_path):
     """The same acceptance over the Nortek DVL1000's binary DF21 records (the thesis's DVL):
-    ``netpen sil --dvl nortek`` in its own process, the brain reading it through nortek+tcp."""
+    ``netpen sil --dvl nortek`` in its own process, the brain reading it as a serial DVL
+    (``nortek+serial:``; pyserial's ``socket://`` URL puts the records' TCP stream behind the
+    serial link, byte for byte what an RS-232/422 DVL1000 sends)."""
     s = default_scenario()
     truth = tmp_path / "truth.parquet"
     proc, ports = _start_sil(truth, "--dvl", "nortek")
@@ -368,7 +376,7 @@ def test_live_follows_the_net_over_the_dvl1000_df21_path(tmp_path):
         try:
             summary = run_live(
                 s,
-                f"nortek+tcp://127.0.0.1:{ports['DVL1000']}",
+                f"nortek+serial:socket://127.0.0.1:{ports['DVL1000']}",
                 f"mavlink+udpout://127.0.0.1:{ports['MAVLink']}",
                 tmp_path / "run",
                 rate=RATE,

@@ -154,3 +154,31 @@ def test_water_track_reports_ride_on_the_next_ping():
     expected_b = wl.dvl_message_from_velocity(water, mounting, 0.0).water_velocity_d_mps
     assert rows[-1]["ur_est_mps"] == pytest.approx(expected_b[0], abs=0.05)  # the lever arm at r = 0: none
     assert rows[-1]["vr_est_mps"] == pytest.approx(expected_b[1], abs=0.05)
+
+
+def test_the_a50_serial_protocol_feeds_the_same_pings():
+    """``waterlinked+serial:``: wrz + four wru lines per ping (CRC-8 checked), through a
+    pyserial ``loop://`` port, make the same pings as the JSON stream."""
+    from netpen.devices.links import SerialLink
+
+    pipe = _Pipeline(default_scenario(), "waterlinked", 0.0, 1.0, OPTIONS, dvl_transport="serial")
+    vehicle = _Vehicle()
+    port = SerialLink("loop://")
+    ranges_m = []
+    try:
+        for k in range(10):
+            t = 0.1 * k
+            ranges = 3.2 + 0.01 * np.sin(0.7 * k + np.arange(4))
+            ranges_m.append(ranges)
+            beams = [wl.Transducer(i, 0.0, float(r), -40.0, -95.0, True) for i, r in enumerate(ranges)]
+            wrz = wl.WrzReport(0.01, 0.0, 0.0, True, 3.0, 0.002, ((1e-6, 0, 0), (0, 1e-6, 0), (0, 0, 1e-6)),
+                               1_700_000_000_000_000, 1_700_000_000_000_000, 200.0, 0)  # fmt: skip
+            port.write(wl.encode_wrz(wrz) + b"".join(wl.encode_wru(b) for b in beams) + b"junk*zz\r\n")
+            chunks = port.read(0.5)
+            row = pipe.tick(t, chunks, [(t - 0.01, vehicle.telemetry(t, True))])
+            got = sorted(row[f"range_{j}_m"] for j in range(1, 5))
+            assert got == pytest.approx(sorted(ranges), abs=1e-3)
+    finally:
+        port.close()
+    assert pipe.dvl_counts["bottom_track"] == 10
+    assert sum(pipe.rejections()["dvl"].values()) >= 10  # each junk line, counted

@@ -123,7 +123,7 @@ from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
 from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick
 from netpen.devices.framing import RejectCounter
-from netpen.devices.links import Chunk, RawRecorder, TcpClientLink, read_recording
+from netpen.devices.links import Chunk, RawRecorder, SerialLink, TcpClientLink, read_recording
 from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forward
 from netpen.live.operator_link import OperatorLink
 from netpen.messages import DvlMessage
@@ -195,15 +195,19 @@ class DeviceUrl:
     transport : str
         ``"tcp"`` for a DVL; ``"udpout"``, ``"udpin"`` or ``"tcp"`` for MAVLink.
     host : str
-        Address (brackets of an IPv6 literal removed).
+        Address (brackets of an IPv6 literal removed); for a serial DVL the device path or
+        pyserial URL (``/dev/ttyUSB0``, ``socket://127.0.0.1:9002``).
     port : int
-        Port.
+        Port (0 for a serial DVL).
+    baud : int
+        Serial baud rate.
     """
 
     kind: str
     transport: str
     host: str
     port: int
+    baud: int = 115200  # serial only
 
     def pymavlink(self) -> str:
         """The pymavlink connection string ``transport:host:port``.
@@ -233,7 +237,9 @@ def _split(url: str, what: str) -> tuple[str, str, str, int | None]:
 
 
 def parse_dvl_url(url: str) -> DeviceUrl:
-    """Parse ``waterlinked+tcp://HOST[:16171]`` or ``nortek+tcp://HOST[:9002]``.
+    """Parse ``waterlinked+tcp://HOST[:16171]``, ``nortek+tcp://HOST[:9002]`` or a serial DVL,
+    ``waterlinked+serial:/dev/ttyUSB0[?baud=115200]`` (the A50's ``wrz``/``wru`` protocol) or
+    ``nortek+serial:DEVICE`` (DF21 binary records); DEVICE may be any pyserial URL.
 
     Parameters
     ----------
@@ -250,11 +256,26 @@ def parse_dvl_url(url: str) -> DeviceUrl:
     ValueError
         An unknown kind or transport, a missing host or a bad port.
     """
+    head, sep, rest = url.partition("+serial:")
+    if sep:  # KIND+serial:DEVICE[?baud=N]
+        if head not in DVL_KINDS:
+            raise ValueError(f"--dvl: kind {head!r} is not one of {', '.join(DVL_KINDS)}")
+        device, _, query = rest.partition("?")
+        device = device[2:] if device.startswith("///") else device  # serial:///dev/ttyUSB0
+        baud = 115200
+        if query:
+            key, _, value = query.partition("=")
+            if key != "baud" or not value.isdigit() or int(value) <= 0:
+                raise ValueError(f"--dvl: {url!r}: the only option is ?baud=N")
+            baud = int(value)
+        if not device:
+            raise ValueError(f"--dvl: no serial device in {url!r}")
+        return DeviceUrl(head, "serial", device, 0, baud)
     kind, transport, host, port = _split(url, "--dvl")
     if kind not in DVL_KINDS:
         raise ValueError(f"--dvl: kind {kind!r} is not one of {', '.join(DVL_KINDS)}")
     if transport != "tcp":
-        raise ValueError(f"--dvl: transport {transport!r} is not supported (tcp)")
+        raise ValueError(f"--dvl: transport {transport!r} is not one of tcp, serial")
     return DeviceUrl(kind, transport, host, DVL_KINDS[kind] if port is None else port)
 
 
@@ -359,6 +380,7 @@ class _Pipeline:
         options: LiveOptions,
         on_event: Callable[[dict[str, Any]], None] | None = None,
         datagrams: bool = True,
+        dvl_transport: str = "tcp",
     ):
         from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -370,7 +392,7 @@ class _Pipeline:
         beam_deg = float(scenario.dvl.beam_angle_deg)
         self.dvl_kind = dvl_kind
         if dvl_kind == "waterlinked":
-            self.dvl_parser = wl.JsonStreamParser()
+            self.dvl_parser = wl.SerialStreamParser() if dvl_transport == "serial" else wl.JsonStreamParser()
             self.mounting = waterlinked_a50_forward(beam_angle_deg=beam_deg)
         else:
             self.dvl_parser = nk.BinaryStreamDecoder()
@@ -746,6 +768,7 @@ def run_live(
         options,
         on_event=lambda ev: link.event(**ev),
         datagrams=veh.transport != "tcp",
+        dvl_transport=dvl.transport,
     )
     period_s = 1.0 / (scenario.sim.control_hz * rate)
     link.info = _viewer_info(scenario, pipe, rate, dvl_url, vehicle_url)
@@ -757,6 +780,7 @@ def run_live(
             "rate": rate,
             "dvl_url": dvl_url,
             "dvl_kind": dvl.kind,
+            "dvl_transport": dvl.transport,
             "vehicle_url": vehicle_url,
             "control_hz": scenario.sim.control_hz,
             "authority_n": [float(v) for v in pipe.authority_n],
@@ -778,7 +802,9 @@ def run_live(
     log = RunLog(out)
     ticks_f = open(out / FILES["ticks"], "w", encoding="ascii")  # noqa: SIM115 - closed in finally
     events_f = open(out / FILES["events"], "w", encoding="ascii")  # noqa: SIM115
-    dvl_link = TcpClientLink(dvl.host, dvl.port)
+    dvl_link = (
+        SerialLink(dvl.host, dvl.baud) if dvl.transport == "serial" else TcpClientLink(dvl.host, dvl.port)
+    )
     client = _RecordingClient(
         veh.pymavlink(), clock=clock, js_gain=options.js_gain, start=False, on_bytes=on_datagram
     )
@@ -1058,6 +1084,7 @@ def replay(
         float(meta["rate"]),
         options,
         datagrams=datagrams,
+        dvl_transport=meta.get("dvl_transport", "tcp"),
     )
     out.mkdir(parents=True, exist_ok=True)
     log = RunLog(out)
