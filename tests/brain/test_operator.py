@@ -137,3 +137,20 @@ def test_a_bad_scheduled_command_names_its_entry():
         netpen.default_scenario().with_changes(
             operator=[{"t_s": 1.0, "command": "hold"}, {"t_s": 2.0, "command": "set_distance", "value": 0.0}]
         )
+
+
+def test_metrics_score_against_what_the_operator_asked(tmp_path):
+    actions = [
+        {"t_s": 70.0, "command": "set_speed", "value": 0.2},
+        {"t_s": 70.0, "command": "set_distance", "value": 2.5},
+    ]
+    s = netpen.default_scenario().with_changes(
+        duration_s=160.0, operator=actions, **{"metrics.settle_s": 100.0}
+    )
+    result = netpen.simulate(s)
+    c, m = result.columns, result.metrics
+    late = c["t_s"] >= 100.0
+    assert np.hypot(c["u_mps"], c["v_mps"])[late].mean() == pytest.approx(0.2, abs=0.02)
+    assert m["speed_error_rms_mps"] < 0.03  # against 0.2 m/s, not the scenario's 0.35
+    assert np.allclose(c["ye_true_m"][late], c["d_true_m"][late] - 2.5)  # the truth crosstrack too
+    assert m["crosstrack_true_rms_m"] < 0.05

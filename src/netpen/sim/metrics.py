@@ -43,8 +43,9 @@ def along_net_distance_m(cols: dict, direction: str, mask: np.ndarray) -> float:
     ----------
     cols : dict of numpy.ndarray
         The log's columns (docs/outputs.md); this reads ``north_m``, ``east_m`` and ``psi_true_rad``.
-    direction : {"starboard", "port"}
-        The side the net is on, i.e. the travel direction along it.
+    direction : {"starboard", "port"} or numpy.ndarray
+        The side the net is on, i.e. the travel direction along it; or +1/-1 per log row
+        (:func:`commanded`).
     mask : numpy.ndarray of bool
         Which log rows count (after settle_s, following phases).
 
@@ -56,7 +57,7 @@ def along_net_distance_m(cols: dict, direction: str, mask: np.ndarray) -> float:
     n, e = cols["north_m"][mask], cols["east_m"][mask]
     if n.size < 2:
         return 0.0
-    side = 1.0 if direction == "starboard" else -1.0
+    side = _side(direction, mask)
     tangent = _wrap(cols["psi_true_rad"][mask] + side * math.pi / 2)
     mid = tangent[:-1] + 0.5 * _wrap(tangent[1:] - tangent[:-1])
     return float(np.sum(np.diff(n) * np.cos(mid) + np.diff(e) * np.sin(mid)))
@@ -73,8 +74,8 @@ def laps_completed(cols: dict, net: Net, direction: str, mask: np.ndarray) -> fl
         The log's columns (this reads ``north_m`` and ``east_m``).
     net : Net or MeshNet
         The world's net; an open wall or a net without a centre gives 0.
-    direction : {"starboard", "port"}
-        The travel direction along the net.
+    direction : {"starboard", "port"} or numpy.ndarray
+        The travel direction along the net, or +1/-1 per log row.
     mask : numpy.ndarray of bool
         Which log rows count.
 
@@ -94,7 +95,44 @@ def _swept_rad(cols: dict, net: Net, direction: str, mask: np.ndarray) -> np.nda
     az = np.unwrap(
         np.arctan2(cols["east_m"][mask] - net.center_ne[1], cols["north_m"][mask] - net.center_ne[0])
     )
-    return (az - az[0]) * (1.0 if direction == "starboard" else -1.0)
+    side = _side(direction, mask)
+    return np.concatenate([[0.0], np.cumsum(np.diff(az) * side[1:])])
+
+
+def _side(direction, mask: np.ndarray) -> np.ndarray:
+    """+1 (starboard) or -1 (port) per masked row, from one direction or one per log row."""
+    if isinstance(direction, str):
+        return np.full(int(mask.sum()), 1.0 if direction == "starboard" else -1.0)
+    return np.asarray(direction, float)[mask]
+
+
+def commanded(s, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The desired speed and travel side in effect at each log time: the scenario's, changed
+    by its ``[[operator]]`` commands from the tick that applies them.
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario.
+    t_s : numpy.ndarray
+        Log times, s.
+
+    Returns
+    -------
+    speed_mps : numpy.ndarray
+        U_d per row, m/s.
+    side : numpy.ndarray
+        +1 (starboard) or -1 (port) per row.
+    """
+    speed = np.full(t_s.shape, float(s.guidance.speed_mps))
+    side = np.full(t_s.shape, 1.0 if s.guidance.direction == "starboard" else -1.0)
+    for action in sorted(s.operator, key=lambda a: a.t_s):
+        later = t_s >= action.t_s
+        if action.command == "set_speed":
+            speed[later] = float(action.value)
+        elif action.command == "set_direction":
+            side[later] = 1.0 if action.value == "starboard" else -1.0
+    return speed, side
 
 
 def first_lap(cols: dict, net: Net, direction: str, start_s: float) -> tuple[float, float] | None:
@@ -202,6 +240,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         settled &= np.isin(cols["phase"], FOLLOWING_PHASES)
     d_true = cols["d_true_m"]
     speed = np.hypot(cols["u_mps"], cols["v_mps"])
+    speed_d, side = commanded(s, t)
     thrust = np.column_stack([cols[k] for k in cols if k.startswith("thrust_")])
     sim_time = float(t[-1]) if t.size else 0.0
     min_d = float(np.min(d_true)) if d_true.size else math.nan
@@ -217,14 +256,14 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "distance_error_rms_m": _rms((cols["d_est_m"] - d_true)[settled]),
         "raw_fit_distance_error_rms_m": _rms((cols["d_fit_m"] - d_true)[settled]),
         "heading_error_rms_deg": math.degrees(_rms(_wrap(cols["yaw_rad"] - cols["psi_true_rad"])[settled])),
-        "speed_error_rms_mps": _rms(speed[settled] - s.guidance.speed_mps),
+        "speed_error_rms_mps": _rms((speed - speed_d)[settled]),
         "min_clearance_m": float(clearance.distance_m[nearest]) if nearest is not None else math.nan,
         "closest_surface": clearance.names[int(clearance.surface[nearest])] if nearest is not None else "",
         "min_true_distance_m": min_d,
         "collided": bool(nearest is not None and clearance.distance_m[nearest] < limit),
         "contacts": contact_events(t, clearance, limit),
-        "along_net_distance_m": along_net_distance_m(cols, s.guidance.direction, settled),
-        "laps": laps_completed(cols, net, s.guidance.direction, settled),
+        "along_net_distance_m": along_net_distance_m(cols, side, settled),
+        "laps": laps_completed(cols, net, side, settled),
         "mean_abs_thrust_n": float(np.mean(np.abs(thrust[settled]))) if settled.any() else math.nan,
         "thrust_saturation_fraction": float(np.mean(scale[np.isfinite(scale)] < 1.0 - 1e-9))
         if np.isfinite(scale).any()

@@ -202,7 +202,10 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
                         last_ranges = msg.slant_range_m
             if control.fire_if_due(k):
                 while operator and operator[0][0] <= t:
-                    brain.command(operator.pop(0)[2])
+                    cmd = operator.pop(0)[2]
+                    brain.command(cmd)
+                    if cmd.kind == "set_distance":  # the truth crosstrack is against what is asked
+                        d_d = cmd.value
                 output = brain.step(t)
                 world.command(output.command.normalized)
                 log.append(_log_row(t, world, output.telemetry, last_ranges, thruster_matrix, d_d))
