@@ -89,6 +89,21 @@ def live(
     arm: Annotated[bool, typer.Option(help="Set MANUAL and arm at the start, disarm at the end.")] = True,
     hold_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: hold.")] = 1.0,
     abort_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: surface.")] = 5.0,
+    console: Annotated[
+        bool, typer.Option("--console", help="Serve the operator's console (docs/console.md).")
+    ] = False,
+    console_bind: Annotated[
+        str, typer.Option(help="Console address; not loopback: commands need the printed token.")
+    ] = "127.0.0.1",
+    console_port: Annotated[int, typer.Option(help="Console TCP port (0: any free one).")] = 8765,
+    console_token: Annotated[
+        str | None,
+        typer.Option(envvar="NETPEN_CONSOLE_TOKEN", help="Console command token [generated off loopback]."),
+    ] = None,
+    foxglove: Annotated[
+        bool, typer.Option("--foxglove", help="Serve a live Foxglove WebSocket feed (foxglove-sdk).")
+    ] = False,
+    foxglove_port: Annotated[int, typer.Option(help="Foxglove WebSocket port (loopback).")] = 8766,
 ) -> None:
     """Fly the brain against a DVL and an ArduSub vehicle given by URL, recording everything.
 
@@ -116,6 +131,18 @@ def live(
         DVL watchdog: hold after this long, s.
     abort_after_s : float
         DVL watchdog: surface after this long, s.
+    console : bool
+        Serve the operator's console (:class:`netpen.console.Console`).
+    console_bind : str
+        The console's address (a non-loopback one requires a command token).
+    console_port : int
+        The console's TCP port.
+    console_token : str or None
+        The console's command token (None: generated when the address is not loopback).
+    foxglove : bool
+        Serve a live Foxglove WebSocket feed (:class:`netpen.console.foxglove.FoxgloveFeed`).
+    foxglove_port : int
+        Its TCP port (it binds 127.0.0.1).
     """
     s = _scenario(scenario)
     try:
@@ -134,13 +161,45 @@ def live(
         _fail(f"--rate: must be a positive number, got {rate}")
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         _fail(f"--duration-s: must be positive, got {duration_s}")
+    viewers = _viewers(console, console_bind, console_port, console_token, foxglove, foxglove_port)
     typer.echo(f"live: {s.name} ({s.task}), DVL {dvl}, vehicle {vehicle}, x{rate:g}; Ctrl-C stops")
     try:
-        summary = runner.run_live(s, dvl, vehicle, out, rate, duration_s, options=options, say=typer.echo)
-    except runner.LiveError as exc:
+        summary = runner.run_live(
+            s, dvl, vehicle, out, rate, duration_s, options=options, say=typer.echo, viewers=viewers
+        )
+    except (runner.LiveError, OSError) as exc:
+        _fail(str(exc), EXIT_RUNTIME)
+    except RuntimeError as exc:  # a viewer that could not start (e.g. the console's port taken)
         _fail(str(exc), EXIT_RUNTIME)
     _print_summary(summary)
     typer.echo(f"log: {out / 'log.parquet'}")
+
+
+def _viewers(
+    console: bool, bind: str, port: int, token: str | None, foxglove: bool, foxglove_port: int
+) -> list:
+    """The viewers asked for on the command line (checked before the run starts)."""
+    viewers: list = []
+    if console:
+        try:
+            import starlette  # noqa: F401 - the console's server, imported when it starts
+            import uvicorn  # noqa: F401
+
+            from netpen.console import Console
+        except ImportError as exc:
+            _fail(f"--console needs the console extra (pip install 'netpen[console]'): {exc}")
+        if not 0 <= port <= 65535:
+            _fail(f"--console-port: must be 0..65535, got {port}")
+        viewers.append(Console(bind, port, token, say=typer.echo))
+    if foxglove:
+        try:
+            from netpen.console.foxglove import FoxgloveFeed
+        except ImportError as exc:
+            _fail(f"--foxglove needs the foxglove extra (pip install 'netpen[foxglove]'): {exc}")
+        if not 0 <= foxglove_port <= 65535:
+            _fail(f"--foxglove-port: must be 0..65535, got {foxglove_port}")
+        viewers.append(FoxgloveFeed(port=foxglove_port, say=typer.echo))
+    return viewers
 
 
 def replay(

@@ -95,7 +95,9 @@ class OperatorLink:
         with self._lock:
             sub = Submitted(next(self._ids), cmd, t)
             self._queue.append(sub)
-        self.event(t, "command", f"#{sub.id} {cmd.describe()} from {source}: queued")
+        self.event(
+            t, "command", f"#{sub.id} {cmd.describe()} from {source}: queued", id=sub.id, kind=cmd.kind
+        )
         return {"ok": True, "id": sub.id, "t_s": t}
 
     def reject(self, t_s: float, reason: str, source: str) -> None:

@@ -125,7 +125,7 @@ from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick
 from netpen.devices.framing import RejectCounter
 from netpen.devices.links import Chunk, RawRecorder, SerialLink, TcpClientLink, read_recording
 from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forward
-from netpen.live.operator_link import OperatorLink
+from netpen.live.operator_link import OperatorLink, Submitted
 from netpen.messages import DvlMessage
 from netpen.scenario import Scenario, scenario_from_dict
 from netpen.sim.build import build_brain
@@ -169,6 +169,9 @@ LIVE_COLUMNS = (
     "mavlink_chunks",
     "dvl_reports",  # bottom-track reports parsed so far (cumulative; the console's DVL rate)
     "operator_command",  # the operator commands applied at this tick ("; "-separated, "" when none)
+    "psi_est_rad",  # the heading the brain measured (AHRS; the truth columns are NaN live)
+    "depth_est_m",  # the depth the brain measured
+    "overruns",  # ticks that overran so far (cumulative)
 )
 FILES = {
     "dvl": "dvl.raw.jsonl",
@@ -422,7 +425,10 @@ class _Pipeline:
         self.commands_sent = 0
         self.dvl_chunks = 0
         self.mavlink_chunks = 0
-        self.columns = log_columns(self.n_thrusters) + LIVE_COLUMNS
+        # the brain's own allocation per thruster (fractions): what it would command its vehicle
+        # model; ArduSub allocates for itself, so this is a view of the demand, not what was flown
+        self.demand_columns = tuple(f"thruster_demand_{i}" for i in range(1, self.n_thrusters + 1))
+        self.columns = log_columns(self.n_thrusters) + LIVE_COLUMNS + self.demand_columns
 
     def brain_time(self, t_mono_s: float) -> float:
         return (t_mono_s - self.t0) * self.rate
@@ -489,6 +495,7 @@ class _Pipeline:
         dvl_chunks: list[Chunk],
         mav_chunks: list[Chunk],
         commands: tuple[OperatorCommand, ...] = (),
+        command_ids: tuple[int, ...] = (),
     ) -> dict[str, Any]:
         """Consume the chunks, apply the operator's commands, step the brain at ``t_s``; the log
         row (without the timing columns; ``_vehicle_commands``: arm/disarm for the runner)."""
@@ -522,8 +529,9 @@ class _Pipeline:
                 self.last_ranges = np.where(m.beam_valid, m.slant_range_m, np.nan)
             brain.handle(m)
         vehicle_commands = []
-        for cmd in commands:
-            self._note(t_s, "operator", f"{cmd.describe()} from {cmd.source}: applied")
+        for j, cmd in enumerate(commands):
+            ids = {"id": command_ids[j]} if j < len(command_ids) else {}
+            self._note(t_s, "operator", f"{cmd.describe()} from {cmd.source}: applied", kind=cmd.kind, **ids)
             if cmd.kind in VEHICLE_COMMANDS:
                 vehicle_commands.append(cmd.kind)
             else:
@@ -534,6 +542,7 @@ class _Pipeline:
                 ev.t_s, "brain", ev.reason, code=ev.code.name, from_phase=ev.from_phase, to_phase=ev.to_phase
             )
         tel = out.telemetry
+        att, depth = brain.front.attitude, brain.front.depth
         tau = np.array(
             [
                 float(tel.get(k, math.nan))
@@ -605,8 +614,12 @@ class _Pipeline:
                 "mavlink_chunks": float(self.mavlink_chunks),
                 "dvl_reports": float(self.dvl_counts.get("bottom_track", 0)),
                 "operator_command": "; ".join(c.describe() for c in commands),
+                "psi_est_rad": float(att.yaw_rad) if att is not None else math.nan,
+                "depth_est_m": float(depth.depth_m) if depth is not None else math.nan,
+                "overruns": math.nan,  # the runner's
             }
         )
+        row.update(zip(self.demand_columns, (float(v) for v in out.command.normalized), strict=True))
         row["_vehicle_commands"] = vehicle_commands
         row["_send"] = send
         row["_tau"] = tau
@@ -867,8 +880,9 @@ def run_live(
                 mav_chunks = list(mav_pending)
                 mav_pending.clear()
             dvl_chunks, dvl_pending = dvl_pending, []
-            commands = tuple(sub.command for sub in link.take())
-            row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands)
+            submitted = link.take()
+            commands = tuple(sub.command for sub in submitted)
+            row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands, tuple(sub.id for sub in submitted))
             if row["_send"]:
                 client.send_body_force(row["_tau"], pipe.authority_n)
             for kind in row["_vehicle_commands"]:
@@ -879,7 +893,14 @@ def run_live(
             overrun = done_at > deadline + period_s
             overruns += int(overrun)
             max_late = max(max_late, late)
-            row.update({"wall_s": now - t0, "tick_late_s": late, "overrun": float(overrun)})
+            row.update(
+                {
+                    "wall_s": now - t0,
+                    "tick_late_s": late,
+                    "overrun": float(overrun),
+                    "overruns": float(overruns),
+                }
+            )
             log_row = _log_row(row)
             log.append(log_row)
             link.publish(log_row)
@@ -893,7 +914,7 @@ def run_live(
                 "mav_n": pipe.mavlink_chunks,
             }
             if commands:
-                tick["ops"] = [_command_json(c) for c in commands]
+                tick["ops"] = [_command_json(sub) for sub in submitted]
             ticks_f.write(json.dumps(tick) + "\n")
             ticks_f.flush()
             events_written = _write_events(link, events_written, events_f, say)
@@ -955,14 +976,15 @@ def run_live(
     return summary
 
 
-def _command_json(cmd: OperatorCommand) -> list:
+def _command_json(sub: Submitted) -> list:
+    cmd = sub.command
     value = list(cmd.value) if isinstance(cmd.value, tuple) else cmd.value
-    return [cmd.kind, value, cmd.source]
+    return [cmd.kind, value, cmd.source, sub.id]
 
 
-def _command_from_json(item: list) -> OperatorCommand:
-    kind, value, source = item
-    return OperatorCommand(kind, tuple(value) if isinstance(value, list) else value, source)
+def _command_from_json(item: list) -> tuple[OperatorCommand, int]:
+    kind, value, source, command_id = item
+    return OperatorCommand(kind, tuple(value) if isinstance(value, list) else value, source), int(command_id)
 
 
 def _write_events(link: OperatorLink, written: int, events_f, say: Callable[[str], None]) -> int:
@@ -1095,14 +1117,25 @@ def replay(
     try:
         for tk in ticks:
             dn, mn = int(tk["dvl_n"]), int(tk["mav_n"])
-            commands = tuple(_command_from_json(c) for c in tk.get("ops", ()))
-            row = pipe.tick(float(tk["t_s"]), dvl_chunks[di:dn], mav_chunks[mi:mn], commands)
+            ops = [_command_from_json(c) for c in tk.get("ops", ())]
+            row = pipe.tick(
+                float(tk["t_s"]),
+                dvl_chunks[di:dn],
+                mav_chunks[mi:mn],
+                tuple(c for c, _ in ops),
+                tuple(i for _, i in ops),
+            )
             di, mi = dn, mn
             overrun = bool(tk["overrun"])
             overruns += int(overrun)
             max_late = max(max_late, float(tk["late_s"]))
             row.update(
-                {"wall_s": float(tk["wall_s"]), "tick_late_s": float(tk["late_s"]), "overrun": float(overrun)}
+                {
+                    "wall_s": float(tk["wall_s"]),
+                    "tick_late_s": float(tk["late_s"]),
+                    "overrun": float(overrun),
+                    "overruns": float(overruns),
+                }
             )
             log.append(_log_row(row))
             n += 1

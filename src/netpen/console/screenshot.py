@@ -1,0 +1,202 @@
+"""Photograph the console against ``netpen sil`` (docs/img/console-*.png).
+
+    .venv/bin/python -m netpen.console.screenshot [--out docs/img] [--rate 4] [--follow-s 70]
+
+Starts ``netpen sil`` in its own process on ephemeral loopback ports, flies the default
+scenario's brain against it with ``run_live(viewers=[Console(port=0)])`` in a thread, opens
+the page in headless Chromium (Playwright, the system's ``chromium``) and saves
+``console-following.png`` once net following has run ``--follow-s`` simulated seconds, then
+``console-hold.png`` after a click on "hold". Everything stops by itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from netpen.console.server import Console
+from netpen.report.chromium import HEADLESS_FLAGS, chromium_executable
+
+SIL_READY_S = 60.0  # real seconds to wait for netpen sil's ready line
+
+
+def start_sil(rate: float, truth: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
+    """``netpen sil`` in its own process and session, on ports the OS picks (loopback).
+
+    Parameters
+    ----------
+    rate : float
+        Simulated seconds per real second.
+    truth : pathlib.Path
+        Where sil writes its truth log (Parquet).
+    *extra : str
+        More ``netpen sil`` arguments.
+
+    Returns
+    -------
+    proc : subprocess.Popen
+        The server (stop it with :func:`stop_sil`).
+    ports : dict
+        Port by device label (``"A50 JSON"``, ``"MAVLink"``) from its ready lines.
+    """
+    cmd = [sys.executable, "-m", "netpen.cli", "sil", "--rate", str(rate), "--a50-port", "0"]
+    cmd += ["--nortek-port", "0", "--mavlink-port", "0", "--out", str(truth), *extra]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    lines: queue.Queue = queue.Queue()
+
+    def drain():
+        for line in proc.stdout:
+            lines.put(line)
+
+    threading.Thread(target=drain, daemon=True).start()
+    ports: dict[str, int] = {}
+    deadline = time.monotonic() + SIL_READY_S
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=0.5)
+        except queue.Empty:
+            if proc.poll() is not None:
+                break
+            continue
+        m = re.match(r"(A50 JSON|DVL1000|MAVLink)\s+\w+://127\.0\.0\.1:(\d+)", line)
+        if m:
+            ports[m.group(1)] = int(m.group(2))
+        if line.startswith("ready:"):
+            break
+    return proc, ports
+
+
+def stop_sil(proc: subprocess.Popen) -> None:
+    """Stop a :func:`start_sil` server (SIGINT to its session, then SIGKILL).
+
+    Parameters
+    ----------
+    proc : subprocess.Popen
+        The server.
+    """
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(20.0)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5.0)
+
+
+def launch_chromium(playwright):
+    """Headless Chromium from the system (no ``playwright install``), with the report's flags.
+
+    Parameters
+    ----------
+    playwright : playwright.sync_api.Playwright
+        A started Playwright.
+
+    Returns
+    -------
+    playwright.sync_api.Browser
+        The browser.
+
+    Raises
+    ------
+    RuntimeError
+        No Chromium on PATH.
+    """
+    exe = chromium_executable()
+    if exe is None:
+        raise RuntimeError("no chromium on PATH")
+    args = [f for f in HEADLESS_FLAGS if f != "--headless"]  # Playwright adds its own headless switch
+    return playwright.chromium.launch(executable_path=exe, args=args, headless=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run sil + live + console and save the screenshots (module notes).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (``sys.argv[1:]`` when None).
+
+    Returns
+    -------
+    int
+        Exit status (0: both pictures written).
+    """
+    from playwright.sync_api import sync_playwright
+
+    from netpen.live import run_live
+    from netpen.scenario import default_scenario
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("docs/img"))
+    ap.add_argument("--rate", type=float, default=4.0)
+    ap.add_argument("--follow-s", type=float, default=70.0, help="simulated seconds of net following first")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, ports = start_sil(args.rate, Path(tmp) / "truth.parquet")
+        stop = threading.Event()
+        console = Console(port=0, say=print)
+        run = threading.Thread()
+        try:
+            if set(ports) != {"A50 JSON", "MAVLink"}:
+                print(f"netpen sil did not start: {ports}", file=sys.stderr)
+                return 1
+            run = threading.Thread(
+                target=run_live,
+                args=(
+                    default_scenario(),
+                    f"waterlinked+tcp://127.0.0.1:{ports['A50 JSON']}",
+                    f"mavlink+udpout://127.0.0.1:{ports['MAVLink']}",
+                    Path(tmp) / "run",
+                    args.rate,
+                    args.follow_s + 120.0,
+                ),
+                kwargs={"stop": stop, "viewers": [console]},
+                daemon=True,
+            )
+            run.start()
+            if not console.ready.wait(60.0):
+                return 1
+            with sync_playwright() as pw:
+                browser = launch_chromium(pw)
+                page = browser.new_page(viewport={"width": 1500, "height": 1000})
+                page.goto(console.url)
+                t_follow = None
+                limit = time.monotonic() + (args.follow_s + 120.0) / args.rate + 30.0
+                while time.monotonic() < limit:
+                    row = page.evaluate("window.netpenConsole.lastRow || null")
+                    if row and row.get("phase") == "follow":
+                        t_follow = t_follow if t_follow is not None else row["t_s"]
+                        if row["t_s"] - t_follow >= args.follow_s:
+                            break
+                    time.sleep(0.2)
+                page.screenshot(path=str(args.out / "console-following.png"))
+                page.click("#btn-hold")
+                time.sleep(8.0 / args.rate)
+                page.screenshot(path=str(args.out / "console-hold.png"))
+                browser.close()
+        finally:
+            stop.set()
+            if run.is_alive():
+                run.join(30.0)  # the run closes its files (and the console) before the folder goes
+            stop_sil(proc)
+    print(f"wrote {args.out / 'console-following.png'} and {args.out / 'console-hold.png'}")
+    return 0
+
+
+__all__ = ["launch_chromium", "main", "start_sil", "stop_sil"]
+
+if __name__ == "__main__":
+    raise SystemExit(main())
