@@ -5,7 +5,7 @@ import inspect
 
 import pytest
 
-from netpen.brain import allocation, control, estimator, frontend, guidance, navigation
+from netpen.brain import allocation, control, estimator, frontend, guidance, navigation, sea
 from netpen.dvl_geometry import beam_points_d
 from netpen.sim import compiled
 from netpen.world import dynamics, net_kernels, sensors
@@ -31,6 +31,9 @@ SHARED = {
     "rk4_advance": dynamics.rk4_advance,  # the plant (2.24), RK4
     "net_ray": net_kernels.net_ray,
     "depth_rate_update": frontend.depth_rate_update,  # the depth rate's low-pass
+    "sea_sample": sea.sea_sample,  # the measured motion spectrum (issue 13)
+    "sea_tick": sea.sea_tick,  # the wave filter on the distance, the adaptive margin
+    "sea_control": sea.sea_control,  # the wave filter on the feedback, current feedforward
 }
 
 

@@ -678,6 +678,42 @@ class ControlSpec(_Model):
         return self
 
 
+class SeakeepingSpec(_Model):
+    """The brain's additions for holding the line in a real sea (netpen's, issue 13;
+    netpen.brain.sea): each off by default, which is the thesis."""
+
+    wave_filter: bool = False
+    """Notch the waves out of the net distance guidance reads and the surge and sway feedback, at
+    the frequency measured from the water-track motion spectrum (Fossen's wave filtering)."""
+    filter_velocity: bool = True
+    """wave_filter: also notch the surge and sway velocity feedback (false: the distance only)."""
+    notch_depth: Annotated[float, Field(gt=0, le=1)] = 0.15
+    """wave_filter: the notch's gain at the wave frequency (zeta_z / zeta_p; 1 = no notch)."""
+    notch_width: Annotated[float, Field(gt=0, le=2)] = 0.7
+    """wave_filter: the relative damping zeta_p of the notch's poles (its width)."""
+    max_period_s: PosFloat = 8.5
+    """wave_filter: a sea whose measured mean period (about 0.65 Tp) is longer than this is a swell the
+    loops follow: not filtered (8.5 s: Hs 1 m / Tp 8 s is filtered, Tp 16 s is not)."""
+    current_feedforward: bool = False
+    """Feed the brain's water-current estimate forward into the surge and sway forces (the damping of
+    the relative velocity, from the brain's vehicle file), so the laws do not relearn the current
+    at every side of the cage."""
+    adaptive_distance: bool = False
+    """Raise the following distance ahead of time where the current and the waves push the
+    vehicle toward the net harder than its reverse thrust holds, and lower it again when it can;
+    logged as d_margin_m and bounded so that d_d + margin stays within camera.max_range_m."""
+    thrust_reserve: Annotated[float, Field(gt=0, le=1)] = 0.8
+    """adaptive_distance: the share of the reverse surge thrust the margin counts on."""
+    margin_safety: PosFloat = 1.5
+    """adaptive_distance: the margin is this times the predicted drift during a wave."""
+    margin_lookahead_deg: Annotated[float, Field(ge=0, le=90)] = 30.0
+    """adaptive_distance: how far ahead (in net normal) the push is predicted."""
+    margin_raise_mps: PosFloat = 0.05
+    """adaptive_distance: the fastest the margin grows."""
+    margin_lower_mps: PosFloat = 0.01
+    """adaptive_distance: the fastest the margin shrinks."""
+
+
 class SimSpec(_Model):
     """Simulation rates and engine."""
 
@@ -775,6 +811,8 @@ class Scenario(_Model):
     """Reference signals for reference tracking."""
     control: ControlSpec = ControlSpec()
     """Control laws and gains."""
+    seakeeping: SeakeepingSpec = SeakeepingSpec()
+    """The brain's wave filter, current feedforward and adaptive safety margin (issue 13)."""
     sim: SimSpec = SimSpec()
     """Simulation settings."""
     metrics: MetricsSpec = MetricsSpec()

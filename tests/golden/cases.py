@@ -39,6 +39,13 @@ REALISTIC_DVL = {
     "depth_sensor.noise_std_m": 0.01,
     "attitude_sensor.angle_noise_std_deg": 0.2,
 }
+# the seakeeping additions (issue 13) are on in the default inspection; the goldens were frozen
+# without them
+SEAKEEPING_OFF = {
+    "seakeeping.wave_filter": False,
+    "seakeeping.current_feedforward": False,
+    "seakeeping.adaptive_distance": False,
+}
 THESIS_CONTROL = {
     "control.heading": "smc",
     "control.depth": "sta",
@@ -49,7 +56,7 @@ THESIS_CONTROL = {
 
 def _faulted(**changes) -> Scenario:
     return default_inspection_scenario().with_changes(
-        **{"duration_s": 300.0, "mission.depths_m": [3.0], **changes}
+        **{"duration_s": 300.0, "mission.depths_m": [3.0], **SEAKEEPING_OFF, **changes}
     )
 
 
@@ -108,7 +115,9 @@ def cases() -> dict[str, Scenario]:
             **STEPS,
             **{f"control.{d}": "sta" for d in ("heading", "depth", "surge", "sway")},
         ),
-        "inspection_first_600_s": default_inspection_scenario().with_changes(duration_s=600.0),
+        "inspection_first_600_s": default_inspection_scenario().with_changes(
+            duration_s=600.0, **SEAKEEPING_OFF
+        ),
         "inspection_dvl_frozen": _faulted(**{"faults.dvl_frozen_from_s": 150.0}),
         "inspection_thruster_failed": _faulted(
             **{"faults.thruster_failed": 2, "faults.thruster_failed_from_s": 150.0}

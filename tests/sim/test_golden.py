@@ -18,10 +18,23 @@ GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 CASES = cases()
 
 
+# telemetry added after the logs were frozen, each NaN while its feature is off (as in every case)
+ADDED_SINCE_FROZEN = {
+    "tau_ff_x_n": "issue 13: current feedforward",
+    "tau_ff_y_n": "issue 13: current feedforward",
+    "d_margin_m": "issue 13: adaptive safety margin",
+    "wave_period_s": "issue 13: wave filter",
+}
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_the_log_matches_the_golden_log(name):
     frozen = pq.read_table(GOLDEN / f"{name}.parquet")
     now = simulate(CASES[name]).log
+    for column in ADDED_SINCE_FROZEN:  # a feature that is off logs nothing
+        assert column not in frozen.column_names
+        assert np.all(np.isnan(now.column(column).to_numpy(zero_copy_only=False))), f"{name}: {column}"
+    now = now.drop_columns(list(ADDED_SINCE_FROZEN))
     assert now.column_names == frozen.column_names
     assert now.num_rows == frozen.num_rows
     for column in frozen.column_names:

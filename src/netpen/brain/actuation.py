@@ -26,6 +26,7 @@ from netpen.brain.allocation import Allocation, ThrustAllocator
 from netpen.brain.control import DOFS, DofError, make_controller
 from netpen.brain.guidance import SpeedGovernorParams, ThrustLimitedSpeed
 from netpen.brain.references import References
+from netpen.brain.sea import sea_control
 from netpen.frames import wrap_angle
 
 ORDER = ("surge", "sway", "depth", "heading")  # = [X, Y, Z, N]
@@ -71,6 +72,8 @@ class ControlStage:
         for c in self.controllers.values():
             c.reset()
         self.held_horizontal = np.zeros(2)
+        self.ff_added = np.zeros(2)  # the feedforward in last tick's surge and sway command, N
+        self.feedforward = np.full(2, np.nan)  # this tick's (NaN: the sea laws are not in use)
         self.tau_achieved: np.ndarray | None = None
         self.horizontal_scale = 1.0
 
@@ -105,6 +108,8 @@ class ControlStage:
         v_mps: float,
         velocity_stale: bool,
         escape_away_rad: float | None,
+        sea=None,
+        current_n_mps: np.ndarray | None = None,
     ) -> tuple[np.ndarray, Allocation]:
         """The demanded generalized force [X, Y, Z, N] and its allocation, for one tick.
 
@@ -134,6 +139,11 @@ class ControlStage:
             No velocity to act on: the surge and sway laws are overridden.
         escape_away_rad : float or None
             Escaping: the NED direction to push in, rad; None otherwise.
+        sea : SeaStage or None, optional
+            The sea laws (:mod:`netpen.brain.sea`): the wave filter on the surge and sway
+            feedback and the current feedforward added to their laws; None: neither.
+        current_n_mps : numpy.ndarray or None, optional
+            The averaged water current (north, east), m/s, {n}; None before the first sample.
 
         Returns
         -------
@@ -142,6 +152,16 @@ class ControlStage:
         alloc : Allocation
             The thruster commands and the force they deliver.
         """
+        ff = (0.0, 0.0)
+        if sea is not None:
+            have = current_n_mps is not None
+            cn, ce = (float(current_n_mps[0]), float(current_n_mps[1])) if have else (0.0, 0.0)
+            u_mps, v_mps, fx, fy, sea.state = sea_control(
+                sea.params, sea.state, dt_s, u_mps, v_mps, refs.u_d_mps, refs.v_d_mps, refs.relative_velocity,
+                psi, have, cn, ce,
+            )  # fmt: skip
+            ff = (fx, fy)
+            self.feedforward = np.array(ff)
         errors = {
             "surge": DofError(u_mps - refs.u_d_mps, 0.0, refs.u_dot_d_mps2),
             "sway": DofError(v_mps - refs.v_d_mps, 0.0, refs.v_dot_d_mps2),
@@ -152,6 +172,7 @@ class ControlStage:
         }
         applied = self.tau_achieved
         tau = np.zeros(4)
+        added = np.zeros(2)
         for i, dof in enumerate(ORDER):
             horizontal = dof in ("surge", "sway")
             if escape_away_rad is not None and horizontal:
@@ -165,9 +186,14 @@ class ControlStage:
                 push = -BACK_OFF_PUSH_N if (i == 0 and refs.u_d_mps < 0) else 0.0
                 tau[i] = self.held_horizontal[i] + push
             else:
-                tau[i] = self.controllers[dof].step(
-                    errors[dof], dt_s, applied=None if applied is None else float(applied[i])
+                ff_i = ff[i] if horizontal else 0.0
+                last_ff = self.ff_added[i] if horizontal else 0.0
+                tau[i] = ff_i + self.controllers[dof].step(  # the law's anti-windup sees its own share
+                    errors[dof], dt_s, applied=None if applied is None else float(applied[i]) - last_ff
                 )
+                if horizontal:
+                    added[i] = ff_i
+        self.ff_added = added
         if not velocity_stale:
             self.held_horizontal += (dt_s / HELD_AVERAGE_S) * (tau[:2] - self.held_horizontal)
         alloc = self.allocator.allocate(tau, yaw_first=escape_away_rad is not None)

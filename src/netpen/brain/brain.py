@@ -42,6 +42,7 @@ from netpen.brain.net_navigation import NetNavigation
 from netpen.brain.operator import MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
 from netpen.brain.paths import Path
 from netpen.brain.references import References, ReferenceSchedule
+from netpen.brain.sea import SeaParams, SeaStage, sea_tick
 from netpen.brain.tasks import NetFollowingReferences, PathReferences
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS, BrainOutput
 from netpen.dvl_geometry import DvlGeometry
@@ -102,6 +103,9 @@ class BrainConfig:
         The camera, for the inspection's depth bands.
     speed_governor : SpeedGovernorParams
         Thrust-limited speed governor.
+    sea : SeaParams
+        The wave filter, current feedforward and adaptive margin (:mod:`netpen.brain.sea`;
+        all off: the thesis).
     """
 
     vehicle: VehicleConfig
@@ -122,6 +126,7 @@ class BrainConfig:
     mission: MissionParams | None = None
     camera: CameraConfig = field(default_factory=CameraConfig)
     speed_governor: SpeedGovernorParams = field(default_factory=SpeedGovernorParams)
+    sea: SeaParams = field(default_factory=SeaParams)
 
 
 class Brain:
@@ -165,7 +170,21 @@ class Brain:
             else None
         )
         self.control = ControlStage(config.vehicle, config.controllers, config.speed_governor)
+        self.sea = SeaStage(self._sea_params(config))
         self.reset()
+
+    def _sea_params(self, cfg: BrainConfig) -> SeaParams:
+        """The sea laws' switches with what the brain's own vehicle and camera say: the damping of
+        surge and sway, the reverse surge authority, the margin's bound (camera range - d_d)."""
+        D_l, D_q = cfg.vehicle.D_linear, cfg.vehicle.D_quadratic
+        reverse = abs(float(self.control.allocator.allocate(np.array([-1e6, 0.0, 0.0, 0.0])).tau_achieved[0]))
+        return cfg.sea._replace(
+            damping_linear_u=float(D_l[0]), damping_linear_v=float(D_l[1]),
+            damping_quadratic_u=float(D_q[0]), damping_quadratic_v=float(D_q[1]),
+            reverse_authority_n=reverse,
+            max_margin_m=max(0.0, cfg.camera.max_range_m - cfg.guidance.distance_m),
+            starboard=cfg.guidance.direction == "starboard",
+        )  # fmt: skip
 
     # the parts the compiled engine reads its records from
     @property
@@ -206,6 +225,8 @@ class Brain:
         self.front.reset()
         self.navigation.reset()
         self.current.reset()
+        self.sea.reset()
+        self._sea_distance = math.nan  # the distance guidance reads (wave-filtered, minus the margin)
         self.net_following.reset()
         if self.path_following is not None:
             self.path_following.reset()
@@ -281,6 +302,11 @@ class Brain:
                 self.current.update(
                     msg.t_s, self.front.velocity_b, self.front.water_velocity_b, attitude.yaw_rad
                 )
+                if self.sea.active:
+                    self.sea.sample(
+                        msg.t_s, self.front.velocity_b, self.front.water_velocity_b, attitude.yaw_rad,
+                        self.current.current_n_mps,
+                    )  # fmt: skip
         self.net_following.on_ping(raw, msg.beam_valid, self.config.dvl.p_dvl_b_m, attitude)
 
     # -- operator -------------------------------------------------------------------------
@@ -342,6 +368,7 @@ class Brain:
                     continue
                 cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(g, **{name: new}))
                 self.net_following.retarget(cfg.guidance)
+                self.sea.params = self._sea_params(cfg)
                 self.navigation.plane.direction = cfg.guidance.direction
                 if self.mission is not None and name == "distance_m":
                     self.mission.plan = self.mission.plan._replace(distance_m=float(new))
@@ -371,15 +398,34 @@ class Brain:
         return u - self._last_refs.u_d_mps, v - self._last_refs.v_d_mps
 
     def _net_references(self, t_s: float, psi: float, extra: dict, along_scale: float = 1.0):
-        return self.net_following.step(
+        est = self.navigation.estimate(t_s)
+        if est is not None and self.sea.active:  # the wave-filtered distance, against d_d + margin
+            est = dataclasses.replace(est, distance_m=self._sea_distance)
+        out = self.net_following.step(
             t_s,
             psi,
-            self.navigation.estimate(t_s),
+            est,
             self._hover_heading,
             self.control.governor.scale * along_scale,
             self._velocity_error(),
             extra,
         )
+        if est is not None and self.sea.active:
+            extra["d_est_m"] = self.navigation.estimate(t_s).distance_m
+        return out
+
+    def _sea_tick(self, t_s: float) -> None:
+        """The sea laws' guidance side (:func:`~netpen.brain.sea.sea_tick`): the distance guidance
+        reads and the margin."""
+        est = self.navigation.estimate(t_s)
+        cur = self.current.current_n_mps
+        have = cur is not None
+        self._sea_distance, self.sea.state = sea_tick(
+            self.sea.params, self.sea.state, self.dt_s, est is not None,
+            est.distance_m if est is not None else math.nan,
+            est.net_heading_rad if est is not None else math.nan,
+            have, float(cur[0]) if have else 0.0, float(cur[1]) if have else 0.0,
+        )  # fmt: skip
 
     def _inspection_references(self, t_s: float, psi: float, depth_m: float, extra: dict):
         nav, mission = self.navigation, self.mission
@@ -464,6 +510,8 @@ class Brain:
         if front.velocity_fresh(t_s):
             self.net_following.propagate(front.velocity_b, psi)
         self.navigation.predict(t_s, psi)
+        if self.sea.active:
+            self._sea_tick(t_s)
         extra: dict[str, float] = {}
         self._apply_operator(t_s)
         cfg = self.config
@@ -489,7 +537,7 @@ class Brain:
         stale = front.velocity_stale(t_s, refs.relative_velocity)
         tau, alloc = self.control.step(
             refs, phase, self.dt_s, psi, att.r_radps, depth.depth_m, front.depth_rate(t_s), u, v, stale,
-            self._escape_away_rad,
+            self._escape_away_rad, self.sea if self.sea.active else None, self.current.current_n_mps,
         )  # fmt: skip
         telemetry = self._telemetry(t_s, phase, refs, tau, alloc.horizontal_scale, stale, extra)
         events, done = self._events(), False
@@ -540,6 +588,16 @@ class Brain:
         self._last_phase = phase
         return BrainOutput(ThrusterCommand(t_s, alloc.commands), telemetry, self._events(), done)
 
+    def _sea_telemetry(self) -> dict[str, float]:
+        """The sea laws' telemetry, each NaN while its law is off."""
+        p, ff = self.sea.params, self.control.feedforward
+        return {
+            "tau_ff_x_n": float(ff[0]) if p.current_feedforward else math.nan,
+            "tau_ff_y_n": float(ff[1]) if p.current_feedforward else math.nan,
+            "d_margin_m": self.sea.margin_m if p.adaptive_distance else math.nan,
+            "wave_period_s": self.sea.wave_period_s if p.wave_filter else math.nan,
+        }
+
     def _telemetry(self, t_s, phase, refs, tau, horizontal_scale, stale, extra) -> dict[str, float | str]:
         cfg, front, nav = self.config, self.front, self.navigation
         est = nav.estimate(t_s)
@@ -570,6 +628,7 @@ class Brain:
                 "speed_scale": self.control.governor.scale,
                 "supervisor_gamma": los.gamma,
                 "y_int_m": los.y_int,
+                **self._sea_telemetry(),
                 **extra,
             }
         )

@@ -13,6 +13,7 @@ from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams, Superviso
 from netpen.brain.mission import CameraConfig, MissionParams, depth_bands
 from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
+from netpen.brain.sea import SeaParams
 from netpen.dvl_geometry import DvlGeometry
 from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig
@@ -213,7 +214,29 @@ def build_brain(s: Scenario) -> Brain:
             ),
             mission=_mission(s),
             camera=camera_config(s),
+            sea=sea_params(s),
         )
+    )
+
+
+def sea_params(s: Scenario) -> SeaParams:
+    """The [seakeeping] table as the sea laws' switches and tuning; the brain fills in what its own
+    vehicle and camera say (damping, reverse thrust, the margin's bound)."""
+    k = s.seakeeping
+    zeta_p = k.notch_width
+    return SeaParams(
+        wave_filter=k.wave_filter,
+        current_feedforward=k.current_feedforward,
+        filter_velocity=k.filter_velocity,
+        adaptive_distance=k.adaptive_distance,
+        max_period_s=k.max_period_s,
+        notch_zeta_zero=k.notch_depth * zeta_p,
+        notch_zeta_pole=zeta_p,
+        reserve=k.thrust_reserve,
+        safety=k.margin_safety,
+        lookahead_deg=k.margin_lookahead_deg,
+        raise_mps=k.margin_raise_mps,
+        lower_mps=k.margin_lower_mps,
     )
 
 

@@ -93,6 +93,15 @@ from netpen.brain.mission import NAV_OK as MISSION_NAV_OK
 from netpen.brain.mission import NAV_SEARCHING as MISSION_NAV_SEARCHING
 from netpen.brain.mission import PHASES as MISSION_PHASES
 from netpen.brain.navigation import fit_plane_coefficients, plane_distance_m, plane_net_heading_rad
+from netpen.brain.sea import (
+    SeaParams,
+    SeaState,
+    sea_control,
+    sea_on,
+    sea_sample,
+    sea_tick,
+    wave_frequency_radps,
+)
 from netpen.dvl_geometry import beam_points_d
 from netpen.frames import rotation_from_euler, wrap_angle
 from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, thrust_columns
@@ -114,6 +123,7 @@ TELEMETRY_FILLED = (
     "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
     "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams", "mission_band",
     "s_surge", "s_sway", "s_depth", "s_heading", "alpha_surge", "alpha_sway", "alpha_depth", "alpha_heading",
+    "tau_ff_x_n", "tau_ff_y_n", "d_margin_m", "wave_period_s",
 )  # fmt: skip
 
 
@@ -162,6 +172,7 @@ class BrainSetup(NamedTuple):
     escape_force_n: float  # the escape push (actuation.ControlStage.escape_force_n)
     damping_linear: tuple[float, float]  # the brain's vehicle: D for surge, sway (search thrust)
     damping_quadratic: tuple[float, float]
+    sea: SeaParams  # the wave filter, current feedforward and adaptive margin (brain/sea.py)
 
 
 # the log's phase names: net following's, then the mission's (its own codes map onto these)
@@ -192,7 +203,9 @@ DONE_PHASES = (LOG_PHASES.index("done"), LOG_PHASES.index("aborted"))
     S_ESCAPE, S_CLOSEST, S_BEAMS_NOTED, S_HSCALE,
 ) = range(40)  # fmt: skip
 S_APPLIED = 40  # achieved [X, Y, Z, N] of the last allocation [4]
-S_SIZE = 44
+S_D_GUIDE = 44  # the distance guidance reads (the sea laws': wave-filtered, minus the margin)
+S_FF_X, S_FF_Y = 45, 46  # the feedforward in last tick's surge and sway command
+S_SIZE = 47
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
 W_SIZE = 4  # then the held thruster commands [n_thr]
@@ -256,12 +269,13 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
 
 
 @njit
-def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, velocity, water, fom, current):
+def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, velocity, water, fom, current, sea):
     """Brain._on_dvl: the plane fit (or hold) of the raw estimator, or the Kalman
     estimator's update; the nearest returns; then the velocities moved from the transducer
-    to the CO and the water current. Returns the current estimate's state."""
+    to the CO, the water current and the sea's spectrum. Returns the current estimate's
+    state and the sea laws' state."""
     if S[S_HAVE_ATT] == 0:
-        return current  # cannot place the hits in {n} without attitude
+        return current, sea  # cannot place the hits in {n} without attitude
     # the second-nearest return along the boresight, from the CO (NetNavigation.update)
     nearest, second = math.inf, math.inf
     for j in range(4):
@@ -297,7 +311,10 @@ def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, veloci
         S[S_HAVE_WATER] = 1.0
         if fresh:
             current = current_update(brain.current, current, t, S[S_VX], S[S_VY], S[S_WX], S[S_WY], S[S_YAW])
-    return current
+            if sea_on(brain.sea):
+                sea = sea_sample(brain.sea, sea, t, S[S_VX], S[S_VY], S[S_WX], S[S_WY], S[S_YAW],
+                                 current.north_mps, current.east_mps)  # fmt: skip
+    return current, sea
 
 
 @njit
@@ -322,7 +339,8 @@ def _references(t, S, brain, los_state, along_scale=1.0):
         use_w = S[S_REF_REL] > 0 and S[S_HAVE_WATER] > 0
         ue = (S[S_WX] if use_w else S[S_VX]) - S[S_REF_U]
         ve = (S[S_WY] if use_w else S[S_VY]) - S[S_REF_V]
-    y_e = path_crosstrack_m(S[S_EST_D], brain.distance_m, brain.starboard)  # (7.11)
+    distance = S[S_D_GUIDE] if sea_on(brain.sea) else S[S_EST_D]
+    y_e = path_crosstrack_m(distance, brain.distance_m, brain.starboard)  # (7.11)
     psi_d = wrap_angle(S[S_EST_PSI] + brain.yaw_bias_rad)  # (7.1)
     scale = S[S_GOV] * along_scale
     u_d, v_d, los_state = los_step(brain.los, los_state, S[S_YAW], psi_d, y_e, brain.dt_s, scale, ue, ve)
@@ -413,22 +431,29 @@ def _inspection_references(t, S, N, brain, nav_prm, velocity_timeout_s, los_stat
 
 
 @njit
-def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current,
+def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, sea,
                   events, n_events, alloc, n_cmd, tau, commands, achieved, tel):  # fmt: skip
     """Brain.step for net following and the inspection: references, the four control laws
     with their overrides, allocation, the governor and the telemetry row ``tel``. Returns
-    (phase, nav_status, control states, LOS state, mission state, current state, events)."""
+    (phase, nav_status, control states, LOS state, mission state, current state, sea state,
+    events)."""
     B_pinv, B, lo, hi = alloc
     for j in range(tel.shape[0]):
         tel[j] = math.nan
     if S[S_HAVE_ATT] == 0 or S[S_HAVE_DEPTH] == 0:
         n_cmd[:] = 0.0
-        return 0, 0, laws_state, los_state, mission, current, n_events  # "init"
+        return 0, 0, laws_state, los_state, mission, current, sea, n_events  # "init"
     psi = S[S_YAW]
     if S[S_HAVE_HOVER] == 0:
         S[S_HOVER], S[S_HAVE_HOVER] = psi, 1.0
     if brain.kalman:
         _estimate_from_filter(t, S, N, psi, nav_prm)
+    on = sea_on(brain.sea)
+    have_current = not math.isnan(current.north_mps)
+    cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
+    if on:  # Brain._sea_tick: the distance guidance reads, and the margin
+        S[S_D_GUIDE], sea = sea_tick(brain.sea, sea, brain.dt_s, S[S_HAVE_EST] > 0, S[S_EST_D], S[S_EST_PSI],
+                                     have_current, cn, ce)  # fmt: skip
     band = math.nan
     if brain.inspection:
         phase, psi_d, u_d, v_d, depth_d, refs_relative, band, los_state, mission, current, n_events = (
@@ -442,6 +467,10 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     use_w = refs_relative and S[S_HAVE_WATER] > 0
     u = S[S_WX] if use_w else S[S_VX]
     v = S[S_WY] if use_w else S[S_VY]
+    ff_x, ff_y = 0.0, 0.0
+    if on:  # ControlStage.step: the wave-filtered feedback and the feedforward
+        u, v, ff_x, ff_y, sea = sea_control(brain.sea, sea, brain.dt_s, u, v, u_d, v_d, refs_relative, psi,
+                                            have_current, cn, ce)  # fmt: skip
     if t - S[S_VEL_T] <= velocity_timeout_s:
         Ra = rotation_from_euler(S[S_ROLL], S[S_PITCH], S[S_YAW])
         depth_rate = Ra[2, 0] * S[S_VX] + Ra[2, 1] * S[S_VY] + Ra[2, 2] * S[S_VZ]
@@ -463,9 +492,16 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     elif stale:  # no velocity: hold the slow average thrust; backing off adds a push away
         tau[0] = S[S_HELD_X] + (-BACK_OFF_PUSH_N if u_d < 0 else 0.0)
         tau[1] = S[S_HELD_Y]
-    else:
-        tau[0], s0 = control_step(laws[0], s0, err[0], rate[0], 0.0, dt, S[S_APPLIED], have_applied)
-        tau[1], s1 = control_step(laws[1], s1, err[1], rate[1], 0.0, dt, S[S_APPLIED + 1], have_applied)
+    else:  # the laws' anti-windup sees their own share of what was delivered
+        tau[0], s0 = control_step(
+            laws[0], s0, err[0], rate[0], 0.0, dt, S[S_APPLIED] - S[S_FF_X], have_applied
+        )
+        tau[1], s1 = control_step(laws[1], s1, err[1], rate[1], 0.0, dt, S[S_APPLIED + 1] - S[S_FF_Y],
+                                  have_applied)  # fmt: skip
+        tau[0] += ff_x
+        tau[1] += ff_y
+    law_branch = not escaping and not stale
+    S[S_FF_X], S[S_FF_Y] = (ff_x, ff_y) if law_branch else (0.0, 0.0)
     if not stale:  # the held average: what balanced the current, not the wave-frequency part
         S[S_HELD_X] += (dt / HELD_AVERAGE_S) * (tau[0] - S[S_HELD_X])
         S[S_HELD_Y] += (dt / HELD_AVERAGE_S) * (tau[1] - S[S_HELD_Y])
@@ -499,11 +535,18 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
             tel[len(row) + i] = states[i].s
         if laws[i].law >= STA_THESIS:
             tel[len(row) + 4 + i] = states[i].alpha
+    if brain.sea.current_feedforward:  # Brain._sea_telemetry
+        tel[len(row) + 8], tel[len(row) + 9] = ff_x, ff_y
+    if brain.sea.adaptive_distance:
+        tel[len(row) + 10] = sea.margin_m
+    if brain.sea.wave_filter:
+        w0 = wave_frequency_radps(brain.sea, sea)
+        tel[len(row) + 11] = 2.0 * math.pi / w0 if not math.isnan(w0) else math.nan
     if brain.kalman:
         nav = nav_status(N, t, nav_prm)
     else:
         nav = 1 if not has else (2 if t - S[S_FIT_T] < brain.net_timeout_s else 3)
-    return phase, nav, states, los_state, mission, current, n_events
+    return phase, nav, states, los_state, mission, current, sea, n_events
 
 
 @njit
@@ -535,13 +578,13 @@ def _log_truth(t, x, W, P, E, d_d_m, net_f, truth, row, thrust_row, ranges_row, 
 
 
 @njit
-def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, events, k_start, k_stop,
+def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, events, k_start, k_stop,
               total_steps, dt, P, E, schedule, sensors, brain, nav_prm, velocity_timeout_s, d_d_m, alloc,
               beams, net_f, outline, truth, rngs, logs):  # fmt: skip
     """Advance the closed loop from physics step k_start until k_stop (or the end), logging
     one row per control tick, and the mission's events into ``events``; stops early when the
     mission is over. Returns (k, rows written, control states, LOS state, mission state,
-    current state, events written, done). The
+    current state, sea state, events written, done). The
     order of events per step is the runner's: attitude, depth, DVL, ESC telemetry, then the
     control tick, then RK4. The world's sensors use ``sensors`` and the world's beams; the
     brain's tick only ``brain`` and the brain's beams."""
@@ -570,16 +613,29 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, event
                 x, t, E, sensors, net_f, outline, world_beams, rng_dvl
             )
             W[W_RANGES : W_RANGES + 4] = ranges
-            current = _brain_on_dvl(
-                t, S, N, brain, nav_prm, brain_beams, ranges, valid, n_valid, velocity, water, fom, current
+            current, sea = _brain_on_dvl(
+                t,
+                S,
+                N,
+                brain,
+                nav_prm,
+                brain_beams,
+                ranges,
+                valid,
+                n_valid,
+                velocity,
+                water,
+                fom,
+                current,
+                sea,
             )
         if k >= _next_step(counts[3], spe[3]):
             counts[3] += 1  # ESC telemetry: all healthy (no faults in this engine)
         if k >= _next_step(counts[4], spe[4]):
             counts[4] += 1
-            phase, nav, laws_state, los_state, mission, current, n_events = _control_tick(
-                t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, events,
-                n_events, alloc, n_cmd, tau, commands, achieved, log_tel[rows],
+            phase, nav, laws_state, los_state, mission, current, sea, n_events = _control_tick(
+                t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, sea,
+                events, n_events, alloc, n_cmd, tau, commands, achieved, log_tel[rows],
             )  # fmt: skip
             _log_truth(t, x, W, P, E, d_d_m, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
                        log_water[rows])  # fmt: skip
@@ -598,7 +654,7 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, event
         if rows >= log.shape[0]:
             break
     W[W_SIZE : W_SIZE + n_thr] = n_cmd
-    return k, rows, laws_state, los_state, mission, current, n_events, done
+    return k, rows, laws_state, los_state, mission, current, sea, n_events, done
 
 
 # -- the Python side: parameters from the world and brain objects, and the chunked run ---------
@@ -632,7 +688,7 @@ def _brain_setup(brain) -> BrainSetup:
         cfg.net_timeout_s, brain.dt_s, brain.nav is not None, brain.guidance.los.record,
         brain.governor.record, laws, sup is not None, mission, plan, brain.current.params,
         brain.control.escape_force_n, (float(vehicle.D_linear[0]), float(vehicle.D_linear[1])),
-        (float(vehicle.D_quadratic[0]), float(vehicle.D_quadratic[1])),
+        (float(vehicle.D_quadratic[0]), float(vehicle.D_quadratic[1])), brain.sea.params,
     )  # fmt: skip
 
 
@@ -647,6 +703,7 @@ class _Prepared:
     los_state: LosState
     mission: MissionState
     current: CurrentState
+    sea: SeaState
     events: np.ndarray  # the mission's events of one chunk (EVENT_DTYPE)
     args: tuple
     bufs: tuple
@@ -696,15 +753,16 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     laws_state = tuple(brain.controllers[d].state for d in ("surge", "sway", "depth", "heading"))
     return _Prepared(
         world.x.copy(), S, initial_state(), W, np.zeros(5, np.int64), laws_state, brain.guidance.los.state,
-        MissionState(), CurrentState(), np.zeros(EVENTS_PER_CHUNK, EVENT_DTYPE), args, bufs,
+        MissionState(), CurrentState(), SeaState(), np.zeros(EVENTS_PER_CHUNK, EVENT_DTYPE), args, bufs,
         int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
     )  # fmt: skip
 
 
 def _chunk(p: _Prepared, k: int, k_stop: int) -> tuple[int, int, int, bool]:
     """Run the kernel from step k to k_stop: (next step, rows, events written, done)."""
-    k, rows, p.laws_state, p.los_state, p.mission, p.current, n_events, done = run_chunk(
-        p.x, p.S, p.N, p.W, p.counts, p.laws_state, p.los_state, p.mission, p.current, p.events, k, k_stop,
+    k, rows, p.laws_state, p.los_state, p.mission, p.current, p.sea, n_events, done = run_chunk(
+        p.x, p.S, p.N, p.W, p.counts, p.laws_state, p.los_state, p.mission, p.current, p.sea, p.events, k,
+        k_stop,
         p.total_steps, *p.args, p.bufs,
     )  # fmt: skip
     return k, rows, n_events, done
