@@ -54,3 +54,30 @@ def test_waves_make_the_thrusters_work_at_the_wave_frequency(wall_scenario):
     wavy = netpen.simulate(s)
     t = wavy.column("t_s") > 60
     assert np.std(wavy.column("tau_x_n")[t]) > 5 * np.std(calm.column("tau_x_n")[t]) + 1.0
+
+
+def test_sums_near_an_anchor_are_the_direct_sums():
+    """The RK4 stages' anchored evaluation (angle addition + series) equals the direct sums to
+    rounding, for steps of one physics tick and, past the series' range, for far points too."""
+    from netpen.world.waves import NEAR_RAD, wave_sums, wave_sums_anchor, wave_sums_near
+
+    rng = np.random.default_rng(3)
+    sea = WaveComponents.jonswap_sea(1.5, 6.0, 3.3, 90.0, 100, rng)
+    comps = (sea.omega_radps, sea.amplitude_m, sea.wavenumber_radpm, sea.phase_rad)
+    anchor = np.empty((3, sea.omega_radps.size))
+    far = 0
+    for _ in range(500):
+        x_b, z, t = rng.uniform(-50.0, 50.0), rng.uniform(0.0, 15.0), rng.uniform(0.0, 600.0)
+        wave_sums_anchor(anchor, x_b, z, t, *comps)
+        scale = rng.choice([0.01, 1.0])  # a physics step, or far beyond the series
+        dx, dz, dt = (
+            scale * rng.uniform(-2.0, 2.0),
+            scale * rng.uniform(-1.0, 1.0),
+            scale * rng.uniform(0.0, 1.0),
+        )
+        z1 = max(z + dz, 0.0)
+        near = wave_sums_near(anchor, dx, z1 - z, dt, sea.omega_radps, sea.wavenumber_radpm)
+        direct = wave_sums(x_b + dx, z1, t + dt, *comps)
+        far += scale == 1.0 and np.max(sea.omega_radps) * dt > NEAR_RAD
+        np.testing.assert_allclose(near, direct, rtol=0, atol=1e-11)
+    assert far > 100  # the fallback was exercised

@@ -24,7 +24,7 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.frames import eta_dot_from_nu, rotation_from_euler
-from netpen.world.waves import wave_kinematics
+from netpen.world.waves import wave_kinematics, wave_sums, wave_sums_anchor, wave_sums_near
 
 
 class PlantParams(NamedTuple):
@@ -422,6 +422,16 @@ def plant_derivative_into(
     ws : numpy.ndarray, shape (18 + len(x),)
         Scratch space, overwritten.
     """
+    dn = E.wave_direction_ne
+    waves = wave_sums(
+        dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0), t_s, E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase
+    )
+    _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves)
+
+
+@njit
+def _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves) -> None:
+    """:func:`plant_derivative_into` given the wave sums at the vehicle (waves.wave_sums)."""
     phi, theta, psi = x[3], x[4], x[5]
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
@@ -438,20 +448,9 @@ def plant_derivative_into(
     out[3] = p + sphi * tth * q + cphi * tth * r
     out[4] = cphi * q - sphi * r
     out[5] = sphi / cth * q + cphi / cth * r
-    # the water: current plus wave orbital motion at the vehicle (waves.wave_kinematics)
+    # the water: current plus wave orbital motion at the vehicle (waves.wave_sums)
     dn = E.wave_direction_ne
-    x_b = dn[0] * x[0] + dn[1] * x[1]
-    z = max(x[2], 0.0)
-    u_h = a_h = vz = az = 0.0
-    for i in range(E.wave_omega.shape[0]):
-        om = E.wave_omega[i]
-        th = E.wave_k[i] * x_b - om * t_s + E.wave_phase[i]
-        decay = E.wave_amp[i] * om * math.exp(-E.wave_k[i] * z)
-        c, s = math.cos(th), math.sin(th)
-        u_h += decay * c
-        vz -= decay * s
-        a_h += decay * om * s
-        az += decay * om * c
+    u_h, vz, a_h, az = waves
     vc0, vc1, vc2 = u_h * dn[0] + E.current_n[0], u_h * dn[1] + E.current_n[1], vz + E.current_n[2]
     ac0, ac1, ac2 = a_h * dn[0], a_h * dn[1], az
     # nu_c = R^T v_c; nu_r = nu - nu_c (in ws[0:6]); a_c in {b}; nu_c_dot = R^T a_c - omega x nu_c
@@ -538,19 +537,34 @@ def rk4_advance(
     x = x.copy()
     k1, k2, k3, k4, xt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     ws = np.empty(18 + n)
+    # the waves at the first stage; the other three stages are within one step of it, where
+    # waves.wave_sums_near gives the same sums for a fraction of the transcendental calls
+    omega, amp, k, phase, dn = E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
+    anchor = np.empty((3, omega.shape[0]))
     h = 0.5 * dt_s
     for i in range(steps):
         t = t0_s + i * dt_s
-        plant_derivative_into(x, t, n_cmd, E, P, k1, ws)
+        x_b0, z0 = dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0)
+        waves = wave_sums_anchor(anchor, x_b0, z0, t, omega, amp, k, phase)
+        _plant_derivative_with_waves(x, n_cmd, E, P, k1, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k1[j]
-        plant_derivative_into(xt, t + h, n_cmd, E, P, k2, ws)
+        waves = wave_sums_near(
+            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
+        )
+        _plant_derivative_with_waves(xt, n_cmd, E, P, k2, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k2[j]
-        plant_derivative_into(xt, t + h, n_cmd, E, P, k3, ws)
+        waves = wave_sums_near(
+            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
+        )
+        _plant_derivative_with_waves(xt, n_cmd, E, P, k3, ws, waves)
         for j in range(n):
             xt[j] = x[j] + dt_s * k3[j]
-        plant_derivative_into(xt, t + dt_s, n_cmd, E, P, k4, ws)
+        waves = wave_sums_near(
+            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, dt_s, omega, k
+        )
+        _plant_derivative_with_waves(xt, n_cmd, E, P, k4, ws, waves)
         for j in range(n):
             x[j] = x[j] + (dt_s / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return x

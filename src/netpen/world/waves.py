@@ -172,6 +172,144 @@ class WaveComponents:
         return (self.amplitude_m * np.cos(theta)).sum(axis=1)
 
 
+NEAR_RAD = 0.1  # anchored evaluation: phase and decay changes below this use the series
+# Taylor coefficients of sin, cos (odd / even powers) and exp(-a), as reciprocal products
+_S3, _S5, _S7, _S9 = (-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0)
+_C2, _C4, _C6, _C8, _C10 = (-1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0)
+_E1, _E2, _E3, _E4, _E5, _E6, _E7 = (-1.0, 1 / 2.0, -1 / 6.0, 1 / 24.0, -1 / 120.0, 1 / 720.0, -1 / 5040.0)
+
+
+@njit
+def wave_sums(
+    x_b: float, z: float, t_s: float, omega: np.ndarray, amp: np.ndarray, k: np.ndarray, phase: np.ndarray
+) -> tuple[float, float, float, float]:
+    """The Airy sums of (9.10) at a point: horizontal and downward velocity and acceleration.
+
+    Phase theta = k x_b - omega t + phase; horizontal u = sum a w e^{-kz} cos theta,
+    downward w = -sum a w e^{-kz} sin theta, and their time derivatives.
+
+    Parameters
+    ----------
+    x_b : float
+        Position along the waves' travel direction, m.
+    z : float
+        Depth, m, clamped at 0 by the caller (above the mean surface: surface kinematics).
+    t_s : float
+        Time, s.
+    omega, amp, k, phase : numpy.ndarray, shape (N,)
+        Components' angular frequencies (rad/s), amplitudes (m), wavenumbers (rad/m), phases (rad).
+
+    Returns
+    -------
+    u_h, w, a_h, a_z : float
+        Horizontal (along the travel direction) and downward velocity, m/s, and acceleration, m/s^2.
+    """
+    u_h = w = a_h = a_z = 0.0
+    for i in range(omega.shape[0]):
+        theta = k[i] * x_b - omega[i] * t_s + phase[i]
+        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
+        c, s = math.cos(theta), math.sin(theta)
+        u_h += decay * c
+        w -= decay * s
+        a_h += decay * omega[i] * s
+        a_z += decay * omega[i] * c
+    return u_h, w, a_h, a_z
+
+
+@njit
+def wave_sums_anchor(
+    anchor: np.ndarray,
+    x_b: float,
+    z: float,
+    t_s: float,
+    omega: np.ndarray,
+    amp: np.ndarray,
+    k: np.ndarray,
+    phase: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """:func:`wave_sums`, keeping each component's cos, sin and decay in ``anchor`` for
+    :func:`wave_sums_near` (an RK4 step's first stage; the other three are close to it).
+
+    Parameters
+    ----------
+    anchor : numpy.ndarray, shape (3, N)
+        Receives cos theta, sin theta and a w e^{-kz} per component.
+    x_b, z, t_s : float
+        The point and time, as for :func:`wave_sums`.
+    omega, amp, k, phase : numpy.ndarray, shape (N,)
+        The components.
+
+    Returns
+    -------
+    u_h, w, a_h, a_z : float
+        As :func:`wave_sums`.
+    """
+    u_h = w = a_h = a_z = 0.0
+    for i in range(omega.shape[0]):
+        theta = k[i] * x_b - omega[i] * t_s + phase[i]
+        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
+        c, s = math.cos(theta), math.sin(theta)
+        anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
+        u_h += decay * c
+        w -= decay * s
+        a_h += decay * omega[i] * s
+        a_z += decay * omega[i] * c
+    return u_h, w, a_h, a_z
+
+
+@njit
+def wave_sums_near(
+    anchor: np.ndarray,
+    dx_b: float,
+    dz: float,
+    dt_s: float,
+    omega: np.ndarray,
+    k: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """:func:`wave_sums` at a point near an anchor, by the angle-addition and exponential
+    identities with series for the small changes (the same sums to ~1e-16 relative).
+
+    theta = theta_0 + delta with delta = k dx_b - omega dt, and e^{-kz} = e^{-k z_0} e^{-k dz}:
+    cos(theta_0 + delta) = cos theta_0 cos delta - sin theta_0 sin delta. For |delta| and
+    |k dz| below ``NEAR_RAD`` the series of cos, sin (to delta^10) and exp (to (k dz)^7) are
+    exact to rounding; a component beyond that is evaluated directly from the anchor's angle.
+
+    Parameters
+    ----------
+    anchor : numpy.ndarray, shape (3, N)
+        cos theta_0, sin theta_0 and a w e^{-k z_0} from :func:`wave_sums_anchor`.
+    dx_b, dz, dt_s : float
+        The point and time minus the anchor's, m, m (both depths clamped at 0), s.
+    omega, k : numpy.ndarray, shape (N,)
+        The components' angular frequencies (rad/s) and wavenumbers (rad/m).
+
+    Returns
+    -------
+    u_h, w, a_h, a_z : float
+        As :func:`wave_sums`.
+    """
+    u_h = w = a_h = a_z = 0.0
+    for i in range(omega.shape[0]):
+        c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
+        delta = k[i] * dx_b - omega[i] * dt_s
+        a = k[i] * dz
+        if abs(delta) < NEAR_RAD and abs(a) < NEAR_RAD:  # Horner, multiplications only
+            d2 = delta * delta
+            sd = delta * (1.0 + d2 * (_S3 + d2 * (_S5 + d2 * (_S7 + d2 * _S9))))
+            cd = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * _C10))))
+            ea = 1.0 + a * (_E1 + a * (_E2 + a * (_E3 + a * (_E4 + a * (_E5 + a * (_E6 + a * _E7))))))
+        else:
+            sd, cd, ea = math.sin(delta), math.cos(delta), math.exp(-a)
+        c = c0 * cd - s0 * sd
+        s = s0 * cd + c0 * sd
+        decay = d0 * ea
+        u_h += decay * c
+        w -= decay * s
+        a_h += decay * omega[i] * s
+        a_z += decay * omega[i] * c
+    return u_h, w, a_h, a_z
+
+
 @njit
 def wave_kinematics(
     p_n: np.ndarray,
@@ -211,16 +349,7 @@ def wave_kinematics(
     acc = np.zeros(3)
     x_b = direction_ne[0] * p_n[0] + direction_ne[1] * p_n[1]
     z = max(p_n[2], 0.0)  # above the mean surface, use surface kinematics
-    u_h = 0.0
-    a_h = 0.0
-    for i in range(omega.shape[0]):
-        theta = k[i] * x_b - omega[i] * t_s + phase[i]
-        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
-        c, s = math.cos(theta), math.sin(theta)
-        u_h += decay * c
-        vel[2] -= decay * s
-        a_h += decay * omega[i] * s
-        acc[2] += decay * omega[i] * c
+    u_h, vel[2], a_h, acc[2] = wave_sums(x_b, z, t_s, omega, amp, k, phase)
     vel[0] = u_h * direction_ne[0]
     vel[1] = u_h * direction_ne[1]
     acc[0] = a_h * direction_ne[0]
