@@ -19,8 +19,16 @@ except ImportError:  # pragma: no cover - numba is a default dependency
     JIT_ENABLED = False
 
 
-def njit(func):
-    """Compile ``func`` with numba (cached on disk) unless JIT is disabled."""
+def njit(func=None, *, reassociate: bool = False):
+    """Compile ``func`` with numba (cached on disk) unless JIT is disabled.
+
+    ``reassociate=True`` lets LLVM reorder floating-point sums and fuse multiply-adds
+    (fastmath flags ``reassoc`` and ``contract`` only: no finite-math or NaN assumptions) so a
+    reduction loop can use SIMD; its results differ from the written order by rounding.
+    """
+    if func is None:
+        return lambda f: njit(f, reassociate=reassociate)
     if not JIT_ENABLED:
         return func
-    return numba.njit(cache=True, fastmath=False, nogil=True)(func)
+    fastmath = {"reassoc", "contract"} if reassociate else False
+    return numba.njit(cache=True, fastmath=fastmath, nogil=True)(func)

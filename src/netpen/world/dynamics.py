@@ -537,15 +537,22 @@ def rk4_advance(
     x = x.copy()
     k1, k2, k3, k4, xt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     ws = np.empty(18 + n)
-    # the waves at the first stage; the other three stages are within one step of it, where
-    # waves.wave_sums_near gives the same sums for a fraction of the transcendental calls
+    # The waves are evaluated directly once per call, at its first stage; every other stage
+    # is within a step of the last first stage, where waves.wave_sums_near gives the same
+    # sums (to rounding) from that anchor without transcendental calls, and each step's first
+    # stage moves the anchor on.
     omega, amp, k, phase, dn = E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
     anchor = np.empty((3, omega.shape[0]))
     h = 0.5 * dt_s
+    x_b0 = z0 = 0.0
     for i in range(steps):
         t = t0_s + i * dt_s
-        x_b0, z0 = dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0)
-        waves = wave_sums_anchor(anchor, x_b0, z0, t, omega, amp, k, phase)
+        x_b, z = dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0)
+        if i == 0:
+            waves = wave_sums_anchor(anchor, x_b, z, t, omega, amp, k, phase)
+        else:
+            waves = wave_sums_near(anchor, x_b - x_b0, z - z0, dt_s, omega, k, True)
+        x_b0, z0 = x_b, z
         _plant_derivative_with_waves(x, n_cmd, E, P, k1, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k1[j]

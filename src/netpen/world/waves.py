@@ -265,14 +265,17 @@ def wave_sums_near(
     dt_s: float,
     omega: np.ndarray,
     k: np.ndarray,
+    rebase: bool = False,
 ) -> tuple[float, float, float, float]:
     """:func:`wave_sums` at a point near an anchor, by the angle-addition and exponential
-    identities with series for the small changes (the same sums to ~1e-16 relative).
+    identities with series for the small changes (the same sums to ~1e-15 relative).
 
     theta = theta_0 + delta with delta = k dx_b - omega dt, and e^{-kz} = e^{-k z_0} e^{-k dz}:
-    cos(theta_0 + delta) = cos theta_0 cos delta - sin theta_0 sin delta. For |delta| and
-    |k dz| below ``NEAR_RAD`` the series of cos, sin (to delta^10) and exp (to (k dz)^7) are
-    exact to rounding; a component beyond that is evaluated directly from the anchor's angle.
+    cos(theta_0 + delta) = cos theta_0 cos delta - sin theta_0 sin delta. When every
+    component's |delta| and |k dz| are below ``NEAR_RAD`` the series of cos, sin (to delta^10)
+    and exp (to (k dz)^7) are exact to rounding (:func:`_sums_near_series`, a loop without
+    branches or calls, so it runs in SIMD); otherwise each component is rotated by the direct
+    sin and cos of its delta.
 
     Parameters
     ----------
@@ -282,27 +285,50 @@ def wave_sums_near(
         The point and time minus the anchor's, m, m (both depths clamped at 0), s.
     omega, k : numpy.ndarray, shape (N,)
         The components' angular frequencies (rad/s) and wavenumbers (rad/m).
+    rebase : bool
+        Move the anchor to this point (the next RK4 step's first stage from the last one's).
 
     Returns
     -------
     u_h, w, a_h, a_z : float
         As :func:`wave_sums`.
     """
+    n = omega.shape[0]
+    if n == 0:
+        return 0.0, 0.0, 0.0, 0.0
+    k_max, om_max = np.max(k), np.max(omega)
+    if k_max * abs(dx_b) + om_max * abs(dt_s) < NEAR_RAD and k_max * abs(dz) < NEAR_RAD:
+        return _sums_near_series(anchor, dx_b, dz, dt_s, omega, k, rebase)
     u_h = w = a_h = a_z = 0.0
-    for i in range(omega.shape[0]):
+    for i in range(n):
         c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
         delta = k[i] * dx_b - omega[i] * dt_s
+        sd, cd, ea = math.sin(delta), math.cos(delta), math.exp(-k[i] * dz)
+        c, s, decay = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
+        if rebase:
+            anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
+        u_h += decay * c
+        w -= decay * s
+        a_h += decay * omega[i] * s
+        a_z += decay * omega[i] * c
+    return u_h, w, a_h, a_z
+
+
+@njit(reassociate=True)
+def _sums_near_series(anchor, dx_b, dz, dt_s, omega, k, rebase):
+    """:func:`wave_sums_near` when every change is small: Horner series, no branches per component."""
+    u_h = w = a_h = a_z = 0.0
+    for i in range(omega.shape[0]):
+        delta = k[i] * dx_b - omega[i] * dt_s
         a = k[i] * dz
-        if abs(delta) < NEAR_RAD and abs(a) < NEAR_RAD:  # Horner, multiplications only
-            d2 = delta * delta
-            sd = delta * (1.0 + d2 * (_S3 + d2 * (_S5 + d2 * (_S7 + d2 * _S9))))
-            cd = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * _C10))))
-            ea = 1.0 + a * (_E1 + a * (_E2 + a * (_E3 + a * (_E4 + a * (_E5 + a * (_E6 + a * _E7))))))
-        else:
-            sd, cd, ea = math.sin(delta), math.cos(delta), math.exp(-a)
-        c = c0 * cd - s0 * sd
-        s = s0 * cd + c0 * sd
-        decay = d0 * ea
+        d2 = delta * delta
+        sd = delta * (1.0 + d2 * (_S3 + d2 * (_S5 + d2 * (_S7 + d2 * _S9))))
+        cd = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * _C10))))
+        ea = 1.0 + a * (_E1 + a * (_E2 + a * (_E3 + a * (_E4 + a * (_E5 + a * (_E6 + a * _E7))))))
+        c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
+        c, s, decay = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
+        if rebase:
+            anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
         u_h += decay * c
         w -= decay * s
         a_h += decay * omega[i] * s
