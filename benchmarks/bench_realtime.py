@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 
 import netpen  # noqa: E402
 from netpen.vehicle_config import load_vehicle_config  # noqa: E402
-from netpen.world.dynamics import EnvParams, rk4_advance  # noqa: E402
+from netpen.world.dynamics import EnvParams, new_wave_anchor, rk4_advance  # noqa: E402
 from netpen.world.vehicle import plant_params_from_config  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -55,7 +55,15 @@ def _start_state() -> tuple[np.ndarray, np.ndarray]:
 def plant_compiled(seconds: float) -> tuple[float, np.ndarray]:
     vehicle = load_vehicle_config("argus-mini")
     P = plant_params_from_config(vehicle)
-    E = EnvParams(CURRENT_N, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.array([1.0, 0.0]))
+    E = EnvParams(
+        CURRENT_N,
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        np.array([1.0, 0.0]),
+        *new_wave_anchor(0),
+    )
     x, n_cmd = _start_state()
     rk4_advance(x, 0.0, n_cmd, E, DT_S, 1, P)  # load the kernel
     steps = int(seconds / DT_S)

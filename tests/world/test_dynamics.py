@@ -13,6 +13,7 @@ from netpen.world.dynamics import (
     EnvParams,
     coriolis_forces,
     coriolis_matrix,
+    new_wave_anchor,
     rk4_advance,
     thrust_from_spin,
 )
@@ -110,7 +111,7 @@ def test_thruster_first_order_lag():
     x[2] = 5.0
     n_cmd = np.array([0.8, 0, 0, 0, 0, 0.0])
     T = cfg.thrusters.time_constant_s
-    calm = EnvParams(np.zeros(3), *(np.zeros(0),) * 4, np.array([1.0, 0.0]))
+    calm = EnvParams(np.zeros(3), *(np.zeros(0),) * 4, np.array([1.0, 0.0]), *new_wave_anchor(0))
     x1 = rk4_advance(x, 0.0, n_cmd, calm, 0.001, int(round(T / 0.001)), P)
     assert x1[12] == pytest.approx(0.8 * (1 - math.exp(-1)), rel=1e-6)
 

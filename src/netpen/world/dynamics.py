@@ -87,6 +87,11 @@ class EnvParams(NamedTuple):
         Phase of each component, rad.
     wave_direction_ne : numpy.ndarray, shape (2,)
         Horizontal unit vector (north, east) the waves travel toward.
+    wave_anchor : numpy.ndarray, shape (3, N)
+        Scratch of :func:`rk4_advance`: the last step's waves (cos, sin, decay per component),
+        so the next call continues from them (:func:`new_wave_anchor` makes both).
+    wave_anchor_at : numpy.ndarray, shape (5,)
+        Where and when that was: [valid, x_b m, z m, t s, t of the last direct evaluation s].
     """
 
     current_n: np.ndarray  # (3,) m/s in {n}
@@ -95,6 +100,29 @@ class EnvParams(NamedTuple):
     wave_k: np.ndarray  # (N,) rad/m
     wave_phase: np.ndarray  # (N,) rad
     wave_direction_ne: np.ndarray  # (2,) unit vector the waves travel toward
+    wave_anchor: np.ndarray  # (3, N) rk4_advance's scratch: the last step's wave terms
+    wave_anchor_at: np.ndarray  # (5,) [valid, x_b, z, t, t of the last direct evaluation]
+
+
+REANCHOR_S = 1.0  # rk4_advance evaluates the waves directly at least this often (rounding hygiene)
+
+
+def new_wave_anchor(n_components: int) -> tuple[np.ndarray, np.ndarray]:
+    """Empty ``wave_anchor`` and ``wave_anchor_at`` arrays for :class:`EnvParams`.
+
+    Parameters
+    ----------
+    n_components : int
+        Number of wave components N.
+
+    Returns
+    -------
+    anchor : numpy.ndarray, shape (3, N)
+        Scratch for the wave terms.
+    at : numpy.ndarray, shape (5,)
+        Its position, time and validity (0: not valid yet).
+    """
+    return np.zeros((3, n_components)), np.zeros(5)
 
 
 @njit
@@ -537,22 +565,24 @@ def rk4_advance(
     x = x.copy()
     k1, k2, k3, k4, xt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     ws = np.empty(18 + n)
-    # The waves are evaluated directly once per call, at its first stage; every other stage
-    # is within a step of the last first stage, where waves.wave_sums_near gives the same
-    # sums (to rounding) from that anchor without transcendental calls, and each step's first
-    # stage moves the anchor on.
+    # The waves are evaluated directly at most once per REANCHOR_S (and whenever time went
+    # back); every other stage is within a step of the last first stage, where
+    # waves.wave_sums_near gives the same sums (to rounding) from that anchor without
+    # transcendental calls, and each step's first stage moves the anchor on (kept in E
+    # between calls).
     omega, amp, k, phase, dn = E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
-    anchor = np.empty((3, omega.shape[0]))
+    anchor, at = E.wave_anchor, E.wave_anchor_at
     h = 0.5 * dt_s
-    x_b0 = z0 = 0.0
     for i in range(steps):
         t = t0_s + i * dt_s
         x_b, z = dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0)
-        if i == 0:
+        if at[0] == 0.0 or t < at[3] or t - at[4] >= REANCHOR_S:
             waves = wave_sums_anchor(anchor, x_b, z, t, omega, amp, k, phase)
+            at[0], at[4] = 1.0, t
         else:
-            waves = wave_sums_near(anchor, x_b - x_b0, z - z0, dt_s, omega, k, True)
-        x_b0, z0 = x_b, z
+            waves = wave_sums_near(anchor, x_b - at[1], z - at[2], t - at[3], omega, k, True)
+        at[1], at[2], at[3] = x_b, z, t
+        x_b0, z0 = x_b, z  # the stages below are relative to this step's anchor
         _plant_derivative_with_waves(x, n_cmd, E, P, k1, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k1[j]

@@ -21,7 +21,7 @@ from netpen.messages import (
 )
 from netpen.vehicle_config import VehicleConfig
 from netpen.world.current import ConstantCurrent
-from netpen.world.dynamics import EnvParams, rk4_advance, thrust_from_spin, water_motion
+from netpen.world.dynamics import EnvParams, new_wave_anchor, rk4_advance, thrust_from_spin, water_motion
 from netpen.world.nets import Net
 from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
 from netpen.world.vehicle import plant_params_from_config
@@ -111,6 +111,7 @@ class World:
             w.wavenumber_radpm,
             w.phase_rad,
             w.direction_ne,
+            *new_wave_anchor(w.omega_radps.size),
         )
         self.t_s = 0.0
 
