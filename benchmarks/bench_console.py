@@ -34,13 +34,13 @@ from pathlib import Path
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from netpen.console import Console  # noqa: E402
-from netpen.console.screenshot import start_sil, stop_sil  # noqa: E402
 from netpen.devices.framing import RejectCounter  # noqa: E402
 from netpen.devices.links import read_recording  # noqa: E402
 from netpen.live import run_live  # noqa: E402
 from netpen.live.operator_link import OperatorLink  # noqa: E402
 from netpen.live.runner import FILES, LiveOptions, _log_row, _Pipeline  # noqa: E402
 from netpen.scenario import default_scenario  # noqa: E402
+from netpen.sil.process import start_sil, stop_sil  # noqa: E402
 
 RATE = 4.0
 CLIENT = r"""

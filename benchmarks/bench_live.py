@@ -17,13 +17,13 @@ import numpy as np
 from netpen.live import run_live
 from netpen.scenario import default_scenario
 from netpen.sil import read_truth_log
-from tests.live.test_live import _start_sil, _stop_sil
+from netpen.sil.process import start_sil, stop_sil
 
 
 def main(duration_s: float = 120.0, rate: float = 4.0) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         truth = Path(tmp) / "truth.parquet"
-        proc, ports = _start_sil(truth)
+        proc, ports = start_sil(rate, truth)
         try:
             stop = threading.Event()
             summary = run_live(
@@ -36,7 +36,7 @@ def main(duration_s: float = 120.0, rate: float = 4.0) -> None:
                 stop=stop,
             )
         finally:
-            _stop_sil(proc)
+            stop_sil(proc)
         t = read_truth_log(truth)
         d = np.asarray(t.column("d_true_m"))
         armed = np.asarray(t.column("armed")) > 0

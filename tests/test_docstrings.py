@@ -76,6 +76,7 @@ DOCUMENTED_MODULES = [
     "netpen.console.security",
     "netpen.console.server",
     "netpen.console.screenshot",
+    "netpen.sil.process",
     "netpen.console.foxglove",
     "netpen.export.mcap_export",
     "netpen.export.command",

@@ -33,11 +33,12 @@ pytest.importorskip("uvicorn")
 playwright_api = pytest.importorskip("playwright.sync_api")
 
 from netpen.console import Console  # noqa: E402
-from netpen.console.screenshot import launch_chromium, start_sil, stop_sil  # noqa: E402
+from netpen.console.screenshot import launch_chromium  # noqa: E402
 from netpen.live import run_live  # noqa: E402
 from netpen.report.chromium import chromium_executable  # noqa: E402
 from netpen.scenario import default_scenario  # noqa: E402
 from netpen.sil import read_truth_log  # noqa: E402
+from netpen.sil.process import start_sil, stop_sil  # noqa: E402
 
 RATE = 4.0
 TOKEN = "e2e-token-7f3a"

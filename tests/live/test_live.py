@@ -13,12 +13,7 @@ import contextlib
 import json
 import math
 import os
-import queue
-import re
-import signal
 import socket
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,6 +26,8 @@ from netpen.devices import waterlinked as wl
 from netpen.live import LiveOptions, parse_dvl_url, parse_vehicle_url, replay, run_live
 from netpen.scenario import default_scenario
 from netpen.sil import read_truth_log
+from netpen.sil.process import start_sil
+from netpen.sil.process import stop_sil as _stop_sil
 
 RATE = 4.0
 DURATION_S = 140.0
@@ -117,46 +114,8 @@ class _ScriptedOperator:
         self._thread.join(5.0)
 
 
-def _start_sil(truth: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
-    """``netpen sil`` in its own process (its own session) on ephemeral loopback ports; the
-    ports it prints when ready, by device label."""
-    cmd = [sys.executable, "-m", "netpen.cli", "sil", "--rate", str(RATE), "--a50-port", "0"]
-    cmd += ["--nortek-port", "0", "--mavlink-port", "0", "--out", str(truth), *extra]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-    lines: queue.Queue = queue.Queue()
-
-    def drain():
-        for line in proc.stdout:
-            lines.put(line)
-
-    threading.Thread(target=drain, daemon=True).start()
-    ports: dict[str, int] = {}
-    deadline = time.monotonic() + 60.0
-    while time.monotonic() < deadline:
-        try:
-            line = lines.get(timeout=0.5)
-        except queue.Empty:
-            if proc.poll() is not None:
-                break
-            continue
-        m = re.match(r"(A50 JSON|DVL1000|MAVLink)\s+\w+://127\.0\.0\.1:(\d+)", line)
-        if m:
-            ports[m.group(1)] = int(m.group(2))
-        if line.startswith("ready:"):
-            break
-    return proc, ports
-
-
-def _stop_sil(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(20.0)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5.0)
+def _start_sil(truth: Path, *extra: str):
+    return start_sil(RATE, truth, *extra)
 
 
 @pytest.fixture(scope="module")
