@@ -76,7 +76,9 @@ def test_sums_near_an_anchor_are_the_direct_sums():
             scale * rng.uniform(0.0, 1.0),
         )
         z1 = max(z + dz, 0.0)
-        near = wave_sums_near(anchor, dx, z1 - z, dt, sea.omega_radps, sea.wavenumber_radpm)
+        near = wave_sums_near(
+            anchor, np.empty_like(anchor), dx, z1 - z, dt, sea.omega_radps, sea.wavenumber_radpm
+        )
         direct = wave_sums(x_b + dx, z1, t + dt, *comps)
         far += scale == 1.0 and np.max(sea.omega_radps) * dt > NEAR_RAD
         np.testing.assert_allclose(near, direct, rtol=0, atol=1e-11)

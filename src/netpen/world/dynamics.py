@@ -572,6 +572,7 @@ def rk4_advance(
     # between calls).
     omega, amp, k, phase, dn = E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
     anchor, at = E.wave_anchor, E.wave_anchor_at
+    stage = np.empty_like(anchor)  # the terms at stages 2-4
     h = 0.5 * dt_s
     for i in range(steps):
         t = t0_s + i * dt_s
@@ -580,26 +581,26 @@ def rk4_advance(
             waves = wave_sums_anchor(anchor, x_b, z, t, omega, amp, k, phase)
             at[0], at[4] = 1.0, t
         else:
-            waves = wave_sums_near(anchor, x_b - at[1], z - at[2], t - at[3], omega, k, True)
+            waves = wave_sums_near(anchor, anchor, x_b - at[1], z - at[2], t - at[3], omega, k)
         at[1], at[2], at[3] = x_b, z, t
         x_b0, z0 = x_b, z  # the stages below are relative to this step's anchor
         _plant_derivative_with_waves(x, n_cmd, E, P, k1, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k1[j]
         waves = wave_sums_near(
-            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
+            anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
         )
         _plant_derivative_with_waves(xt, n_cmd, E, P, k2, ws, waves)
         for j in range(n):
             xt[j] = x[j] + h * k2[j]
         waves = wave_sums_near(
-            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
+            anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
         )
         _plant_derivative_with_waves(xt, n_cmd, E, P, k3, ws, waves)
         for j in range(n):
             xt[j] = x[j] + dt_s * k3[j]
         waves = wave_sums_near(
-            anchor, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, dt_s, omega, k
+            anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, dt_s, omega, k
         )
         _plant_derivative_with_waves(xt, n_cmd, E, P, k4, ws, waves)
         for j in range(n):

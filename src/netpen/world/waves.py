@@ -179,36 +179,12 @@ _C2, _C4, _C6, _C8, _C10 = (-1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0,
 _E1, _E2, _E3, _E4, _E5, _E6, _E7 = (-1.0, 1 / 2.0, -1 / 6.0, 1 / 24.0, -1 / 120.0, 1 / 720.0, -1 / 5040.0)
 
 
-@njit
-def wave_sums(
-    x_b: float, z: float, t_s: float, omega: np.ndarray, amp: np.ndarray, k: np.ndarray, phase: np.ndarray
-) -> tuple[float, float, float, float]:
-    """The Airy sums of (9.10) at a point: horizontal and downward velocity and acceleration.
-
-    Phase theta = k x_b - omega t + phase; horizontal u = sum a w e^{-kz} cos theta,
-    downward w = -sum a w e^{-kz} sin theta, and their time derivatives.
-
-    Parameters
-    ----------
-    x_b : float
-        Position along the waves' travel direction, m.
-    z : float
-        Depth, m, clamped at 0 by the caller (above the mean surface: surface kinematics).
-    t_s : float
-        Time, s.
-    omega, amp, k, phase : numpy.ndarray, shape (N,)
-        Components' angular frequencies (rad/s), amplitudes (m), wavenumbers (rad/m), phases (rad).
-
-    Returns
-    -------
-    u_h, w, a_h, a_z : float
-        Horizontal (along the travel direction) and downward velocity, m/s, and acceleration, m/s^2.
-    """
+@njit(reassociate=True)
+def _sum_terms(terms: np.ndarray, omega: np.ndarray) -> tuple[float, float, float, float]:
+    """The sums of (9.10) from each component's cos theta, sin theta and a w e^{-kz} (``terms``)."""
     u_h = w = a_h = a_z = 0.0
     for i in range(omega.shape[0]):
-        theta = k[i] * x_b - omega[i] * t_s + phase[i]
-        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
-        c, s = math.cos(theta), math.sin(theta)
+        c, s, decay = terms[0, i], terms[1, i], terms[2, i]
         u_h += decay * c
         w -= decay * s
         a_h += decay * omega[i] * s
@@ -227,45 +203,67 @@ def wave_sums_anchor(
     k: np.ndarray,
     phase: np.ndarray,
 ) -> tuple[float, float, float, float]:
-    """:func:`wave_sums`, keeping each component's cos, sin and decay in ``anchor`` for
+    """The Airy sums of (9.10) at a point, keeping each component's terms in ``anchor`` for
     :func:`wave_sums_near` (an RK4 step's first stage; the other three are close to it).
+
+    Phase theta = k x_b - omega t + phase; horizontal u = sum a w e^{-kz} cos theta,
+    downward w = -sum a w e^{-kz} sin theta, and their time derivatives.
 
     Parameters
     ----------
     anchor : numpy.ndarray, shape (3, N)
         Receives cos theta, sin theta and a w e^{-kz} per component.
+    x_b : float
+        Position along the waves' travel direction, m.
+    z : float
+        Depth, m, clamped at 0 by the caller (above the mean surface: surface kinematics).
+    t_s : float
+        Time, s.
+    omega, amp, k, phase : numpy.ndarray, shape (N,)
+        Components' angular frequencies (rad/s), amplitudes (m), wavenumbers (rad/m), phases (rad).
+
+    Returns
+    -------
+    u_h, w, a_h, a_z : float
+        Horizontal (along the travel direction) and downward velocity, m/s, and acceleration, m/s^2.
+    """
+    for i in range(omega.shape[0]):
+        theta = k[i] * x_b - omega[i] * t_s + phase[i]
+        anchor[0, i], anchor[1, i] = math.cos(theta), math.sin(theta)
+        anchor[2, i] = amp[i] * omega[i] * math.exp(-k[i] * z)
+    return _sum_terms(anchor, omega)
+
+
+@njit
+def wave_sums(
+    x_b: float, z: float, t_s: float, omega: np.ndarray, amp: np.ndarray, k: np.ndarray, phase: np.ndarray
+) -> tuple[float, float, float, float]:
+    """The Airy sums of (9.10) at a point (:func:`wave_sums_anchor` without keeping the terms).
+
+    Parameters
+    ----------
     x_b, z, t_s : float
-        The point and time, as for :func:`wave_sums`.
+        Position along the travel direction (m), depth clamped at 0 (m), time (s).
     omega, amp, k, phase : numpy.ndarray, shape (N,)
         The components.
 
     Returns
     -------
     u_h, w, a_h, a_z : float
-        As :func:`wave_sums`.
+        As :func:`wave_sums_anchor`.
     """
-    u_h = w = a_h = a_z = 0.0
-    for i in range(omega.shape[0]):
-        theta = k[i] * x_b - omega[i] * t_s + phase[i]
-        decay = amp[i] * omega[i] * math.exp(-k[i] * z)
-        c, s = math.cos(theta), math.sin(theta)
-        anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
-        u_h += decay * c
-        w -= decay * s
-        a_h += decay * omega[i] * s
-        a_z += decay * omega[i] * c
-    return u_h, w, a_h, a_z
+    return wave_sums_anchor(np.empty((3, omega.shape[0])), x_b, z, t_s, omega, amp, k, phase)
 
 
 @njit
 def wave_sums_near(
     anchor: np.ndarray,
+    out: np.ndarray,
     dx_b: float,
     dz: float,
     dt_s: float,
     omega: np.ndarray,
     k: np.ndarray,
-    rebase: bool = False,
 ) -> tuple[float, float, float, float]:
     """:func:`wave_sums` at a point near an anchor, by the angle-addition and exponential
     identities with series for the small changes (the same sums to ~1e-15 relative).
@@ -273,51 +271,45 @@ def wave_sums_near(
     theta = theta_0 + delta with delta = k dx_b - omega dt, and e^{-kz} = e^{-k z_0} e^{-k dz}:
     cos(theta_0 + delta) = cos theta_0 cos delta - sin theta_0 sin delta. When every
     component's |delta| and |k dz| are below ``NEAR_RAD`` the series of cos, sin (to delta^10)
-    and exp (to (k dz)^7) are exact to rounding (:func:`_sums_near_series`, a loop without
-    branches or calls, so it runs in SIMD); otherwise each component is rotated by the direct
-    sin and cos of its delta.
+    and exp (to (k dz)^7) are exact to rounding (:func:`_rotate_series`, a loop without branches
+    or calls, so it runs in SIMD); otherwise each component is rotated by the direct sin and
+    cos of its delta.
 
     Parameters
     ----------
     anchor : numpy.ndarray, shape (3, N)
         cos theta_0, sin theta_0 and a w e^{-k z_0} from :func:`wave_sums_anchor`.
+    out : numpy.ndarray, shape (3, N)
+        Receives the terms at the point; ``anchor`` itself moves the anchor there (the next RK4
+        step's first stage from the last one's).
     dx_b, dz, dt_s : float
         The point and time minus the anchor's, m, m (both depths clamped at 0), s.
     omega, k : numpy.ndarray, shape (N,)
         The components' angular frequencies (rad/s) and wavenumbers (rad/m).
-    rebase : bool
-        Move the anchor to this point (the next RK4 step's first stage from the last one's).
 
     Returns
     -------
     u_h, w, a_h, a_z : float
-        As :func:`wave_sums`.
+        As :func:`wave_sums_anchor`.
     """
     n = omega.shape[0]
     if n == 0:
         return 0.0, 0.0, 0.0, 0.0
     k_max, om_max = np.max(k), np.max(omega)
     if k_max * abs(dx_b) + om_max * abs(dt_s) < NEAR_RAD and k_max * abs(dz) < NEAR_RAD:
-        return _sums_near_series(anchor, dx_b, dz, dt_s, omega, k, rebase)
-    u_h = w = a_h = a_z = 0.0
-    for i in range(n):
-        c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
-        delta = k[i] * dx_b - omega[i] * dt_s
-        sd, cd, ea = math.sin(delta), math.cos(delta), math.exp(-k[i] * dz)
-        c, s, decay = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
-        if rebase:
-            anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
-        u_h += decay * c
-        w -= decay * s
-        a_h += decay * omega[i] * s
-        a_z += decay * omega[i] * c
-    return u_h, w, a_h, a_z
+        _rotate_series(anchor, out, dx_b, dz, dt_s, omega, k)
+    else:
+        for i in range(n):
+            delta = k[i] * dx_b - omega[i] * dt_s
+            sd, cd, ea = math.sin(delta), math.cos(delta), math.exp(-k[i] * dz)
+            c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
+            out[0, i], out[1, i], out[2, i] = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
+    return _sum_terms(out, omega)
 
 
 @njit(reassociate=True)
-def _sums_near_series(anchor, dx_b, dz, dt_s, omega, k, rebase):
-    """:func:`wave_sums_near` when every change is small: Horner series, no branches per component."""
-    u_h = w = a_h = a_z = 0.0
+def _rotate_series(anchor, out, dx_b, dz, dt_s, omega, k) -> None:
+    """:func:`wave_sums_near`'s terms when every change is small: Horner series, no branches."""
     for i in range(omega.shape[0]):
         delta = k[i] * dx_b - omega[i] * dt_s
         a = k[i] * dz
@@ -326,14 +318,7 @@ def _sums_near_series(anchor, dx_b, dz, dt_s, omega, k, rebase):
         cd = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * _C10))))
         ea = 1.0 + a * (_E1 + a * (_E2 + a * (_E3 + a * (_E4 + a * (_E5 + a * (_E6 + a * _E7))))))
         c0, s0, d0 = anchor[0, i], anchor[1, i], anchor[2, i]
-        c, s, decay = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
-        if rebase:
-            anchor[0, i], anchor[1, i], anchor[2, i] = c, s, decay
-        u_h += decay * c
-        w -= decay * s
-        a_h += decay * omega[i] * s
-        a_z += decay * omega[i] * c
-    return u_h, w, a_h, a_z
+        out[0, i], out[1, i], out[2, i] = c0 * cd - s0 * sd, s0 * cd + c0 * sd, d0 * ea
 
 
 @njit
