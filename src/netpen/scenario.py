@@ -702,6 +702,24 @@ class SeakeepingSpec(_Model):
     """Raise the following distance ahead of time where the current and the waves push the
     vehicle toward the net harder than its reverse thrust holds, and lower it again when it can;
     logged as d_margin_m and bounded so that d_d + margin stays within camera.max_range_m."""
+    surge_priority: bool = False
+    """When the thrusters saturate, serve the surge force and yaw moment (facing the net: the
+    distance to it) before the sway force (the along-net speed), instead of shrinking all three
+    alike; the speed governor then slows the along-net speed."""
+    sway_share: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    """surge_priority: the share of the sway demand served together with surge (the rest gets what
+    is left); 0: the along-net speed always yields first."""
+    governor_surge_only: bool = False
+    """surge_priority: the thrust-limited speed governor slows the along-net speed only while the
+    surge demand saturates (the allocation already takes the sway force first), not at every wave
+    crest that cuts the sway. Suits laws with anti-windup (PID); the adaptive super-twisting laws,
+    whose gain only grows, need the governor to slow whenever the sway saturates (false)."""
+    current_speedup: bool = False
+    """Where the brain's current estimate runs along the net in the travel direction, go faster over
+    ground by that current (U_d + V_along), so the speed through the water and the thrust stay those
+    of U_d in still water; bounded by max_speedup. The speed governor still slows it when saturated."""
+    max_speedup: Annotated[float, Field(ge=0, le=2)] = 0.5
+    """current_speedup: the along-net speed stays below (1 + this) U_d."""
     thrust_reserve: Annotated[float, Field(gt=0, le=1)] = 0.8
     """adaptive_distance: the share of the reverse surge thrust the margin counts on."""
     margin_safety: PosFloat = 1.5
@@ -1067,6 +1085,18 @@ def default_inspection_scenario() -> Scenario:
             "navigation": {"estimator": "kalman"},
             "mission": {"first_depth_m": 3.0, "last_depth_m": 12.0},
             "metrics": {"settle_s": 0.0},
+            # issue 13's additions (README "Holding the line in a real sea"); the thesis: all off
+            "seakeeping": {
+                "wave_filter": True,
+                "current_feedforward": True,
+                "adaptive_distance": True,
+                "surge_priority": True,
+                "sway_share": 0.3,
+                "governor_surge_only": True,
+                "current_speedup": True,
+                "max_speedup": 1.0,
+                "margin_safety": 1.0,
+            },
         },
         source="<default inspection>",
     )

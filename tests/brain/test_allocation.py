@@ -56,3 +56,39 @@ def test_yaw_first_serves_the_turn_before_the_push():
     assert np.all(first.forces_n <= 100.0 + 1e-9) and np.all(first.forces_n >= -75.0 - 1e-9)
     assert push[0] * tau[1] - push[1] * tau[0] == pytest.approx(0.0, abs=1e-6)  # keeps its direction
     assert np.hypot(*push) > 100.0
+
+
+def test_surge_priority_holds_the_distance_axis_when_saturated():
+    """Issue 13: facing the net, surge keeps the distance. With surge priority a demand beyond the
+    thrusters keeps all the surge force it can have, and sway gets what is left; shared scaling
+    shrinks both alike and loses surge force."""
+    tau = np.array([-250.0, 80.0, 0.0, -2.0])
+    shared = ALLOC.allocate(tau)
+    first = ALLOC.allocate(tau, sway_share=0.0)
+    assert shared.horizontal_scale < 1.0
+    reverse_limit = 4 * 75.0 * np.cos(np.pi / 4)
+    assert abs(first.tau_achieved[0]) > abs(shared.tau_achieved[0]) + 10.0
+    assert abs(first.tau_achieved[0]) <= reverse_limit + 1e-9
+    assert first.tau_achieved[3] == pytest.approx(tau[3] * first.surge_scale, abs=1e-9)
+    assert abs(first.tau_achieved[1]) < abs(shared.tau_achieved[1])  # the along-net force yields
+    assert np.all(first.forces_n <= 100.0 + 1e-9) and np.all(first.forces_n >= -75.0 - 1e-9)
+    assert first.horizontal_scale <= first.surge_scale
+
+
+def test_a_sway_share_keeps_some_along_net_force():
+    """kappa of the sway demand is served with surge: more sway than pure priority, less surge."""
+    tau = np.array([-250.0, 80.0, 0.0, 0.0])
+    pure, kept = ALLOC.allocate(tau, sway_share=0.0), ALLOC.allocate(tau, sway_share=0.3)
+    assert kept.tau_achieved[1] > pure.tau_achieved[1] + 5.0
+    assert abs(kept.tau_achieved[0]) < abs(pure.tau_achieved[0])
+    # the primary part keeps its direction: X : kappa Y as demanded
+    assert kept.tau_achieved[1] / kept.tau_achieved[0] == pytest.approx(0.3 * tau[1] / tau[0], rel=1e-6)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-150, 150), min_size=4, max_size=4), st.floats(0.0, 0.9))
+def test_surge_priority_meets_a_feasible_demand_exactly(tau, share):
+    tau = np.array(tau) * np.array([0.5, 0.5, 0.5, 0.05])  # well inside the thrusters
+    a = ALLOC.allocate(tau, sway_share=share)
+    np.testing.assert_allclose(a.tau_achieved, tau, atol=1e-7)
+    assert a.horizontal_scale == pytest.approx(1.0)

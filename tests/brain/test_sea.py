@@ -18,6 +18,7 @@ from netpen.brain.sea import (
     notch_step,
     sea_sample,
     sea_tick,
+    speed_factor,
     wave_frequency_radps,
 )
 
@@ -152,3 +153,26 @@ def test_the_margin_rises_and_falls_smoothly_within_its_bound():
 def test_all_laws_off_leave_the_distance_alone():
     d, st = sea_tick(SeaParams(), SeaState(), DT, True, 3.3, 0.2, True, 0.5, 0.0)
     assert d == 3.3 and st.margin_m == 0.0
+
+
+def test_the_speed_up_adds_the_current_along_the_travel_direction_only():
+    """Current speed-up: facing north (the net ahead), starboard travel is east; a current toward
+    east adds its speed (bounded), one toward west or across adds nothing."""
+    p = SeaParams(current_speedup=True, speed_mps=0.35, max_speedup=0.5, starboard=True)
+    assert speed_factor(p, True, 0.0, 0.0, 0.1) == pytest.approx(1.0 + 0.1 / 0.35)
+    assert speed_factor(p, True, 0.0, 0.0, 0.35) == pytest.approx(1.5)  # the bound
+    assert speed_factor(p, True, 0.0, 0.0, -0.3) == pytest.approx(1.0)
+    assert speed_factor(p, True, 0.0, 0.3, 0.0) == pytest.approx(1.0, abs=1e-12)  # onto the net
+    assert speed_factor(p._replace(starboard=False), True, 0.0, 0.0, -0.1) == pytest.approx(1.0 + 0.1 / 0.35)
+    assert speed_factor(p, False, 0.0, 0.0, 0.1) == 1.0  # no estimate: U_d
+    # the speed through the water is then that of U_d in still water: U_d + V_a - V_a
+    v_a = 0.1
+    assert speed_factor(p, True, 0.0, 0.0, v_a) * p.speed_mps - v_a == pytest.approx(p.speed_mps)
+
+
+def test_the_speed_up_reaches_guidance_only_when_switched_on():
+    off = SeaParams(surge_priority=True, speed_mps=0.35)
+    on = off._replace(current_speedup=True)
+    args = (DT, True, 3.0, 0.0, True, 0.0, 0.2)  # facing north, current toward east
+    assert sea_tick(off, SeaState(), *args)[1].speed_factor == 1.0
+    assert sea_tick(on, SeaState(), *args)[1].speed_factor > 1.5 - 1e-9

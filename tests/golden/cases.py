@@ -45,6 +45,8 @@ SEAKEEPING_OFF = {
     "seakeeping.wave_filter": False,
     "seakeeping.current_feedforward": False,
     "seakeeping.adaptive_distance": False,
+    "seakeeping.surge_priority": False,
+    "seakeeping.current_speedup": False,
 }
 THESIS_CONTROL = {
     "control.heading": "smc",

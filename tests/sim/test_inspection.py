@@ -160,8 +160,18 @@ def test_all_beams_lost_for_ten_seconds_coasts_through():
     assert np.max(r.column("beams_used")[back]) == 4
 
 
+# The thesis's laws (the seakeeping additions off, as in tests/golden/cases.py): with the adaptive
+# margin the vehicle follows farther from the net, where fish drop a beam now and then, so a
+# 3-beam navigation coasts for a ping; and surge priority holds a current step long enough that
+# the mission aborts without backing off first. Both are what those laws are for; these two tests
+# check the fault handling, so they keep the sequence they were written for.
+SEAKEEPING_LAWS = ("wave_filter", "current_feedforward", "adaptive_distance")
+SEAKEEPING_LAWS += ("surge_priority", "current_speedup")
+SEAKEEPING_OFF = {f"seakeeping.{k}": False for k in SEAKEEPING_LAWS}
+
+
 def test_one_stuck_beam_is_rejected():
-    r = _faulted(dvl_stuck_beam=2, dvl_stuck_range_m=2.0, dvl_stuck_from_s=FAULT_T_S)
+    r = _faulted(SEAKEEPING_OFF, dvl_stuck_beam=2, dvl_stuck_range_m=2.0, dvl_stuck_from_s=FAULT_T_S)
     _working_at_the_fault(r)
     assert not r.metrics["collided"]
     t = r.column("t_s")
@@ -228,7 +238,7 @@ def test_one_thruster_failed_escapes_and_surfaces():
 
 def test_current_step_to_half_a_metre_per_second():
     r = _faulted(
-        {"current.speed_mps": 0.0},
+        {"current.speed_mps": 0.0, **SEAKEEPING_OFF},
         current_step_at_s=FAULT_T_S,
         current_step_speed_mps=0.5,
         current_step_toward_deg=90.0,

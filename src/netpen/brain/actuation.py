@@ -196,10 +196,13 @@ class ControlStage:
         self.ff_added = added
         if not velocity_stale:
             self.held_horizontal += (dt_s / HELD_AVERAGE_S) * (tau[:2] - self.held_horizontal)
-        alloc = self.allocator.allocate(tau, yaw_first=escape_away_rad is not None)
+        first = sea is not None and sea.params.surge_priority  # distance keeping first (issue 13)
+        share = sea.params.sway_share if first else 1.0
+        alloc = self.allocator.allocate(tau, yaw_first=escape_away_rad is not None, sway_share=share)
         self.tau_achieved = alloc.tau_achieved
         self.horizontal_scale = alloc.horizontal_scale
-        self.governor.update(alloc.horizontal_scale, dt_s)
+        surge_only = first and sea.params.governor_surge_only  # the governor reads the distance axis only
+        self.governor.update(alloc.surge_scale if surge_only else alloc.horizontal_scale, dt_s)
         return tau, alloc
 
     def direct(self, fractions: np.ndarray) -> tuple[np.ndarray, Allocation]:

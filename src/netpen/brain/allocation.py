@@ -8,7 +8,15 @@ vertical demand [0, 0, Z, 0] is served first, then the horizontal demand
 thruster inside its limits, so the *direction* of the demanded horizontal force
 and moment is never changed, only its size. With ``yaw_first`` (an escape,
 where turning matters more than pushing) the yaw moment is served after the
-vertical demand and the horizontal force gets what is left.
+vertical demand and the horizontal force gets what is left. With ``sway_share``
+kappa < 1 (netpen's, issue 13: ``seakeeping.surge_priority``) the horizontal demand is
+split by priority instead: the surge force and yaw moment with kappa of the sway force
+[X, kappa Y, 0, N] (facing the net, surge is the distance-keeping axis) get the largest
+common scale s_x first, then the rest of the sway force [0, (1 - kappa) Y, 0, 0] (the
+along-net speed) the largest s_y of what is left (kappa > 0 keeps the vehicle moving
+along the net where the sea takes all the surge thrust). Saturation then takes
+force from the along-net motion, never from the distance to the net; the reported
+horizontal scale min(s_x, s_y) tells the speed governor to slow the along-net speed.
 """
 
 from __future__ import annotations
@@ -40,6 +48,8 @@ class Allocation:
         s in [0, 1] applied to the horizontal demand; < 1 means it saturated.
     vertical_scale : float
         The same for the vertical demand.
+    surge_scale : float
+        With surge priority, the scale of the surge-first part (else ``horizontal_scale``).
     """
 
     forces_n: np.ndarray  # (n_thr,) thrust each thruster should produce
@@ -47,6 +57,7 @@ class Allocation:
     tau_achieved: np.ndarray  # (4,) [X, Y, Z, N] the forces deliver
     horizontal_scale: float  # s in [0, 1]; < 1 means the horizontal demand saturated
     vertical_scale: float
+    surge_scale: float
 
 
 @njit
@@ -63,12 +74,13 @@ def _max_scale(base: np.ndarray, direction: np.ndarray, lo: float, hi: float) ->
 
 
 @njit
-def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved) -> tuple[float, float]:
+def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, commands, achieved):
     """The saturating allocation (2.29) into ``forces``, ``commands`` and ``achieved``.
 
     The vertical demand is served first, then (with ``yaw_first``) the yaw moment, then the
     horizontal demand scaled by the largest common factor that keeps every thruster within
-    [lo, hi] (see the module docstring). Compiled: the brain and the compiled engine share it.
+    [lo, hi], or with ``sway_share`` < 1 surge and yaw before sway (see the module docstring).
+    Compiled: the brain and the compiled engine share it.
 
     Parameters
     ----------
@@ -82,6 +94,10 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved)
         Thrust limits of every thruster, N (lo negative: reverse).
     yaw_first : bool
         Serve the yaw moment before the horizontal force (escape).
+    sway_share : float
+        Without ``yaw_first`` and below 1: serve surge, yaw and this share of sway [X, kappa Y, N]
+        before the rest of sway (distance keeping before the along-net speed); >= 1: one common
+        scale (the thesis).
     forces : numpy.ndarray, shape (n_thr,)
         Output: thrust of each thruster, N.
     commands : numpy.ndarray, shape (n_thr,)
@@ -92,7 +108,10 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved)
     Returns
     -------
     horizontal_scale, vertical_scale : float
-        The scales s_h, s_v in [0, 1] applied to the horizontal and vertical demands.
+        The scales s_h, s_v in [0, 1] applied to the horizontal and vertical demands
+        (``sway_share`` < 1: s_h = min(s_x, s_y)).
+    surge_scale : float
+        s_x, the scale of the surge-first demand (s_h with one common scale).
     """
     n = B_pinv.shape[0]
     vertical = np.empty(n)
@@ -108,10 +127,29 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved)
         base = base + _max_scale(base, yaw, lo, hi) * yaw
         for i in range(n):
             horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1]
+    elif sway_share < 1.0:  # [X, kappa Y, 0, N] first, then [0, (1 - kappa) Y, 0, 0] with what is left
+        primary = np.empty(n)
+        kappa = max(sway_share, 0.0)
+        for i in range(n):
+            primary[i] = B_pinv[i, 0] * tau[0] + kappa * B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
+            horizontal[i] = (1.0 - kappa) * B_pinv[i, 1] * tau[1]
+        s_x = _max_scale(base, primary, lo, hi)
+        base = base + s_x * primary
+        s_y = _max_scale(base, horizontal, lo, hi)
+        _finish(base, horizontal, s_y, B, lo, hi, forces, commands, achieved)
+        return min(s_x, s_y), s_v, s_x
     else:
         for i in range(n):
             horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
     s_h = _max_scale(base, horizontal, lo, hi)
+    _finish(base, horizontal, s_h, B, lo, hi, forces, commands, achieved)
+    return s_h, s_v, s_h
+
+
+@njit
+def _finish(base, horizontal, s_h, B, lo, hi, forces, commands, achieved) -> None:
+    """forces = base + s_h horizontal (clipped), their commands and the delivered [X, Y, Z, N]."""
+    n = base.shape[0]
     for i in range(n):
         f = min(max(base[i] + s_h * horizontal[i], lo), hi)
         forces[i] = f
@@ -123,7 +161,6 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, forces, commands, achieved)
         for i in range(n):
             acc += B[j, i] * forces[i]
         achieved[j] = acc
-    return s_h, s_v
 
 
 class ThrustAllocator:
@@ -153,7 +190,7 @@ class ThrustAllocator:
         self.lo = -thrusters.max_reverse_n
         self.hi = thrusters.max_forward_n
 
-    def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False) -> Allocation:
+    def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False, sway_share: float = 1.0) -> Allocation:
         """Allocate a generalized force demand to the thrusters.
 
         Parameters
@@ -162,6 +199,9 @@ class ThrustAllocator:
             Demanded [X, Y, Z, N], N and N m, body frame.
         yaw_first : bool, optional
             Serve the yaw moment before the horizontal force (escape).
+        sway_share : float, optional
+            Below 1: serve surge, yaw and this share of sway before the rest of sway (distance
+            keeping first, issue 13); 1: one common scale (the thesis).
 
         Returns
         -------
@@ -171,7 +211,7 @@ class ThrustAllocator:
         tau = np.ascontiguousarray(tau_xyzn, dtype=float)
         n = self.B_pinv.shape[0]
         forces, commands, achieved = np.empty(n), np.empty(n), np.empty(4)
-        s_h, s_v = allocate_into(
-            tau, self.B_pinv, self.B, self.lo, self.hi, yaw_first, forces, commands, achieved
+        s_h, s_v, s_x = allocate_into(
+            tau, self.B_pinv, self.B, self.lo, self.hi, yaw_first, sway_share, forces, commands, achieved
         )
-        return Allocation(forces, commands, achieved, s_h, s_v)
+        return Allocation(forces, commands, achieved, s_h, s_v, s_x)

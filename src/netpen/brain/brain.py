@@ -183,6 +183,7 @@ class Brain:
             damping_quadratic_u=float(D_q[0]), damping_quadratic_v=float(D_q[1]),
             reverse_authority_n=reverse,
             max_margin_m=max(0.0, cfg.camera.max_range_m - cfg.guidance.distance_m),
+            speed_mps=cfg.guidance.speed_mps,
             starboard=cfg.guidance.direction == "starboard",
         )  # fmt: skip
 
@@ -415,7 +416,9 @@ class Brain:
             psi,
             est,
             self._hover_heading,
-            self.control.governor.scale * along_scale,
+            self.control.governor.scale
+            * along_scale
+            * (self.sea.state.speed_factor if self.sea.active else 1.0),
             self._velocity_error(),
             extra,
         )

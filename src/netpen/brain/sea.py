@@ -43,6 +43,15 @@ functions. Every one is switched by its own flag and off by default (the thesis)
   ``lookahead_deg`` of net normal ahead in the travel direction (ahead of time); the
   margin moves toward it at ``raise_mps`` and back at ``lower_mps`` (smoothly), and
   d_d + margin never exceeds the camera's useful range.
+- **Surge priority** (``surge_priority``, :func:`netpen.brain.allocation.allocate_into`): when
+  the thrusters saturate, surge and yaw (the distance to the net) are served before the
+  sway force (the along-net speed).
+- **Current speed-up** (:func:`speed_factor`): where the averaged current runs along the net
+  in the travel direction at V_a = V_c . t (t the travel direction, psi_n + 90 deg to
+  starboard), the along-net speed over ground rises to U_d + V_a, so the speed through the
+  water, and with it the damping and the thrust it takes (2.24), stays that of U_d in still
+  water; bounded by ``max_speedup`` U_d. The factor multiplies the governor's scale, which
+  still slows the along-net speed when the thrusters saturate.
 """
 
 from __future__ import annotations
@@ -60,6 +69,12 @@ class SeaParams(NamedTuple):
     current_feedforward: bool = False
     filter_velocity: bool = True  # the wave filter also on the surge and sway feedback
     adaptive_distance: bool = False
+    surge_priority: bool = False  # allocation: surge and yaw before sway (brain/allocation.py)
+    current_speedup: bool = False  # along-net speed U_d + the current along the travel direction
+    max_speedup: float = 0.5  # ... at most (1 + this) U_d
+    speed_mps: float = 0.35  # U_d (the build sets it)
+    sway_share: float = 0.0  # surge_priority: the share of the sway demand served with surge
+    governor_surge_only: bool = False  # surge_priority: the speed governor reads the surge scale only
     # the brain's vehicle: damping of surge and sway (2.24), the reverse surge authority
     damping_linear_u: float = 0.0
     damping_linear_v: float = 0.0
@@ -115,6 +130,7 @@ class SeaState(NamedTuple):
     margin_target_m: float = 0.0
     ff_x_n: float = 0.0  # the feedforward of the last tick
     ff_y_n: float = 0.0
+    speed_factor: float = 1.0  # the current speed-up's factor on the along-net speed
 
 
 @njit
@@ -129,9 +145,12 @@ def sea_on(p: SeaParams) -> bool:
     Returns
     -------
     bool
-        True with the wave filter, the feedforward or the adaptive margin on.
+        True with the wave filter, the feedforward, the adaptive margin, the surge priority or the
+        current speed-up on.
     """
-    return p.wave_filter or p.current_feedforward or p.adaptive_distance
+    return (
+        p.wave_filter or p.current_feedforward or p.adaptive_distance or p.surge_priority or p.current_speedup
+    )
 
 
 @njit
@@ -175,7 +194,7 @@ def sea_sample(p: SeaParams, st: SeaState, t_s, ground_u, ground_v, water_u, wat
         m0 += a * (wn * wn + we * we - m0)  # E[|w|^2]
         m2 += a * (dn * dn + de * de - m2)  # E[|w_dot|^2]
     return SeaState(Spectrum(t_s, wn, we, m0, m2, spent, vn, ve), st.distance, st.surge, st.sway, st.margin_m,
-                    st.margin_target_m, st.ff_x_n, st.ff_y_n)  # fmt: skip
+                    st.margin_target_m, st.ff_x_n, st.ff_y_n, st.speed_factor)  # fmt: skip
 
 
 @njit
@@ -320,6 +339,35 @@ def margin_target_m(p: SeaParams, st: SeaState, current_n: float, current_e: flo
 
 
 @njit
+def speed_factor(
+    p: SeaParams, have: bool, net_heading_rad: float, current_n: float, current_e: float
+) -> float:
+    """The current speed-up: (U_d + max(0, V_c . t)) / U_d, at most 1 + ``max_speedup``.
+
+    Parameters
+    ----------
+    p : SeaParams
+        The sea laws' parameters (U_d, the travel direction, the bound).
+    have : bool
+        Whether there are a net estimate and a current estimate (otherwise 1).
+    net_heading_rad : float
+        Heading facing the net, rad, NED; travel is 90 deg to its right (starboard) or left.
+    current_n, current_e : float
+        The averaged current, m/s, {n}.
+
+    Returns
+    -------
+    float
+        Factor >= 1 on the along-net speed.
+    """
+    if not have or p.speed_mps <= 0.0:
+        return 1.0
+    travel = net_heading_rad + (0.5 * math.pi if p.starboard else -0.5 * math.pi)
+    along = current_n * math.cos(travel) + current_e * math.sin(travel)  # V_c . t
+    return 1.0 + min(max(along, 0.0) / p.speed_mps, p.max_speedup)
+
+
+@njit
 def sea_tick(p: SeaParams, st: SeaState, dt_s: float, have_estimate: bool, distance_m: float,
              net_heading_rad: float, have_current: bool, current_n: float, current_e: float):  # fmt: skip
     """The control tick's guidance side: the wave-filtered distance and the adaptive margin.
@@ -349,7 +397,7 @@ def sea_tick(p: SeaParams, st: SeaState, dt_s: float, have_estimate: bool, dista
         The distance guidance reads, m: filtered with the wave filter on, minus the margin
         (a crosstrack against d_d + margin).
     state : SeaState
-        The new state (margin, notch states).
+        The new state (margin, notch states, the current speed-up's factor).
     """
     w0 = wave_frequency_radps(p, st)
     d = distance_m
@@ -367,7 +415,11 @@ def sea_tick(p: SeaParams, st: SeaState, dt_s: float, have_estimate: bool, dista
             margin = min(target, margin + p.raise_mps * dt_s)
         else:
             margin = max(target, margin - p.lower_mps * dt_s)
-    return d - margin, SeaState(st.spectrum, notch, st.surge, st.sway, margin, target, st.ff_x_n, st.ff_y_n)
+    factor = st.speed_factor
+    if p.current_speedup:
+        factor = speed_factor(p, have_estimate and have_current, net_heading_rad, current_n, current_e)
+    return d - margin, SeaState(st.spectrum, notch, st.surge, st.sway, margin, target, st.ff_x_n, st.ff_y_n,
+                                factor)  # fmt: skip
 
 
 @njit
@@ -451,7 +503,8 @@ def sea_control(p: SeaParams, st: SeaState, dt_s: float, u: float, v: float, u_d
     fx, fy = 0.0, 0.0
     if not relative:
         fx, fy = feedforward_n(p, st, u_d, v_d, yaw_rad, have_current, current_n, current_e)
-    return u, v, fx, fy, SeaState(st.spectrum, st.distance, nu, nv, st.margin_m, st.margin_target_m, fx, fy)
+    return u, v, fx, fy, SeaState(st.spectrum, st.distance, nu, nv, st.margin_m, st.margin_target_m, fx, fy,
+                                  st.speed_factor)  # fmt: skip
 
 
 class SeaStage:

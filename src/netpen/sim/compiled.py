@@ -205,7 +205,8 @@ DONE_PHASES = (LOG_PHASES.index("done"), LOG_PHASES.index("aborted"))
 S_APPLIED = 40  # achieved [X, Y, Z, N] of the last allocation [4]
 S_D_GUIDE = 44  # the distance guidance reads (the sea laws': wave-filtered, minus the margin)
 S_FF_X, S_FF_Y = 45, 46  # the feedforward in last tick's surge and sway command
-S_SIZE = 47
+S_SPEEDUP = 47  # the sea laws' current speed-up factor on the along-net speed
+S_SIZE = 48
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
 W_SIZE = 4  # then the held thruster commands [n_thr]
@@ -342,7 +343,7 @@ def _references(t, S, brain, los_state, along_scale=1.0):
     distance = S[S_D_GUIDE] if sea_on(brain.sea) else S[S_EST_D]
     y_e = path_crosstrack_m(distance, brain.distance_m, brain.starboard)  # (7.11)
     psi_d = wrap_angle(S[S_EST_PSI] + brain.yaw_bias_rad)  # (7.1)
-    scale = S[S_GOV] * along_scale
+    scale = S[S_GOV] * along_scale * (S[S_SPEEDUP] if sea_on(brain.sea) else 1.0)  # the current speed-up
     u_d, v_d, los_state = los_step(brain.los, los_state, S[S_YAW], psi_d, y_e, brain.dt_s, scale, ue, ve)
     return phase, psi_d, u_d, v_d, los_state
 
@@ -454,6 +455,7 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     if on:  # Brain._sea_tick: the distance guidance reads, and the margin
         S[S_D_GUIDE], sea = sea_tick(brain.sea, sea, brain.dt_s, S[S_HAVE_EST] > 0, S[S_EST_D], S[S_EST_PSI],
                                      have_current, cn, ce)  # fmt: skip
+        S[S_SPEEDUP] = sea.speed_factor
     band = math.nan
     if brain.inspection:
         phase, psi_d, u_d, v_d, depth_d, refs_relative, band, los_state, mission, current, n_events = (
@@ -508,12 +510,14 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     tau[2], s2 = control_step(laws[2], s2, err[2], rate[2], 0.0, dt, S[S_APPLIED + 2], have_applied)
     tau[3], s3 = control_step(laws[3], s3, err[3], rate[3], 0.0, dt, S[S_APPLIED + 3], have_applied)
     forces = np.empty(commands.shape[0])
-    h_scale, _ = allocate_into(tau, B_pinv, B, lo, hi, escaping, forces, commands, achieved)
+    share = brain.sea.sway_share if brain.sea.surge_priority else 1.0  # distance keeping first (issue 13)
+    h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, forces, commands, achieved)
     S[S_HSCALE] = h_scale
     for i in range(4):
         S[S_APPLIED + i] = achieved[i]
     S[S_HAVE_APPLIED] = 1.0
-    S[S_GOV] = governor_step(brain.governor, S[S_GOV], h_scale, brain.dt_s)
+    surge_only = brain.sea.surge_priority and brain.sea.governor_surge_only  # ControlStage.step
+    S[S_GOV] = governor_step(brain.governor, S[S_GOV], s_x if surge_only else h_scale, brain.dt_s)
     for i in range(n_cmd.shape[0]):
         n_cmd[i] = min(max(commands[i], -1.0), 1.0)  # the ESC clips
     has = S[S_HAVE_EST] > 0
@@ -726,7 +730,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     net = world.net
     n_thr = world.vehicle.thrusters.count
     S = np.zeros(S_SIZE)
-    S[S_GOV] = S[S_HSCALE] = 1.0
+    S[S_GOV] = S[S_HSCALE] = S[S_SPEEDUP] = 1.0
     S[S_VEL_T] = -math.inf
     S[S_ESCAPE] = S[S_CLOSEST] = math.nan
     W = np.zeros(W_SIZE + n_thr)
