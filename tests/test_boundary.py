@@ -35,7 +35,7 @@ def _imports(path: Path) -> set[str]:
 
 def test_brain_never_imports_the_world():
     offenders = {}
-    for path in (SRC / "brain").rglob("*.py"):
+    for path in [*(SRC / "brain").rglob("*.py"), *(SRC / "inspection").rglob("*.py")]:
         bad = {m for m in _imports(path) if m.startswith(FORBIDDEN_FOR_BRAIN)}
         if bad:
             offenders[path.name] = bad
@@ -72,6 +72,7 @@ def _sample(cls):
         messages.PositionMessage: messages.PositionMessage(1.0, 10.0, -3.0),
         messages.ThrusterStatusMessage: messages.ThrusterStatusMessage(1.0, np.ones(n_thr, bool)),
         messages.ThrusterCommand: messages.ThrusterCommand(1.0, np.zeros(n_thr)),
+        messages.CameraImage: messages.CameraImage(1.0, np.zeros((54, 96), np.uint8)),
     }[cls]  # fmt: skip
 
 
@@ -99,9 +100,11 @@ MEASURED = {
 CLOCK = {"t_s"}
 
 
-def test_the_boundary_is_six_sensor_messages_and_the_command():
+def test_the_boundary_is_six_sensor_messages_the_command_and_the_camera_image():
+    """The camera's image goes to the inspection payload (netpen.inspection), not to the brain."""
     assert len(SENSOR_MESSAGES) == 6
-    assert set(MESSAGE_CLASSES) == {*SENSOR_MESSAGES, messages.ThrusterCommand}
+    assert set(MESSAGE_CLASSES) == {*SENSOR_MESSAGES, messages.ThrusterCommand, messages.CameraImage}
+    assert messages.CameraImage not in SENSOR_MESSAGES
     assert all(dataclasses.is_dataclass(c) for c in MESSAGE_CLASSES)
 
 
@@ -160,6 +163,8 @@ def test_the_brain_refuses_anything_else():
     brain = build_brain(netpen.default_scenario())
     with pytest.raises(TypeError, match="unknown message type"):
         brain.handle(_sample(messages.ThrusterCommand))  # its own output is not a sensor message
+    with pytest.raises(TypeError, match="unknown message type"):
+        brain.handle(_sample(messages.CameraImage))  # images are the payload's
     with pytest.raises(TypeError, match="unknown message type"):
         brain.handle(build_world(netpen.default_scenario()))
 

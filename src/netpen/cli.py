@@ -447,14 +447,37 @@ def envelope(
 
 @app.command()
 def detect(
-    images: Annotated[list[Path], typer.Argument(help="Image files of a net (any format OpenCV reads).")],
+    images: Annotated[
+        list[Path] | None, typer.Argument(help="Image files of a net (any format OpenCV reads).")
+    ] = None,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path("runs/detect"),
+    evaluate: Annotated[
+        int,
+        typer.Option(
+            "--evaluate",
+            help="Instead: render this many frames with a known answer (hole, distractor, clean) and "
+            "write the detector's precision-recall curve (pr_curve.png, .csv) to the output folder "
+            "(a run folder: its report shows it).",
+        ),
+    ] = 0,
 ) -> None:
     """Find holes in net images: annotated images and findings.csv (needs the vision extra)."""
     try:
         from netpen.vision.holes import detect_images
     except ImportError as exc:
         _fail(f"netpen detect needs the vision extra ({exc.name} is missing): pip install 'netpen[vision]'")
+    if evaluate > 0:
+        from netpen.vision.evaluate import evaluate as run_evaluation
+
+        res = run_evaluation(evaluate, out)
+        console.print(
+            f"{evaluate} frames: AP {res['ap']:.3f}, at the threshold recall {res['recall']:.2f} and "
+            f"precision {res['precision']:.2f}; wrote {out}/pr_curve.png and pr_curve.csv"
+        )
+        return
+    images = images or []
+    if not images:
+        _fail("give image files, or --evaluate N")
     missing = [str(p) for p in images if not p.is_file()]
     if missing:
         _fail(f"{missing[0]}: file not found")

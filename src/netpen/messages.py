@@ -139,6 +139,28 @@ SensorMessage = (
 
 
 @dataclass(frozen=True, slots=True)
+class CameraImage:
+    """One frame of the inspection camera, as the camera driver delivers it.
+
+    Not a brain input: the inspection payload (:mod:`netpen.inspection`) takes it, with the
+    brain's navigation, and runs the hole detector on it.
+
+    Attributes
+    ----------
+    t_s : float
+        Exposure time on the vehicle's clock, s.
+    image : numpy.ndarray of uint8, shape (height_px, width_px)
+        The grayscale image.
+    """
+
+    t_s: float
+    image: np.ndarray  # (H, W) uint8
+
+
+PayloadMessage = CameraImage
+
+
+@dataclass(frozen=True, slots=True)
 class ThrusterCommand:
     """Normalised thruster commands, one per thruster.
 

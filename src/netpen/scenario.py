@@ -45,6 +45,115 @@ Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
 
+NetRange = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+class HoleSpec(_Model):
+    """One hole placed explicitly, in net coordinates (see :mod:`netpen.world.damage`)."""
+
+    arc_m: float
+    """Arc length along the net's outline (a cage: from the north mooring point, clockwise)."""
+    depth_m: NonNegFloat
+    """Depth of the hole's centre."""
+    width_m: PosFloat = 0.3
+    """Extent along the outline."""
+    height_m: PosFloat = 0.3
+    """Extent in depth."""
+    shape: Literal["tear", "ellipse"] = "tear"
+    """A ragged tear (its outline drawn from seed) or an ellipse."""
+    seed: Annotated[int, Field(ge=0)] = 0
+    """Seed of the tear's outline."""
+
+
+class BrokenTwineSpec(_Model):
+    """One broken mesh bar placed explicitly."""
+
+    arc_m: float
+    """Arc length along the outline."""
+    depth_m: NonNegFloat
+    """Depth."""
+    family: Literal[0, 1] = 0
+    """Which of the two diagonal twine families the bar belongs to."""
+
+
+class RopeSpec(_Model):
+    """A rope or seam on the net (a distractor): a thick line."""
+
+    orientation: Literal["vertical", "horizontal"] = "vertical"
+    """A vertical line at arc = position_m, or a horizontal one at depth = position_m."""
+    position_m: float
+    """Arc (vertical) or depth (horizontal) of the line."""
+    start_m: float = 0.0
+    """Where the line starts (a depth, or an arc)."""
+    end_m: float = 15.0
+    """Where the line ends (a depth, or an arc)."""
+    thickness_m: PosFloat = 0.03
+    """Width of the rope."""
+    albedo: Annotated[float, Field(ge=0, le=1)] = 0.15
+    """Reflectance: below the twine's 0.6 a dark rope, above it a light seam."""
+
+
+class FoulingSpec(_Model):
+    """A round patch of fouling (a distractor: it thickens twine and fills cells)."""
+
+    arc_m: float
+    """Arc length of the centre along the outline."""
+    depth_m: NonNegFloat
+    """Depth of the centre."""
+    radius_m: PosFloat = 0.4
+    """Radius of the patch."""
+    density: Annotated[float, Field(ge=0, le=1)] = 0.6
+    """Peak density of the growth."""
+    seed: Annotated[int, Field(ge=0)] = 0
+    """Seed of the growth's noise texture."""
+
+
+class DamageSpec(_Model):
+    """Damage and distractors on the net (``[net.damage]``), seen by the camera only.
+
+    Explicit items (``[[net.damage.holes]]`` ...) and random ones (``random_holes`` and the
+    ``distractors``, drawn with ``seed``) add up. Analytic nets only (not meshed or deformed).
+    """
+
+    seed: Annotated[int, Field(ge=0)] | None = None
+    """Seed of the random draw; None: the scenario's seed."""
+    random_holes: Annotated[int, Field(ge=0, le=1000)] = 0
+    """Number of holes drawn at random (70 % tears, 30 % ellipses, aspect at most 2)."""
+    hole_size_m: Annotated[list[PosFloat], Field(min_length=2, max_length=2)] = [0.1, 0.5]
+    """Range of the random holes' width and height."""
+    distractors: list[Literal["ropes", "fouling", "broken"]] = []
+    """Random distractors: "ropes" (a cage: a rope at every mooring point; other nets: one
+    vertical and one horizontal seam), "fouling" patches, "broken" single bars."""
+    fouling_patches: Annotated[int, Field(ge=0, le=1000)] = 3
+    """Number of random fouling patches (with "fouling")."""
+    broken_twines: Annotated[int, Field(ge=0, le=1000)] = 2
+    """Number of random broken bars (with "broken")."""
+    fish_density_per_m3: Annotated[float, Field(ge=0, le=10)] = 0.0
+    """Fish per cubic metre between the camera and the net (drawn anew for every image)."""
+    arc_range_m: NetRange | None = None
+    """Where random items go along the outline; None: all of it (a wall: -10 .. 10 m)."""
+    depth_range_m: NetRange | None = None
+    """Where random items go in depth; None: the side wall 1 m clear of surface and foot."""
+    holes: list[HoleSpec] = []
+    """Holes placed explicitly."""
+    broken: list[BrokenTwineSpec] = []
+    """Broken bars placed explicitly."""
+    ropes: list[RopeSpec] = []
+    """Ropes and seams placed explicitly."""
+    fouling: list[FoulingSpec] = []
+    """Fouling patches placed explicitly."""
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.hole_size_m[1] < self.hole_size_m[0]:
+            raise ValueError("hole_size_m: [smallest, largest]")
+        for name in ("arc_range_m", "depth_range_m"):
+            r = getattr(self, name)
+            if r is not None and r[1] <= r[0]:
+                raise ValueError(f"{name}: [low, high] with low < high")
+        return self
+
+
 class WallNetSpec(_Model):
     """An (effectively) infinite vertical plane: unit tests and basic checks."""
 
@@ -54,6 +163,8 @@ class WallNetSpec(_Model):
     """A point [north, east] on the wall."""
     bearing_deg: float = 0.0
     """Compass direction the wall runs along (0 = a wall running north-south)."""
+    damage: DamageSpec | None = None
+    """Holes and distractors the camera sees (``[net.damage]``); None: a clean net."""
 
 
 class BasinNetSpec(_Model):
@@ -76,6 +187,8 @@ class BasinNetSpec(_Model):
     """Distance of the corner from the south-west corner, along the west wall."""
     rotation_deg: float = 0.0
     """Rotation of the whole basin about its origin, clockwise seen from above."""
+    damage: DamageSpec | None = None
+    """Holes and distractors the camera sees (``[net.damage]``); None: a clean net."""
 
 
 class CageNetSpec(_Model):
@@ -102,9 +215,13 @@ class CageNetSpec(_Model):
     volume loss (20 % at 0.13 m/s, 40 % at 0.35 m/s)."""
     sag_m: NonNegFloat = 0.0
     """Inward sag of the wall between moorings: full at the foot, none at the collar (meshed)."""
+    damage: DamageSpec | None = None
+    """Holes and distractors the camera sees (``[net.damage]``); None: a clean net."""
 
     @model_validator(mode="after")
     def _check(self):
+        if self.damage is not None and (self.current_deformation or self.sag_m > 0):
+            raise ValueError("damage: the camera renders analytic nets only (no current_deformation, sag_m)")
         if self.kink_deg > 360.0 / self.moorings + 1e-9:
             raise ValueError(f"kink_deg: must be <= 360/moorings = {360.0 / self.moorings:g}")
         if self.bottom_depth_m <= self.wall_depth_m:
@@ -355,6 +472,33 @@ class CameraSpec(_Model):
     """Nearest useful range."""
     max_range_m: PosFloat = 4.0
     """Useful range for inspecting the mesh."""
+    images: bool | None = None
+    """Render camera images during an inspection and run the hole detector on them (python
+    engine); None: when [net.damage] is given."""
+    frame_spacing_m: PosFloat = 1.0
+    """One image per this much travel along the net (the detector needs a few looks per hole)."""
+    width_px: Annotated[int, Field(ge=64, le=4096)] = 960
+    """Image width; the height follows from hfov_deg and vfov_deg (square pixels)."""
+    attenuation_per_m: NonNegFloat = 0.2
+    """Turbidity: beam attenuation coefficient of the water (light goes lamp -> net -> camera)."""
+    backscatter: NonNegFloat = 0.008
+    """Turbidity: radiance of a long water path on the axis, relative to a white target at 1 m."""
+    noise_std_dn: NonNegFloat = 2.0
+    """Sensor noise, standard deviation in digital numbers of 255."""
+
+    def images_on(self, damage: DamageSpec | None) -> bool:
+        """Whether an inspection renders images: ``images``, or by default when there is damage."""
+        return bool(self.images) if self.images is not None else damage is not None
+
+
+class PayloadSpec(_Model):
+    """The inspection payload (netpen.inspection): what it makes of an inspection's data beyond
+    the findings of the camera images (those follow [camera] images)."""
+
+    net_shape: bool = False
+    """After the mission, reconstruct the net's shape (radius vs azimuth and depth about the cage
+    centre, the volume lost, where it is pushed in) from every DVL hit and the dead-reckoned
+    track (a cage; python engine)."""
 
 
 class MissionSpec(_Model):
@@ -761,6 +905,8 @@ class Scenario(_Model):
     """The inspection camera (coverage)."""
     mission: MissionSpec = MissionSpec()
     """The inspection mission."""
+    payload: PayloadSpec = PayloadSpec()
+    """The inspection payload's analyses."""
     faults: FaultsSpec = FaultsSpec()
     """Injected faults."""
     depth_sensor: DepthSensorSpec = DepthSensorSpec()
@@ -897,6 +1043,9 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
         (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
         (not s.operator, "operator: operator commands need the python engine"),
+        (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
+        (not s.camera.images, "camera.images: camera images need the python engine"),
+        (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
     ]
     no_faults = FaultsSpec()
     for name in FaultsSpec.model_fields:

@@ -162,6 +162,11 @@ def _value(v: Any) -> str:
 
 
 def _model_of(ann: Any) -> type[BaseModel] | None:
+    """The table type of a field: a model, or an optional model (``SomeSpec | None``), else None."""
+    if typing.get_origin(ann) in (Union, types.UnionType):
+        args = [a for a in typing.get_args(ann) if a is not type(None)]
+        if len(args) == 1 and len(typing.get_args(ann)) == 2:
+            ann = args[0]
     return ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
 
 
@@ -196,6 +201,7 @@ def _list_item_model(annotation) -> type[BaseModel] | None:
 class _Writer:
     def __init__(self) -> None:
         self.lines: list[str] = []
+        self.emitted: set = set()  # (table type, path): a table shared by variants appears once
 
     def section(self, title: str, doc: str, rows: list[tuple[str, FieldInfo]]) -> None:
         self.lines += ["", f"## {title}", ""]
@@ -257,7 +263,8 @@ class _Writer:
                     self.model(variant, prefix, f'`[{prefix}]` with `{tag} = "{value}"`')
             elif kind == "array":
                 self.model(target, prefix, f"`[[{prefix}]]` (each entry)")
-            else:
+            elif (target, prefix) not in self.emitted:
+                self.emitted.add((target, prefix))
                 self.model(target, prefix, f"`[{prefix}]`", extra)
 
 

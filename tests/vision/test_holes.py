@@ -94,3 +94,19 @@ def test_netpen_detect_command_on_an_operators_photo(tmp_path):
     assert len(lines) >= 2 and lines[1].startswith(str(tmp_path / "photo.png"))
     missing = CliRunner().invoke(app, ["detect", str(tmp_path / "nope.png")])
     assert missing.exit_code == 2 and "nope.png: file not found" in missing.stderr
+
+
+def test_netpen_detect_evaluate_writes_the_pr_curve(tmp_path):
+    from typer.testing import CliRunner
+
+    from netpen.cli import app
+
+    result = CliRunner().invoke(app, ["detect", "--evaluate", "8", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "AP" in result.output and (tmp_path / "pr_curve.png").is_file()
+    rows = (tmp_path / "pr_curve.csv").read_text().splitlines()
+    assert rows[0] == "confidence,precision,recall"
+    conf = [float(r.split(",")[0]) for r in rows[1:]]
+    assert conf == sorted(conf, reverse=True)  # most confident first, as the curve is drawn
+    nothing = CliRunner().invoke(app, ["detect"])
+    assert nothing.exit_code == 2 and "--evaluate" in nothing.stderr

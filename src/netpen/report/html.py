@@ -36,6 +36,7 @@ from netpen.report.figures import (
     phase_segments,
     tracking_mask,
 )
+from netpen.report.findings import FINDINGS_PNGS, findings_html
 from netpen.sim.metric_info import METRICS, format_value, limit_text, within_limit
 from netpen.world.nets import Net
 
@@ -777,6 +778,8 @@ def _scenario_of(out_dir: Path):
 
 
 CSS = """
+img.thumb { width: 72px; height: 72px; image-rendering: pixelated; }
+table.findings td { vertical-align: middle; }
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0; color: #1f1f1f;
   background: #ffffff; font-size: 15px; }
 main { max-width: 1500px; margin: 0 auto; padding: 12px 22px 40px; }
@@ -866,7 +869,8 @@ def write_report(
     timeline = timeline_figure(cols, metrics.get("depth_bands_m"), notes).to_html(
         full_html=False, include_plotlyjs=False, div_id="timeline-plot"
     )
-    pngs = {p.stem: p for p in sorted(out_dir.glob("*.png"))}
+    pngs = {p.stem: p for p in sorted(out_dir.glob("*.png")) if p.stem not in FINDINGS_PNGS}
+    findings = findings_html(out_dir, metrics)
     time_plots = "".join(_img(pngs.pop(n)) for n in TIME_PLOTS if n in pngs)
     tracks = "".join(_img(pngs.pop(n)) for n in ("track_ne", "track_3d") if n in pngs)
     coverage_png = _img(pngs.pop("coverage")) if "coverage" in pngs else ""
@@ -883,6 +887,7 @@ def write_report(
     nav += [("timeline", "Timeline"), ("time-plots", "Time plots")]
     nav += [("events", "Events")] if events else []
     nav += [("coverage", "Coverage")] if coverage or coverage_png else []
+    nav += [("findings", "Findings")] if findings else []
     nav += [("tracks", "Track"), ("all-values", "All values")]
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>netpen report: {_esc(title)}</title>
@@ -908,6 +913,7 @@ limit; &ndash; not judged. Scope "tracking": scored while following the net afte
 <div class="plots">{time_plots}</div></section>
 {events_html(events, cols)}
 {coverage_section}
+{findings}
 <section id="tracks"><h2>Track</h2><div class="plots">{tracks}{others}</div></section>
 {all_values_html(metrics)}
 </main>

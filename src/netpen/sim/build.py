@@ -14,9 +14,12 @@ from netpen.brain.mission import CameraConfig, MissionParams, depth_bands
 from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
 from netpen.dvl_geometry import DvlGeometry
+from netpen.inspection.payload import InspectionPayload, PayloadConfig
 from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig
+from netpen.world.camera import CameraParams, NetCamera
 from netpen.world.current import ConstantCurrent
+from netpen.world.damage import BrokenTwine, FishSchool, Fouling, Hole, NetDamage, Rope, random_damage
 from netpen.world.nets import Net, basin_net, cage_net, wall_net
 from netpen.world.sensors import (
     AttitudeSensor,
@@ -33,7 +36,7 @@ from netpen.world.world import World, WorldFaults
 
 # Independent random streams, all derived from the scenario seed; appending a
 # stream never changes the others.
-_STREAMS = ("dvl", "depth", "attitude", "waves", "nav_dvl", "positioning")
+_STREAMS = ("dvl", "depth", "attitude", "waves", "nav_dvl", "positioning", "camera")
 
 
 def build_net(s: Scenario) -> Net:
@@ -94,9 +97,11 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
     w = s.waves
     waves = WaveComponents.jonswap_sea(w.hs_m, w.tp_s, w.gamma, w.toward_deg, w.components, rngs["waves"])
     eta0 = np.array([*s.vehicle.position_ned_m, *np.radians(s.vehicle.euler_deg)])
+    net = build_net(s)
+    images = camera_images(s)
     return World(
         vehicle=vehicle,
-        net=build_net(s),
+        net=net,
         current=ConstantCurrent(s.current.speed_mps, s.current.toward_deg),
         dvl=DvlSensor(
             dvl_geometry(s, vehicle),
@@ -129,6 +134,9 @@ def build_world(s: Scenario, vehicle: VehicleConfig | None = None) -> World:
         positioning=PositionSensor(s.positioning.noise_std_m, rngs["positioning"])
         if s.positioning.enabled
         else None,
+        camera=NetCamera(camera_params(s, vehicle)) if images else None,
+        damage=build_damage(s, net) if images else None,
+        camera_rng=rngs["camera"],
         faults=WorldFaults(
             thruster_failed=s.faults.thruster_failed - 1 if s.faults.thruster_failed is not None else None,
             thruster_failed_from_s=s.faults.thruster_failed_from_s,
@@ -231,3 +239,110 @@ def _mission(s: Scenario) -> MissionParams:
 def mission_bands(s: Scenario) -> list[float]:
     """The inspection's depth bands (m), as the brain's supervisor plans them."""
     return depth_bands(_mission(s), camera_config(s), s.guidance.distance_m)
+
+
+def camera_images(s: Scenario) -> bool:
+    """Whether the run renders camera images: an inspection with [camera] images on (by
+    default when [net.damage] is given)."""
+    return s.task == "inspection" and s.camera.images_on(getattr(s.net, "damage", None))
+
+
+def image_height_px(s: Scenario) -> int:
+    """Image height (px) from [camera] width_px, hfov_deg and vfov_deg (square pixels)."""
+    c = s.camera
+    ratio = math.tan(math.radians(c.vfov_deg) / 2) / math.tan(math.radians(c.hfov_deg) / 2)
+    return max(16, int(round(c.width_px * ratio)))
+
+
+def camera_params(s: Scenario, vehicle: VehicleConfig | None = None) -> CameraParams:
+    """The world's camera for [camera]: field of view, image size, turbidity and noise; the
+    camera sits at the DVL (the nose) of ``vehicle`` (default: [vehicle]'s) and looks along x_b."""
+    c = s.camera
+    vehicle = vehicle or s.vehicle.config()
+    return CameraParams(
+        width_px=c.width_px,
+        height_px=image_height_px(s),
+        hfov_deg=c.hfov_deg,
+        position_b_m=tuple(float(v) for v in vehicle.p_dvl_b_m),
+        attenuation_per_m=c.attenuation_per_m,
+        backscatter=c.backscatter,
+        noise_std_dn=c.noise_std_dn,
+        seed=s.seed,
+    )
+
+
+def build_damage(s: Scenario, net: Net) -> NetDamage:
+    """[net.damage] as the world's :class:`NetDamage`: the explicit items plus the random draw
+    (seeded by ``damage.seed``, else the scenario's seed); a clean net without the table."""
+    d = getattr(s.net, "damage", None)
+    if d is None:
+        return NetDamage()
+    drawn = random_damage(
+        net,
+        d.random_holes,
+        tuple(d.hole_size_m),
+        seed=s.seed if d.seed is None else d.seed,
+        distractors=tuple(d.distractors),
+        arc_range_m=tuple(d.arc_range_m) if d.arc_range_m else None,
+        depth_range_m=tuple(d.depth_range_m) if d.depth_range_m else None,
+        n_fouling=d.fouling_patches,
+        n_broken=d.broken_twines,
+    )
+    return NetDamage(
+        tuple(Hole(h.arc_m, h.depth_m, h.width_m, h.height_m, h.shape, h.seed) for h in d.holes)
+        + drawn.holes,
+        tuple(BrokenTwine(b.arc_m, b.depth_m, b.family) for b in d.broken) + drawn.broken,
+        tuple(Rope(r.orientation, r.position_m, r.start_m, r.end_m, r.thickness_m, r.albedo) for r in d.ropes)
+        + drawn.ropes,
+        tuple(Fouling(f.arc_m, f.depth_m, f.radius_m, f.density, f.seed) for f in d.fouling) + drawn.fouling,
+        FishSchool(d.fish_density_per_m3),
+    )
+
+
+def build_payload(s: Scenario) -> InspectionPayload:
+    """The inspection payload of scenario ``s``: the camera as [camera] describes it, at the nose
+    of the brain's vehicle (:func:`brain_vehicle`), its DVL beams for the net's shape, and for a
+    cage the design's perimeter and mooring points (:func:`_design_chart`)."""
+    vehicle = brain_vehicle(s)
+    c = s.camera
+    config = PayloadConfig(
+        width_px=c.width_px,
+        height_px=image_height_px(s),
+        hfov_deg=c.hfov_deg,
+        camera_b_m=tuple(float(v) for v in vehicle.p_dvl_b_m),
+        frame_spacing_m=c.frame_spacing_m,
+        max_range_m=c.max_range_m,
+        images=camera_images(s),
+        **_design_chart(s),
+    )
+    return InspectionPayload(config, dvl_geometry(s, vehicle).unit_beams_d(), vehicle.p_dvl_b_m)
+
+
+def design_cage(s: Scenario) -> Net:
+    """The cage as designed (the farm's drawing): [net]'s cage without current deformation or sag."""
+    n = s.net
+    return cage_net(
+        n.center_ne_m, n.circumference_m, n.moorings, n.kink_deg, n.wall_depth_m, n.bottom_depth_m
+    )
+
+
+def _design_chart(s: Scenario) -> dict:
+    """What the payload's chart may know of a cage's design: its perimeter and, as landmarks, the
+    net normal heading at each mooring point (its bearing from the centre) with its arc. Nothing
+    for other nets."""
+    if s.net.kind != "cage":
+        return {}
+    from netpen.world import damage as dmg
+
+    design = design_cage(s)
+    c = np.asarray(design.center_ne, float)
+    arcs = dmg.mooring_arcs_m(design)
+    heads = []
+    for a in arcs:
+        q = dmg.net_point(design, float(a), 0.0)[:2] - c
+        heads.append(math.atan2(q[1], q[0]))
+    return {
+        "perimeter_m": dmg.perimeter_m(design),
+        "landmark_headings_rad": tuple(heads),
+        "landmark_arcs_m": tuple(float(a) for a in arcs),
+    }

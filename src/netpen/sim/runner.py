@@ -23,7 +23,7 @@ from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.frames import wrap_angle
 from netpen.operator_input import validate
 from netpen.scenario import Scenario
-from netpen.sim.build import build_brain, build_world
+from netpen.sim.build import build_brain, build_payload, build_world
 from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, RunLog, columns_of, thrust_columns
 from netpen.sim.metrics import compute_metrics, mission_metrics
 from netpen.sim.schedule import PeriodicSchedule
@@ -35,7 +35,8 @@ StatusFn = Callable[[str], None]  # what the run is doing now ("simulating", ...
 # what a run writes into its folder; a new run removes a previous run's files first, so a
 # folder never mixes the figures of one run with the log of another
 RUN_OUTPUT_PATTERNS = ("log.parquet", "log.arrows", "metrics.json", "scenario.toml", "events.jsonl",
-                       "report.html", "*.png")  # fmt: skip
+                       "report.html", "*.png", "findings.json", "findings.csv",
+                       "findings/finding_*.png")  # fmt: skip
 COMPILING = "loading compiled kernels (compiling on the first run only)"
 
 
@@ -47,12 +48,15 @@ def previous_run_files(out_dir: str | Path) -> list[Path]:
 
 @dataclass
 class SimResult:
-    """What a run produced. ``log`` is the columnar table (one row per control tick)."""
+    """What a run produced. ``log`` is the columnar table (one row per control tick);
+    ``payload`` the inspection payload (an inspection on the python engine: its findings, DVL
+    hits and the net's measured shape), else None."""
 
     scenario: Scenario
     metrics: dict
     log: pa.Table
     out_dir: Path | None
+    payload: object = None
 
     def column(self, name: str) -> np.ndarray:
         return self.log.column(name).to_numpy()
@@ -107,6 +111,7 @@ def simulate(
     say(COMPILING)
 
     events: list = []
+    payload = None  # the inspection payload (python engine)
     if s.sim.engine == "compiled":
         from netpen.sim.compiled import run_compiled, warm_up
 
@@ -126,7 +131,7 @@ def simulate(
         world.warm_up()  # kernel compile/load is not part of the run's wall time
         say("simulating")
         wall_start = time.perf_counter()
-        table, events = _run_python(s, world, brain, log, out, progress)
+        table, events, payload = _run_python(s, world, brain, log, out, progress)
     wall_time = time.perf_counter() - wall_start
     if progress is not None:  # a mission may end before duration_s: the bar shows where it did
         progress(float(table.column("t_s")[-1].as_py()) if table.num_rows else 0.0, s.duration_s)
@@ -143,9 +148,19 @@ def simulate(
         coverage = coverage_map(cols, world.net, camera_config(s), (min(bands), max(bands)))
         metrics["coverage_fraction"] = coverage.fraction if coverage is not None else math.nan
         metrics["unseen_patches"] = coverage.unseen_patches() if coverage is not None else []
+    findings = score = None
+    if payload is not None:
+        from netpen.sim.inspection_score import inspection_results
+
+        findings, score, extra = inspection_results(payload, world, s)
+        metrics.update(extra)
     metrics["verdict_status"], metrics["verdict"], metrics["verdict_reasons"] = run_verdict(metrics, s, cols)
     if out is not None:
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        if findings is not None and world.camera is not None:
+            from netpen.sim.inspection_score import write_findings
+
+            write_findings(out, findings, score)
         if figures:
             from netpen.report.figures import write_figures
 
@@ -154,18 +169,29 @@ def simulate(
                 from netpen.sim.coverage import write_coverage_figure
 
                 write_coverage_figure(coverage, out / "coverage.png")
+            if payload is not None:
+                from netpen.report.findings import write_findings_figures, write_shape_figure
+
+                if world.camera is not None:
+                    write_findings_figures(out, payload, findings, world.damage)
+                if payload.shape is not None:
+                    from netpen.sim.inspection_score import true_shape
+
+                    write_shape_figure(out, payload.shape, true_shape(world.net, payload.shape))
             from netpen.report.html import write_report
 
             geometry = world.dvl.geometry  # where the beams really point (the scene shows the truth)
             write_report(
                 out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name, scenario=s
             )
-    return SimResult(s, metrics, table, out)
+    return SimResult(s, metrics, table, out, payload)
 
 
-def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progress) -> tuple[pa.Table, list]:
+def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progress) -> tuple:
     """The reference engine: the world and brain objects, message by message. Returns the
-    log table and the brain's mission events."""
+    log table, the brain's mission events and the inspection payload (None unless an
+    inspection): it gets the sensor messages and the brain's telemetry, and triggers the
+    world's camera when it wants a frame."""
     physics_hz = s.sim.physics_hz
     dt = 1.0 / physics_hz
     total_steps = int(round(s.duration_s * physics_hz))
@@ -190,6 +216,8 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
         ((a.t_s, i, validate(a.command, a.value, s, source="scenario")) for i, a in enumerate(s.operator)),
         key=lambda x: x[:2],
     )
+    payload = build_payload(s) if s.task == "inspection" else None
+    camera = world.camera is not None and payload is not None
     k = 0
     try:
         while k <= total_steps:
@@ -198,6 +226,8 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
                 if schedule.fire_if_due(k):
                     msg = sample(t)
                     brain.handle(msg)
+                    if payload is not None:
+                        payload.handle(msg)
                     if hasattr(msg, "slant_range_m"):
                         last_ranges = msg.slant_range_m
             if control.fire_if_due(k):
@@ -208,6 +238,10 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
                 log.append(_log_row(t, world, output.telemetry, last_ranges, thruster_matrix, d_d))
                 events.extend(output.events)
                 _write_events(events_file, output.events)
+                if payload is not None:
+                    payload.observe(t, output.telemetry)
+                    if camera and payload.wants_frame(t):
+                        payload.handle(world.sample_camera(t))
                 if output.done:
                     break
             if progress is not None and k % progress_every == 0:
@@ -220,7 +254,7 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
         table = log.close()
         if events_file is not None:
             events_file.close()
-    return table, events
+    return table, events, payload
 
 
 def _events_file(s: Scenario, out: Path | None):

@@ -266,8 +266,15 @@ def analyse(image: np.ndarray, params: DetectorParams | None = None) -> dict:
     sigma_n = _noise_sigma(g)
     lo, hi = float(np.nanmin(pitch_grid)), float(np.nanmax(pitch_grid))
     scales = np.exp(np.arange(math.log(lo), math.log(hi) + 0.35, 0.35))
-    E_stack, M_stack = [], []
-    for s in scales:
+    # each pixel's scale index, fractional: its energy and mean interpolate linearly between the
+    # two nearest scales (triangular weights; a scale no pixel uses is not computed)
+    li = np.clip((np.log(pitch) - math.log(scales[0])) / 0.35, 0, len(scales) - 1).astype(np.float32)
+    E = np.zeros((H, W), np.float32)
+    Mn = np.zeros((H, W), np.float32)
+    for j, s in enumerate(scales):
+        wj = np.maximum(0.0, 1.0 - np.abs(li - j))
+        if not wj.any():
+            continue
         s1, s2 = 0.153 * s, 0.306 * s  # the DoG's pass band peaks at 1 / s
         bp = cv2.GaussianBlur(g, (0, 0), max(s1, 0.3)) - cv2.GaussianBlur(g, (0, 0), s2)
         # the same band-pass of white noise, to subtract its energy
@@ -275,17 +282,8 @@ def analyse(image: np.ndarray, params: DetectorParams | None = None) -> dict:
         delta[delta.shape[0] // 2, delta.shape[1] // 2] = 1.0
         kern = cv2.GaussianBlur(delta, (0, 0), max(s1, 0.3)) - cv2.GaussianBlur(delta, (0, 0), s2)
         e_noise = (sigma_n**2) * float(np.sum(kern**2))
-        E = cv2.GaussianBlur(bp * bp, (0, 0), 0.55 * s) - e_noise
-        E_stack.append(np.maximum(E, 0.0))
-        M_stack.append(cv2.GaussianBlur(g, (0, 0), 0.55 * s))
-    li = np.clip((np.log(pitch) - math.log(scales[0])) / 0.35, 0, len(scales) - 1)
-    i0 = np.floor(li).astype(int)
-    i1 = np.minimum(i0 + 1, len(scales) - 1)
-    w = (li - i0).astype(np.float32)
-    E_stack, M_stack = np.stack(E_stack), np.stack(M_stack)
-    rows, cols = np.indices((H, W))
-    E = (1 - w) * E_stack[i0, rows, cols] + w * E_stack[i1, rows, cols]
-    Mn = (1 - w) * M_stack[i0, rows, cols] + w * M_stack[i1, rows, cols]
+        E += wj * np.maximum(cv2.GaussianBlur(bp * bp, (0, 0), 0.55 * s) - e_noise, 0.0)
+        Mn += wj * cv2.GaussianBlur(g, (0, 0), 0.55 * s)
 
     # references over large neighbourhoods: medians of tile medians
     def tile_stat(img, q):

@@ -13,6 +13,7 @@ import numpy as np
 
 from netpen.messages import (
     AttitudeMessage,
+    CameraImage,
     DepthMessage,
     DvlMessage,
     PositionMessage,
@@ -20,7 +21,9 @@ from netpen.messages import (
     VelocityMessage,
 )
 from netpen.vehicle_config import VehicleConfig
+from netpen.world.camera import NetCamera
 from netpen.world.current import ConstantCurrent
+from netpen.world.damage import NetDamage
 from netpen.world.dynamics import EnvParams, rk4_advance, thrust_from_spin, water_motion
 from netpen.world.nets import Net
 from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
@@ -83,6 +86,12 @@ class World:
         Acoustic positioning, if fitted.
     faults : WorldFaults
         Vehicle and environment faults.
+    camera : NetCamera, optional
+        The inspection camera, if images are rendered (an analytic net only).
+    damage : NetDamage, optional
+        Holes and distractors on the net (what the camera sees).
+    camera_rng : numpy.random.Generator, optional
+        For the camera's fish and sensor noise.
     """
 
     vehicle: VehicleConfig
@@ -97,6 +106,9 @@ class World:
     nav_dvl: NavigationDvl | None = None
     positioning: PositionSensor | None = None
     faults: WorldFaults = field(default_factory=WorldFaults)
+    camera: NetCamera | None = None
+    damage: NetDamage | None = None
+    camera_rng: np.random.Generator | None = None
 
     def __post_init__(self):
         self.params = plant_params_from_config(self.vehicle)
@@ -255,6 +267,29 @@ class World:
             Euler angles (rad) and body rates (rad/s).
         """
         return self.attitude_sensor.measure(t_s, self.eta, self.nu)
+
+    def sample_camera(self, t_s: float) -> CameraImage:
+        """A camera frame rendered from the true pose, velocity (motion blur), net and damage.
+
+        Parameters
+        ----------
+        t_s : float
+            Timestamp of the message, s.
+
+        Returns
+        -------
+        CameraImage
+            The grayscale image.
+
+        Raises
+        ------
+        RuntimeError
+            When the world has no camera.
+        """
+        if self.camera is None:
+            raise RuntimeError("this world has no camera ([camera] images off)")
+        img = self.camera.render(self.eta, self.nu, self.net, self.damage, t_s, self.camera_rng)
+        return CameraImage(t_s, img)
 
     # -- truth (for logs and metrics only) -------------------------------------------------
     @property

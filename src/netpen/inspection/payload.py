@@ -1,0 +1,489 @@
+"""The inspection payload: camera frames along the net, hole detection, the findings map.
+
+What it sees, and nothing else: the camera's images, the attitude, depth and DVL messages
+(the same the brain gets) and the brain's telemetry every control tick (its estimates: the
+net normal heading psi_d during net following, the distance to the net, the velocity over
+the net, the phase and the depth band). From these it keeps
+
+- the odometry along the net (:mod:`netpen.inspection.netmap`), and triggers a frame every
+  ``frame_spacing_m`` of net travelled while following the net;
+- per frame, the detector's findings placed on the net through the camera model: the ray
+  through a detection, rotated by the measured attitude into the net's frame (normal psi_d),
+  meets the net plane at the camera's distance from it;
+- every DVL ping with the dead-reckoned position (:mod:`netpen.inspection.shape`).
+
+At the end :meth:`InspectionPayload.findings` fits the chart by lap closure and merges the
+detections of all frames.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from netpen.frames import rotation_from_euler, wrap_angle
+from netpen.inspection.netmap import Footprint, MergeParams, NetFinding, Sighting, fit_chart, merge_sightings
+from netpen.messages import AttitudeMessage, CameraImage, DepthMessage, DvlMessage
+from netpen.vision.holes import DetectorParams, detect_holes
+
+MAX_PENDING = 3  # frames waiting for the detector before the loop waits for it
+
+# phases in which psi_d is the net normal and the odometry runs
+NET_PHASES = ("follow", "step_depth", "back_off")
+
+
+@dataclass(frozen=True)
+class PayloadConfig:
+    """The payload's camera and rules (the vehicle's own description, not the world's).
+
+    Attributes
+    ----------
+    width_px, height_px : int
+        Image size, px.
+    hfov_deg : float
+        Horizontal field of view, deg (square pixels).
+    camera_b_m : tuple of float
+        Camera position in {b}, m; it looks along x_b.
+    frame_spacing_m : float
+        A frame per this much net travelled while following the net, m.
+    max_range_m : float
+        No frames when the net is farther than this from the camera, m.
+    detector : DetectorParams
+        Hole detector settings; its threshold is low (0.3): weak detections count as evidence when
+        the same place is detected in several frames (``merge``).
+    merge : MergeParams
+        How detections of several frames become findings.
+    thumbnail_px : int
+        Side of the crop kept per detection, px (0: none).
+    images : bool
+        Whether the payload triggers frames at all.
+    perimeter_m : float, optional
+        The net's design perimeter (the farm's drawing), m; None: from lap closure alone.
+    landmark_headings_rad, landmark_arcs_m : tuple of float
+        Net normal headings at known arcs of the design (a cage: its mooring points), for the
+        chart's anchors; empty: none.
+    heading_lag_s : float
+        How far the brain's net normal estimate lags the net under the vehicle, s (its filtering;
+        about 1 s for the Kalman estimator at 5 Hz pings, measured in simulation): the chart pairs
+        each heading with the odometry this much earlier.
+    detector_thread : bool
+        Run the detector in a worker thread beside the vehicle's loop.
+    """
+
+    width_px: int = 960
+    height_px: int = 661
+    hfov_deg: float = 80.0
+    camera_b_m: tuple[float, float, float] = (0.45, 0.0, 0.0)
+    frame_spacing_m: float = 1.0
+    max_range_m: float = 4.0
+    detector: DetectorParams = field(default_factory=lambda: DetectorParams(threshold=0.3))
+    merge: MergeParams = field(default_factory=MergeParams)
+    thumbnail_px: int = 96
+    images: bool = True
+    perimeter_m: float | None = None
+    landmark_headings_rad: tuple[float, ...] = ()
+    landmark_arcs_m: tuple[float, ...] = ()
+    heading_lag_s: float = 1.0
+    detector_thread: bool = True
+
+    @property
+    def focal_px(self) -> float:
+        """Focal length, px."""
+        return 0.5 * self.width_px / math.tan(math.radians(self.hfov_deg) / 2)
+
+
+def _body_from_camera(xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
+    """Ray directions in {b} for normalised image coordinates (x right, y down, camera along x_b)."""
+    return np.stack([np.ones_like(xn), xn, yn], axis=-1)
+
+
+def on_net(
+    xn: np.ndarray,
+    yn: np.ndarray,
+    roll: float,
+    pitch: float,
+    yaw: float,
+    psi_n: float,
+    camera_range_m: float,
+    camera_depth_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where rays through image points meet the net plane, in the net's own frame.
+
+    The net is taken as the vertical plane whose normal has heading ``psi_n`` (toward the net),
+    ``camera_range_m`` ahead of the camera along that normal.
+
+    Parameters
+    ----------
+    xn, yn : numpy.ndarray
+        Normalised image coordinates ((x - cx) / f, (y - cy) / f), any shape.
+    roll, pitch, yaw : float
+        Measured attitude, rad.
+    psi_n : float
+        Heading of the net normal, toward the net, rad.
+    camera_range_m : float
+        Camera-to-net distance along the normal, m.
+    camera_depth_m : float
+        Depth of the camera, m.
+
+    Returns
+    -------
+    along_m : numpy.ndarray
+        Offset along the net (positive to the right of the normal, i.e. clockwise seen from
+        above for an outward normal), m; NaN for rays that miss the plane.
+    depth_m : numpy.ndarray
+        Depth of the point on the net, m.
+    """
+    R = rotation_from_euler(0.0, 0.0, -psi_n) @ rotation_from_euler(roll, pitch, yaw)
+    rays = _body_from_camera(np.asarray(xn, float), np.asarray(yn, float)) @ R.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 0] > 1e-6, camera_range_m / rays[..., 0], np.nan)
+    return t * rays[..., 1], camera_depth_m + t * rays[..., 2]
+
+
+class InspectionPayload:
+    """The payload computer of an inspection: frames, detections, odometry, DVL hits.
+
+    Parameters
+    ----------
+    config : PayloadConfig
+        Camera and rules.
+    dvl_beams_b : numpy.ndarray, shape (4, 3), optional
+        Unit beam directions in {b} and (with ``p_dvl_b_m``) the DVL's position, to keep every hit
+        for the shape of the net.
+    p_dvl_b_m : array_like, shape (3,), optional
+        DVL position in {b}, m.
+    """
+
+    def __init__(self, config: PayloadConfig, dvl_beams_b=None, p_dvl_b_m=None):
+        self.config = config
+        self.beams_b = None if dvl_beams_b is None else np.asarray(dvl_beams_b, float)
+        self.p_dvl_b = np.zeros(3) if p_dvl_b_m is None else np.asarray(p_dvl_b_m, float)
+        self.att: AttitudeMessage | None = None
+        self.depth_m = math.nan
+        # odometry
+        self.t_prev = math.nan
+        self.psi_n_prev = math.nan
+        self.psi_unwrapped = math.nan
+        self.s_path = 0.0
+        self.s_net = 0.0
+        self.ne = np.zeros(2)  # dead-reckoned position from the start of the odometry, m
+        self.started = False
+        self.band = 0
+        self.phase = "init"
+        self.d_est = math.nan
+        self.psi_n = math.nan
+        self._last_frame_s = -math.inf
+        # records
+        self.track: list[tuple] = []  # (t, s_net, psi_unwrapped, band, following, north, east, depth)
+        self.hits: list[tuple] = []  # (t, north, east, depth, roll, pitch, yaw, r1..r4)
+        self.sightings: list[Sighting] = []
+        self.footprints: list[Footprint] = []
+        self.frame_times: dict[int, float] = {}
+        self.thumbnails: dict[int, np.ndarray] = {}
+        self.frames = 0
+        self.shape = None  # the net's shape, when reconstructed after the run
+        self.start = None  # (net normal heading, distance, dead-reckoned position) when following began
+        self._pending: list = []
+        self._pool = ThreadPoolExecutor(1) if config.images and config.detector_thread else None
+
+    # -- inputs ----------------------------------------------------------------------------------
+    def handle(self, msg) -> None:
+        """Take a sensor message or a camera image.
+
+        Parameters
+        ----------
+        msg : AttitudeMessage, DepthMessage, DvlMessage or CameraImage
+            Other messages are ignored (the payload needs none of them).
+        """
+        if isinstance(msg, AttitudeMessage):
+            self.att = msg
+        elif isinstance(msg, DepthMessage):
+            self.depth_m = msg.depth_m
+        elif isinstance(msg, DvlMessage):
+            if self.started and self.att is not None and self.beams_b is not None:
+                a = self.att
+                self.hits.append(
+                    (msg.t_s, *self.ne, self.depth_m, a.roll_rad, a.pitch_rad, a.yaw_rad, *msg.slant_range_m)
+                )
+        elif isinstance(msg, CameraImage):
+            self._frame(msg)
+
+    def observe(self, t_s: float, telemetry: dict) -> None:
+        """The brain's telemetry of one control tick: advance the odometry.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the tick, s.
+        telemetry : dict
+            The brain's telemetry (``netpen.brain.telemetry.TELEMETRY_KEYS`` and the phase).
+        """
+        phase = str(telemetry.get("phase", "init"))
+        self.phase = phase
+        psi_d = float(telemetry.get("psi_d_rad", math.nan))
+        u, v = float(telemetry.get("u_est_mps", math.nan)), float(telemetry.get("v_est_mps", math.nan))
+        d = float(telemetry.get("d_est_m", math.nan))
+        band = telemetry.get("mission_band", math.nan)
+        if math.isfinite(band):
+            self.band = int(band)
+        self.d_est = d
+        if phase in NET_PHASES and math.isfinite(psi_d):
+            self.started = True
+        if not self.started or self.att is None:
+            self.t_prev = t_s
+            return
+        dt = t_s - self.t_prev if math.isfinite(self.t_prev) else 0.0
+        self.t_prev = t_s
+        yaw = self.att.yaw_rad
+        vel_ok = math.isfinite(u) and math.isfinite(v)
+        v_ne = (
+            np.array([math.cos(yaw) * u - math.sin(yaw) * v, math.sin(yaw) * u + math.cos(yaw) * v])
+            if vel_ok
+            else np.zeros(2)
+        )
+        self.ne = self.ne + v_ne * dt
+        if phase in NET_PHASES and math.isfinite(psi_d):
+            if not math.isfinite(self.psi_n_prev):
+                self.psi_n_prev = psi_d
+                self.psi_unwrapped = psi_d
+                self.start = (psi_d, d, self.ne.copy())
+            dpsi = wrap_angle(psi_d - self.psi_n_prev)
+            tangent = np.array([-math.sin(psi_d), math.cos(psi_d)])
+            ds_path = float(v_ne @ tangent) * dt
+            self.s_path += ds_path
+            self.s_net += ds_path + (d if math.isfinite(d) else 0.0) * dpsi
+            self.psi_unwrapped += dpsi
+            self.psi_n_prev = psi_d
+            self.psi_n = psi_d
+        self.track.append(
+            (t_s, self.s_net, self.psi_unwrapped, self.band, float(phase == "follow"), *self.ne, self.depth_m)
+        )
+
+    def wants_frame(self, t_s: float) -> bool:
+        """Whether the camera should be triggered now.
+
+        While following the net (phase "follow"), with the net in range, once per
+        ``frame_spacing_m`` of net travelled.
+
+        Parameters
+        ----------
+        t_s : float
+            Time, s.
+
+        Returns
+        -------
+        bool
+            True: trigger the camera.
+        """
+        c = self.config
+        if not c.images or self.phase != "follow" or self.att is None or not math.isfinite(self.d_est):
+            return False
+        if self.d_est - c.camera_b_m[0] > c.max_range_m:
+            return False
+        return abs(self.s_net - self._last_frame_s) >= c.frame_spacing_m
+
+    # -- frames ----------------------------------------------------------------------------------
+    def _camera_geometry(self) -> tuple[float, float, float]:
+        """(camera range to the net along its normal, camera depth, the camera's offset along the
+        net from the vehicle's odometry point) from the latest estimates."""
+        a = self.att
+        R = rotation_from_euler(a.roll_rad, a.pitch_rad, a.yaw_rad)
+        cam_n = R @ np.asarray(self.config.camera_b_m, float)
+        normal = np.array([math.cos(self.psi_n), math.sin(self.psi_n), 0.0])
+        tangent = np.array([-math.sin(self.psi_n), math.cos(self.psi_n), 0.0])
+        return self.d_est - float(cam_n @ normal), self.depth_m + float(cam_n[2]), float(cam_n @ tangent)
+
+    def _frame(self, msg: CameraImage) -> None:
+        c = self.config
+        self._last_frame_s = self.s_net
+        if self.att is None or not math.isfinite(self.psi_n) or not math.isfinite(self.d_est):
+            return
+        k = self.frames
+        self.frames += 1
+        self.frame_times[k] = msg.t_s
+        r_cam, z_cam, s_cam = self._camera_geometry()
+        a = self.att
+        f, W, H = c.focal_px, c.width_px, c.height_px
+        # the footprint: the image corners (less the detector's border margin) on the net
+        m = 0.04 * W
+        xs = (np.array([m, W - m, m, W - m]) - 0.5 * W) / f
+        ys = (np.array([m, m, H - m, H - m]) - 0.5 * H) / f
+        along, depth = on_net(xs, ys, a.roll_rad, a.pitch_rad, a.yaw_rad, self.psi_n, r_cam, z_cam)
+        if not np.all(np.isfinite(along)):
+            return
+        self.footprints.append(
+            Footprint(
+                k,
+                self.band,
+                self.s_net,
+                s_cam + float(np.max(along[[0, 2]])),
+                s_cam + float(np.min(along[[1, 3]])),
+                float(np.max(depth[[0, 1]])),
+                float(np.min(depth[[2, 3]])),
+            )
+        )
+        ctx = (
+            k,
+            self.band,
+            self.s_net + s_cam,
+            (a.roll_rad, a.pitch_rad, a.yaw_rad),
+            self.psi_n,
+            r_cam,
+            z_cam,
+        )
+        if self._pool is None:
+            self._place(ctx, msg.image, detect_holes(msg.image, c.detector))
+        else:
+            # the detector runs beside the vehicle's loop (OpenCV releases the GIL); results are
+            # placed in frame order, so the outcome does not depend on timing
+            self._pending.append((ctx, msg.image, self._pool.submit(detect_holes, msg.image, c.detector)))
+            while self._pending and (self._pending[0][2].done() or len(self._pending) > MAX_PENDING):
+                self._drain_one()
+
+    def _drain_one(self) -> None:
+        ctx, image, fut = self._pending.pop(0)
+        self._place(ctx, image, fut.result())
+
+    def finish(self) -> None:
+        """Wait for the frames still being detected (call before reading the results)."""
+        while self._pending:
+            self._drain_one()
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _place(self, ctx, image: np.ndarray, found) -> None:
+        """Put one frame's detections on the net (odometry terms) and keep their crops."""
+        c = self.config
+        k, band, s_net, (roll, pitch, yaw), psi_n, r_cam, z_cam = ctx
+        f, W, H = c.focal_px, c.width_px, c.height_px
+        for det in found:
+            x0, y0, x1, y1 = det.bbox
+            xn = (np.array([det.x_px]) - 0.5 * W) / f
+            yn = (np.array([det.y_px]) - 0.5 * H) / f
+            al, dz = on_net(xn, yn, roll, pitch, yaw, psi_n, r_cam, z_cam)
+            if not math.isfinite(al[0]):
+                continue
+            self.sightings.append(
+                Sighting(
+                    k,
+                    band,
+                    s_net,
+                    float(al[0]),
+                    float(dz[0]),
+                    float(det.width_m),
+                    float(det.height_m),
+                    float(det.confidence),
+                    float(det.elongation),
+                )
+            )
+            if c.thumbnail_px > 0 and det.confidence >= 0.5:
+                h = c.thumbnail_px
+                half = max(h // 2, int(0.6 * max(x1 - x0, y1 - y0)))
+                cx, cy = int(det.x_px), int(det.y_px)
+                crop = image[max(cy - half, 0) : cy + half, max(cx - half, 0) : cx + half]
+                step = max(1, crop.shape[0] // h)
+                self.thumbnails[len(self.sightings) - 1] = np.ascontiguousarray(crop[::step, ::step])
+
+    # -- results ---------------------------------------------------------------------------------
+    def track_arrays(self) -> dict[str, np.ndarray]:
+        """The odometry record, one row per control tick since net following began.
+
+        Returns
+        -------
+        dict of numpy.ndarray
+            ``t_s``, ``s_net_m``, ``psi_unwrapped_rad``, ``band``, ``following`` (1 in phase
+            "follow"), ``north_dr_m``, ``east_dr_m`` (dead-reckoned from the start), ``depth_m``.
+        """
+        names = ("t_s", "s_net_m", "psi_unwrapped_rad", "band", "following", "north_dr_m", "east_dr_m",
+                 "depth_m")  # fmt: skip
+        arr = np.array(self.track, float).reshape(-1, len(names))
+        return {n: arr[:, i] for i, n in enumerate(names)}
+
+    def band_spans_s(self) -> list[tuple[float, float]]:
+        """(start, end) times of each depth band's net following, s (the laps).
+
+        Returns
+        -------
+        list of tuple of float
+            One span per band, in order.
+        """
+        tr = self.track_arrays()
+        out = []
+        for b in sorted(set(tr["band"][tr["following"] > 0].astype(int).tolist())):
+            sel = (tr["band"] == b) & (tr["following"] > 0)
+            out.append((float(tr["t_s"][sel].min()), float(tr["t_s"][sel].max())))
+        return out
+
+    def center_guess(self, design_radius) -> np.ndarray | None:
+        """Where the design's centre is in the dead-reckoning frame, from the first net estimate.
+
+        The vehicle began following ``d`` from the net along its normal heading ``psi``: the net
+        point is ``d`` ahead, the centre the design radius behind it.
+
+        Parameters
+        ----------
+        design_radius : callable
+            Radius of the design outline vs azimuth (rad, array in, array out).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,), or None
+            (north, east), m; None before net following began.
+        """
+        if self.start is None:
+            return None
+        psi, d, ne = self.start
+        n = np.array([math.cos(psi), math.sin(psi)])
+        return ne + (d - float(design_radius(np.array([psi]))[0])) * n
+
+    def chart(self):
+        """The net-fixed chart from lap closure over the following phases (:func:`fit_chart`).
+
+        Returns
+        -------
+        Chart
+            Perimeter and per-band datum.
+        """
+        c = self.config
+        tr = self.track_arrays()
+        sel = tr["following"] > 0
+        s_lag = np.interp(tr["t_s"] - c.heading_lag_s, tr["t_s"], tr["s_net_m"])
+        landmarks = (
+            (np.array(c.landmark_headings_rad), np.array(c.landmark_arcs_m))
+            if c.landmark_headings_rad
+            else None
+        )
+        return fit_chart(
+            s_lag[sel],
+            tr["psi_unwrapped_rad"][sel],
+            tr["band"][sel].astype(int),
+            c.perimeter_m,
+            landmarks,
+        )
+
+    def findings(self, params: MergeParams | None = None) -> list[NetFinding]:
+        """The findings on the net-fixed chart, merged over frames.
+
+        Parameters
+        ----------
+        params : MergeParams, optional
+            Merging rules; default the configuration's.
+
+        Returns
+        -------
+        list of NetFinding
+            Most confident first.
+        """
+        self.finish()
+        return merge_sightings(
+            self.sightings,
+            self.footprints,
+            self.chart(),
+            params or self.config.merge,
+            self.frame_times,
+            self.thumbnails,
+        )

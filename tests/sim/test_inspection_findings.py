@@ -1,0 +1,64 @@
+"""Camera frames during an inspection: the payload finds planted holes and places them on the net.
+
+A short run (the first minutes of net following at the first band, small images): two holes
+planted ahead of the vehicle, fish in front of the camera. Full inspections with ten random
+holes are a benchmark (benchmarks/bench_inspection_findings.py), not a test.
+"""
+
+import json
+
+import pytest
+
+import netpen
+from netpen.scenario import default_inspection_scenario
+
+HOLES = [(26.5, 3.0, 0.35, 0.3), (28.5, 3.4, 0.3, 0.4)]  # arc, depth, width, height
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    base = default_inspection_scenario().model_dump(exclude_none=True)
+    base["net"]["damage"] = {
+        "holes": [{"arc_m": a, "depth_m": z, "width_m": w, "height_m": h, "seed": k}
+                  for k, (a, z, w, h) in enumerate(HOLES)],
+        "fish_density_per_m3": 0.3,
+    }  # fmt: skip
+    base["camera"].update({"width_px": 640, "frame_spacing_m": 0.4})
+    base["duration_s"] = 80.0
+    s = netpen.scenario.scenario_from_dict(base, source="test")
+    return netpen.simulate(s, out_dir=tmp_path_factory.mktemp("findings"), figures=True)
+
+
+def test_each_planted_hole_is_found_once_and_nothing_else(run):
+    found = sorted(run.payload.findings(), key=lambda f: f.arc_m)
+    assert run.metrics["findings_frames"] >= 10
+    assert len(found) == 2, found  # no finding from the fish, none twice
+    for f, (_, z, w, h) in zip(found, HOLES, strict=True):
+        assert abs(f.depth_m - z) < 0.1
+        assert abs(f.width_m - w) < 0.15 and abs(f.height_m - h) < 0.15
+        assert f.sightings >= 3 and f.views >= f.sightings
+
+
+def test_findings_keep_the_holes_spacing_along_the_net(run):
+    found = sorted(run.payload.findings(), key=lambda f: f.arc_m)
+    # less than a lap: no closure, so the chart's datum may be off, but the odometry keeps the spacing
+    assert abs((found[1].arc_m - found[0].arc_m) - (HOLES[1][0] - HOLES[0][0])) < 0.3
+
+
+def test_no_images_without_damage():
+    clean = netpen.simulate(default_inspection_scenario().with_changes(duration_s=55.0))
+    assert "findings_frames" not in clean.metrics
+    assert clean.payload is not None and clean.payload.frames == 0 and clean.payload.started
+
+
+def test_findings_go_to_json_csv_and_the_report(run):
+    out = run.out_dir
+    rows = json.loads((out / "findings.json").read_text())
+    assert len(rows) == len(run.payload.findings()) == 2
+    assert all(set(r) >= {"arc_m", "depth_m", "width_m", "height_m", "confidence", "true_hole"} for r in rows)
+    csv_lines = (out / "findings.csv").read_text().strip().splitlines()
+    assert csv_lines[0].startswith("arc_m,depth_m,width_m,height_m,confidence") and len(csv_lines) == 3
+    assert (out / "findings_map.png").is_file() and len(list((out / "findings").glob("finding_*.png"))) == 2
+    html = (out / "report.html").read_text()
+    assert 'id="findings"' in html and 'href="#findings"' in html
+    assert "<td>F1</td>" in html and "<td>F2</td>" in html and "<td>F3</td>" not in html
