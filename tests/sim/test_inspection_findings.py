@@ -11,6 +11,7 @@ import pytest
 
 import netpen
 from netpen.scenario import default_inspection_scenario
+from netpen.sim.metric_info import METRICS
 
 HOLES = [(26.5, 3.0, 0.35, 0.3), (28.5, 3.4, 0.3, 0.4)]  # arc, depth, width, height
 
@@ -32,6 +33,9 @@ def run(tmp_path_factory):
 def test_each_planted_hole_is_found_once_and_nothing_else(run):
     found = sorted(run.payload.findings(), key=lambda f: f.arc_m)
     assert run.metrics["findings_frames"] >= 10
+    described = {info.key for info in METRICS if info.key.startswith("findings_")}
+    assert described <= set(run.metrics)  # every findings metric the docs describe is computed
+    assert run.metrics["findings_recall"] == 1.0 and run.metrics["findings_precision"] == 1.0
     assert len(found) == 2, found  # no finding from the fish, none twice
     for f, (_, z, w, h) in zip(found, HOLES, strict=True):
         assert abs(f.depth_m - z) < 0.1

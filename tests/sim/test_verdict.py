@@ -65,7 +65,11 @@ def test_every_metric_described_is_computed():
         "mission_time_s",
         "coverage_fraction",
     }
-    missing = {info.key for info in METRICS} - set(m) - inspection_only
+    # findings_* need camera images and shape_* the payload's net shape (an inspection with
+    # [net.damage] / [payload]): tests/sim/test_inspection_findings.py computes those
+    payload_only = {info.key for info in METRICS if info.key.startswith(("findings_", "shape_"))}
+    assert len(payload_only) == 8
+    missing = {info.key for info in METRICS} - set(m) - inspection_only - payload_only
     assert not missing
 
 
