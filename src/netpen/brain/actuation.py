@@ -56,14 +56,19 @@ class ControlStage:
             for dof, (kind, overrides) in controllers.items()
         }
         self.allocator = ThrustAllocator(vehicle.thrusters)
+        # full stick per axis, each way: what the allocation delivers of a demand on that axis alone
+        self.authority_n = self._axis_authority(1.0)
+        self.reverse_authority_n = self._axis_authority(-1.0)
         # escape push: three quarters of the forward surge force, leaving the rest for turning
-        self.escape_force_n = 0.75 * float(self.allocator.allocate(np.array([1e6, 0, 0, 0])).tau_achieved[0])
-        # full stick per axis: what the allocation delivers of a demand on that axis alone
-        self.authority_n = np.array(
-            [float(self.allocator.allocate(1e6 * np.eye(4)[i]).tau_achieved[i]) for i in range(4)]
-        )
+        self.escape_force_n = 0.75 * float(self.authority_n[0])
         self.governor = ThrustLimitedSpeed(governor)
         self.reset()
+
+    def _axis_authority(self, sign: float) -> np.ndarray:
+        """|[X, Y, Z, N]| the healthy allocation delivers for a saturating demand on each axis alone."""
+        return np.array(
+            [abs(float(self.allocator.allocate(sign * 1e6 * np.eye(4)[i]).tau_achieved[i])) for i in range(4)]
+        )
 
     def reset(self) -> None:
         """Restore the allocation without failures, the governor, the laws and the held thrust."""

@@ -177,7 +177,7 @@ class Brain:
         """The sea laws' switches with what the brain's own vehicle and camera say: the damping of
         surge and sway, the reverse surge authority, the margin's bound (camera range - d_d)."""
         D_l, D_q = cfg.vehicle.D_linear, cfg.vehicle.D_quadratic
-        reverse = abs(float(self.control.allocator.allocate(np.array([-1e6, 0.0, 0.0, 0.0])).tau_achieved[0]))
+        reverse = float(self.control.reverse_authority_n[0])
         return cfg.sea._replace(
             damping_linear_u=float(D_l[0]), damping_linear_v=float(D_l[1]),
             damping_quadratic_u=float(D_q[0]), damping_quadratic_v=float(D_q[1]),

@@ -45,6 +45,29 @@ NO_REPORT, REPORT_FIRST, REPORT_CHANGED = 0, 1, 2
 
 
 @njit
+def water_velocity_ne(ground_u, ground_v, water_u, water_v, yaw_rad) -> tuple[float, float]:
+    """The water's horizontal velocity in {n} from one DVL sample: R(psi) (v_ground - v_water).
+
+    Parameters
+    ----------
+    ground_u, ground_v : float
+        Surge and sway velocity over ground at the CO, m/s, body frame.
+    water_u, water_v : float
+        Surge and sway velocity through the water at the CO, m/s, body frame.
+    yaw_rad : float
+        Heading, rad, NED.
+
+    Returns
+    -------
+    north, east : float
+        Water velocity (current plus wave orbital motion), m/s, {n}.
+    """
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    dx, dy = ground_u - water_u, ground_v - water_v
+    return c * dx - s * dy, s * dx + c * dy
+
+
+@njit
 def current_update(p: CurrentParams, st: CurrentState, t_s, ground_u, ground_v, water_u, water_v, yaw_rad):
     """One sample V_c = v_ground - v_water (body, m/s), rotated to {n} with the heading.
 
@@ -71,9 +94,7 @@ def current_update(p: CurrentParams, st: CurrentState, t_s, ground_u, ground_v, 
     CurrentState
         The state with the sample averaged in (current north, east in m/s, {n}).
     """
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    dx, dy = ground_u - water_u, ground_v - water_v
-    north, east = c * dx - s * dy, s * dx + c * dy
+    north, east = water_velocity_ne(ground_u, ground_v, water_u, water_v, yaw_rad)
     if math.isnan(st.north_mps):
         return CurrentState(north, east, north, east, t_s, st.reported_north_mps, st.reported_east_mps, 0.0)
     dt = max(0.0, t_s - st.t_s)

@@ -60,6 +60,7 @@ import math
 from typing import NamedTuple
 
 from netpen._jit import njit
+from netpen.brain.current_estimate import water_velocity_ne
 
 
 class SeaParams(NamedTuple):
@@ -180,9 +181,7 @@ def sea_sample(p: SeaParams, st: SeaState, t_s, ground_u, ground_v, water_u, wat
     SeaState
         The state with the sample in the averaged moments m0, m2.
     """
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    dx, dy = ground_u - water_u, ground_v - water_v
-    vn, ve = c * dx - s * dy, s * dx + c * dy
+    vn, ve = water_velocity_ne(ground_u, ground_v, water_u, water_v, yaw_rad)
     wn, we = vn - current_n, ve - current_e
     sp = st.spectrum
     m0, m2, spent = sp.m0, sp.m2, sp.spectrum_s
