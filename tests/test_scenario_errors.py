@@ -110,7 +110,7 @@ def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
         "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.dvl_frozen_from_s: "
-        "no faults in this engine (use 'python')"
+        "only the python engine injects this fault (use 'python')"
     ]
     campaign = tmp_path / "c.toml"
     campaign.write_text(
@@ -129,7 +129,8 @@ def test_run_engine_option_mismatch_is_one_line(tmp_path):
     result = runner.invoke(app, ["run", str(path), "--engine", "compiled", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "faults.dvl_nan_s: no faults in this engine" in lines[0], result.stderr
+    assert len(lines) == 1, result.stderr
+    assert "faults.dvl_nan_s: only the python engine injects this fault" in lines[0]
 
 
 @pytest.mark.parametrize(

@@ -1087,6 +1087,17 @@ class Scenario(_Model):
         return tomli_w.dumps(data)
 
 
+# The faults only the python engine injects: the brain's side of a frozen device, NaN ranges and
+# a failed thruster (its reallocation) is not in the compiled tick. DVL blackout, a stuck beam
+# and a current step are world-side only and run on both.
+COMPILED_ENGINE_REFUSED_FAULTS = (
+    "dvl_frozen_from_s",
+    "dvl_nan_s",
+    "thruster_failed",
+    "thruster_failed_from_s",
+)
+
+
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
@@ -1104,9 +1115,9 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
     ]
     no_faults = FaultsSpec()
-    for name in FaultsSpec.model_fields:
+    for name in COMPILED_ENGINE_REFUSED_FAULTS:
         same = getattr(s.faults, name) == getattr(no_faults, name)
-        checks.append((same, f"faults.{name}: no faults in this engine"))
+        checks.append((same, f"faults.{name}: only the python engine injects this fault"))
     for ok, reason in checks:
         if not ok:
             return reason

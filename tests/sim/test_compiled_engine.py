@@ -129,6 +129,22 @@ CASES = {
         "current.toward_deg": 30.0,
         "metrics.settle_s": 0.0,
     },
+    "DVL blackout 40-52 s and a beam stuck at 2 m from 70 s, raw fit, then a current step": {
+        "duration_s": 120.0,
+        "faults.dvl_blackout_s": [40.0, 52.0],
+        "faults.dvl_stuck_beam": 3,
+        "faults.dvl_stuck_from_s": 70.0,
+        "faults.current_step_at_s": 90.0,
+        "faults.current_step_speed_mps": 0.3,
+        "faults.current_step_toward_deg": 120.0,
+    },
+    "beam stuck at 1.5 m from 40 s, Kalman navigation (its gate)": {
+        "duration_s": 100.0,
+        "navigation.estimator": "kalman",
+        "faults.dvl_stuck_beam": 2,
+        "faults.dvl_stuck_range_m": 1.5,
+        "faults.dvl_stuck_from_s": 40.0,
+    },
 }
 
 
@@ -161,6 +177,11 @@ INSPECTIONS = {
         "current.speed_mps": 0.0,
         "waves.hs_m": 0.0,
         "navigation.estimator": "none",
+    },
+    # a long blackout in the first band: coasting on the last thrust, then the saturation abort
+    "DVL blackout 250-290 s in the first band (coasting, then the saturation abort)": {
+        "duration_s": 400.0,
+        "faults.dvl_blackout_s": [250.0, 290.0],
     },
 }
 
@@ -207,6 +228,7 @@ def _assert_same_run(ref, fast) -> None:
         ({"task": "path_following", "positioning.enabled": True}, "task"),
         ({"net.current_deformation": True, "current.speed_mps": 0.2}, "net.current_deformation"),
         ({"faults.dvl_frozen_from_s": 10.0}, "faults.dvl_frozen_from_s"),
+        ({"faults.dvl_nan_s": [5.0, 6.0]}, "faults.dvl_nan_s"),
     ],
 )
 def test_what_the_compiled_engine_cannot_run_is_named(changes, field):

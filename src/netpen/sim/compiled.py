@@ -108,10 +108,12 @@ from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, thrust_c
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
 from netpen.world.net_kernels import net_ray, outline_closest
 from netpen.world.sensors import (
+    DvlFaultTimes,
     DvlModel,
     attitude_reading,
     depth_reading,
     dvl_bottom_track,
+    dvl_fault_state,
     dvl_returns,
     dvl_water_track,
 )
@@ -138,7 +140,8 @@ class Schedule(NamedTuple):
 
 
 class SensorSetup(NamedTuple):
-    """The world's sensors: their mounting, device model and noise (the world's side)."""
+    """The world's sensors: their mounting, device model, noise and faults, and the world's
+    current step (the world's side)."""
 
     p_dvl_b_m: tuple[float, float, float]  # where the DVL sits on the world's vehicle
     dvl: DvlModel
@@ -146,6 +149,9 @@ class SensorSetup(NamedTuple):
     angle_noise_std_rad: float
     rate_noise_std_radps: float
     depth_noise_std_m: float
+    dvl_faults: DvlFaultTimes  # blackout and stuck beam (DvlFaults.kernel)
+    current_step_at_s: float  # WorldFaults.current_step_kernel: NaN for none
+    current_step_n: np.ndarray  # the current after the step, {n}, m/s
 
 
 class BrainSetup(NamedTuple):
@@ -252,7 +258,8 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
         for i in range(3):
             dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
         true_r[j] = net_ray(o, dj, net_f, *outline)
-    ranges, valid = dvl_returns(true_r, rng, sensors.dvl, False, -1, 0.0)
+    blackout, stuck = dvl_fault_state(t, sensors.dvl_faults)
+    ranges, valid = dvl_returns(true_r, rng, sensors.dvl, blackout, stuck, sensors.dvl_faults.stuck_range_m)
     n_valid = 0
     for j in range(4):
         n_valid += valid[j]
@@ -641,6 +648,8 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, 
                 t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, sea,
                 events, n_events, alloc, n_cmd, tau, commands, achieved, log_tel[rows],
             )  # fmt: skip
+            if t >= sensors.current_step_at_s:  # World.command: the step acts from this tick on
+                E.current_n[:] = sensors.current_step_n
             _log_truth(t, x, W, P, E, d_d_m, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
                        log_water[rows])  # fmt: skip
             log_phase[rows], log_nav[rows] = phase, nav
@@ -667,7 +676,8 @@ def _sensor_setup(world) -> SensorSetup:
     a, d, v = world.attitude_sensor, world.depth_sensor, world.dvl
     return SensorSetup(
         tuple(float(c) for c in v.geometry.p_dvl_b_m), v.model, bool(v.water_track),
-        a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m,
+        a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m, v.faults.kernel,
+        *world.faults.current_step_kernel,
     )  # fmt: skip
 
 
@@ -746,8 +756,9 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
 
     nav_prm = brain.nav.params if brain.nav is not None else EstimatorParams()
     brain_dvl = brain.config.dvl
+    env = world.env._replace(current_n=world.env.current_n.copy())  # a current step writes into it
     args = (
-        dt, world.params, world.env, schedule, _sensor_setup(world), _brain_setup(brain), nav_prm,
+        dt, world.params, env, schedule, _sensor_setup(world), _brain_setup(brain), nav_prm,
         VELOCITY_TIMEOUT_S, s.guidance.distance_m, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
         (world.dvl.geometry.unit_beams_d(), (brain_dvl.unit_beams_d(), brain_dvl.beam_vectors_d())),
         net.kernel_params,

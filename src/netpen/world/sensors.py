@@ -77,6 +77,47 @@ class DvlFaults:
     stuck_from_s: float = 0.0
     nan_s: tuple[float, float] | None = None  # ranges and velocity NaN, flags still valid
 
+    @property
+    def kernel(self) -> DvlFaultTimes:
+        """The faults that change a ping's returns, as :func:`dvl_fault_state` reads them."""
+        blackout = self.blackout_s if self.blackout_s is not None else (math.nan, math.nan)
+        return DvlFaultTimes(
+            float(blackout[0]), float(blackout[1]), -1 if self.stuck_beam is None else int(self.stuck_beam),
+            float(self.stuck_range_m), float(self.stuck_from_s),
+        )  # fmt: skip
+
+
+class DvlFaultTimes(NamedTuple):
+    """The faults that change a ping's returns (:class:`DvlFaults`), for compiled code.
+
+    Attributes
+    ----------
+    blackout_from_s, blackout_to_s : float
+        [from, to) window with no returns on any beam, s; NaN for none.
+    stuck_beam : int
+        0-based beam stuck at ``stuck_range_m`` from ``stuck_from_s``; -1 for none.
+    stuck_range_m, stuck_from_s : float
+        The stuck beam's range, m, and when it sticks, s.
+    """
+
+    blackout_from_s: float
+    blackout_to_s: float
+    stuck_beam: int
+    stuck_range_m: float
+    stuck_from_s: float
+
+
+@njit
+def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int]:
+    """Which return faults are active in a ping at ``t_s``: (blackout, stuck beam or -1).
+
+    The one definition of the fault times both engines read (the arguments of
+    :func:`dvl_returns`).
+    """
+    blackout = f.blackout_from_s <= t_s < f.blackout_to_s  # False for NaN: no blackout
+    stuck = f.stuck_beam if f.stuck_beam >= 0 and t_s >= f.stuck_from_s else -1
+    return blackout, stuck
+
 
 def _in(window: tuple[float, float] | None, t: float) -> bool:
     return window is not None and window[0] <= t < window[1]
@@ -163,10 +204,8 @@ class DvlSensor:
         R_nb = rotation_from_euler(eta[3], eta[4], eta[5])
         origin_n = eta[:3] + R_nb @ self.geometry.p_dvl_b_m
         ranges = np.array([net.ray_cast(origin_n, R_nb @ u) for u in self._unit_beams_b])
-        stuck = f.stuck_beam if f.stuck_beam is not None and t_s >= f.stuck_from_s else -1
-        slant, valid = dvl_returns(
-            ranges, self.rng, self.model, _in(f.blackout_s, t_s), stuck, f.stuck_range_m
-        )
+        blackout, stuck = dvl_fault_state(t_s, f.kernel)
+        slant, valid = dvl_returns(ranges, self.rng, self.model, blackout, stuck, f.stuck_range_m)
         # Velocity of the transducer over the (static) net, solved by the device from
         # the beam Doppler shifts; needs three good beams.
         v_dvl_b = nu[:3] + cross3(nu[3:], self.geometry.p_dvl_b_m)

@@ -7,6 +7,7 @@ by the runner for the log and the metrics only; the brain gets sensor messages.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,16 @@ class WorldFaults:
     thruster_failed_from_s: float = 0.0
     current_step_at_s: float | None = None  # the current switches at once to current_step
     current_step: ConstantCurrent | None = None
+
+    @property
+    def current_step_kernel(self) -> tuple[float, np.ndarray]:
+        """The current step for compiled code: (time or NaN for none, s; the current after it in {n}, m/s).
+
+        It takes effect at the first command at or after that time (:meth:`World.command`).
+        """
+        if self.current_step_at_s is None or self.current_step is None:
+            return math.nan, np.zeros(3)
+        return float(self.current_step_at_s), self.current_step.velocity_ned()
 
 
 @dataclass
@@ -143,8 +154,9 @@ class World:
         f = self.faults
         if f.thruster_failed is not None and self.t_s >= f.thruster_failed_from_s:
             self._n_cmd[f.thruster_failed] = 0.0
-        if f.current_step_at_s is not None and self.t_s >= f.current_step_at_s and f.current_step is not None:
-            self.env = self.env._replace(current_n=f.current_step.velocity_ned())
+        step_at_s, current_after_n = f.current_step_kernel
+        if self.t_s >= step_at_s:  # False for NaN: no step
+            self.env = self.env._replace(current_n=current_after_n)
 
     def warm_up(self) -> None:
         """Load (or compile) the plant kernels without touching the state."""
