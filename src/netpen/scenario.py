@@ -531,6 +531,16 @@ class MissionSpec(_Model):
     """No net found after this long: abort."""
     abort_on_thruster_failure: bool = True
     """Escape from the net and surface when a thruster fails."""
+    plan: Literal["fixed", "predict", "fastest"] = "fixed"
+    """Mission timing (brain/mission_timing.py): "fixed" flies the bands top-down in
+    guidance.direction; "predict" also predicts the mission time from the current estimate when
+    the first lap begins and after every lap (events, metrics); "fastest" predicts and chooses
+    the band order (before the dive) and the travel direction (when the first lap begins) that
+    finish soonest. Python engine only, unless "fixed"."""
+    steps_along_net: bool = False
+    """Keep moving along the net while stepping to the next depth band, the step counting toward
+    the next band's lap (the neighbouring bands' footprint overlap covers the slanted strip);
+    false: along-net motion waits at each step (the mission before issue 13)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1102,6 +1112,7 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
         (not s.camera.images, "camera.images: camera images need the python engine"),
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
+        (s.mission.plan == "fixed", "mission.plan: mission timing needs the python engine"),
     ]
     no_faults = FaultsSpec()
     for name in FaultsSpec.model_fields:

@@ -38,6 +38,7 @@ from netpen.brain.mission import (
     MissionSupervisor,
     describe,
 )
+from netpen.brain.mission_timing import MissionTimer
 from netpen.brain.net_navigation import NetNavigation
 from netpen.brain.operator import ASCENT_RATE_MPS, MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
 from netpen.brain.paths import Path
@@ -106,6 +107,12 @@ class BrainConfig:
     sea : SeaParams
         The wave filter, current feedforward and adaptive margin (:mod:`netpen.brain.sea`;
         all off: the thesis).
+    mission_plan : {"fixed", "predict", "fastest"}
+        Mission timing (:mod:`netpen.brain.mission_timing`): none, the predicted mission time, or
+        the prediction and the band order and travel direction that finish soonest.
+    net_circumference_m : float or None
+        The cage's nominal collar circumference (the farm's specification), m, for the
+        prediction; None: no lap to predict (no prediction).
     """
 
     vehicle: VehicleConfig
@@ -127,6 +134,8 @@ class BrainConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     speed_governor: SpeedGovernorParams = field(default_factory=SpeedGovernorParams)
     sea: SeaParams = field(default_factory=SeaParams)
+    mission_plan: str = "fixed"
+    net_circumference_m: float | None = None
 
 
 class Brain:
@@ -243,6 +252,7 @@ class Brain:
         self._manual: tuple[float, np.ndarray] | None = None  # (t received, sticks)
         self._hold: tuple[float, float] | None = None  # (heading, depth) held without a net estimate
         self._last_phase = "init"
+        self.timing = MissionTimer(self) if self.mission is not None and cfg.mission_plan != "fixed" else None
 
     # -- messages in ---------------------------------------------------------------------
     def handle(self, msg: SensorMessage) -> None:
@@ -383,6 +393,24 @@ class Brain:
             self._manual = None
             self._enter(t_s, "hold", EventCode.OPERATOR_RELEASED)
 
+    def set_direction(self, direction: str) -> None:
+        """Travel the other way along the net from now (the mission's plan, not the operator).
+
+        Parameters
+        ----------
+        direction : {"starboard", "port"}
+            The new travel direction.
+        """
+        cfg = self.config
+        cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, direction=direction))
+        self.net_following.retarget(cfg.guidance)
+        self.sea.params = self._sea_params(cfg)
+        self.navigation.plane.direction = direction
+        self.config = cfg
+        if self.mission is not None:
+            self.mission.plan = self.mission.plan._replace(sign=1.0 if direction == "starboard" else -1.0)
+            self.mission.sign = self.mission.plan.sign
+
     def _operator_references(self, t_s: float) -> References:
         """Hold: face the net (or keep the held heading) at the held depth; abort: up a depth ramp
         at :data:`ASCENT_RATE_MPS` to the surface (a step of several metres would saturate the
@@ -463,6 +491,9 @@ class Brain:
                 mission.abort(t_s, EventCode.THRUSTERS_FAILED, mask)
         if not self.front.velocity_fresh(t_s) and mission.state.phase in ("follow", "step_depth"):
             mission.note(t_s, EventCode.VELOCITY_LOST)
+        if self.timing is not None:
+            self.timing.before(t_s, depth_m)
+        n_events = len(mission.events)
         cmd = mission.step(
             t_s,
             depth_m,
@@ -473,6 +504,8 @@ class Brain:
             self.control.horizontal_scale,
             None if seen else nav.closest_return_m,
         )
+        if self.timing is not None:
+            self.timing.after(t_s, depth_m, mission.events[n_events:])
         extra["mission_band"] = float(mission.state.band + 1)
         if cmd.mode == "follow" and seen:
             _, refs = self._net_references(t_s, psi, extra, along_scale=cmd.speed_scale)

@@ -127,6 +127,7 @@ class MissionParams(NamedTuple):
     search_leg_s: float = 60.0
     search_timeout_s: float = 300.0
     abort_on_thruster_failure: bool = True  # a crippled vehicle leaves the net and surfaces
+    steps_along_net: bool = False  # keep moving along the net during depth steps (brain/mission_timing.py)
     # -- internal constants
     acquire_tolerance_m: float = 0.3
     back_off_limit_s: float = 8.0  # at 0.2 m/s: at most ~1.6 m backward, where no sensor looks
@@ -309,6 +310,11 @@ class EventCode(IntEnum):
     OPERATOR_SPEED = 36, "operator: desired speed {speed_mps:g} m/s (was {was_mps:g} m/s)"
     OPERATOR_DEPTH = 37, "operator: desired depth {depth_m:g} m (was {was_m:g} m)"
     OPERATOR_DIRECTION = 38, "operator: travel to {side:side} (was {was:side})"
+    # mission timing (netpen.brain.mission_timing), [mission] plan = "predict" or "fastest"
+    MISSION_PREDICTED = 50, "mission predicted: {total_s:.0f} s ({lap_s:.0f} s a lap, {speed_mps:.2f} m/s)"
+    MISSION_REPREDICTED = 51, "mission time re-predicted {total_s:.0f} s (laps {ratio:.2f} x the prediction)"
+    DIRECTION_CHOSEN = 52, "plan: travel to {side:side}, {saving_s:.0f} s a lap sooner than the other way"
+    BANDS_ORDERED = 53, "plan: bands from {first_m:.1f} m to {last_m:.1f} m, {saving_s:.0f} s sooner"
 
 
 assert all(0 <= c < 63 and len(c.arg_names) <= N_EVENT_ARGS for c in EventCode)
@@ -867,6 +873,8 @@ def mission_step(p, plan, st, inp, events, n):
         if swept >= 2 * math.pi + math.radians(p.lap_margin_deg):
             if band + 1 < bands.shape[0]:
                 band += 1
+                if p.steps_along_net:  # the next lap's sweep starts now, the step flies along the net
+                    swept = 0.0
                 phase, since_s, n = _go(
                     events, n, t, phase, since_s, STEP_DEPTH, EventCode.LAP_DONE, band + 1.0, bands[band], nan
                 )
@@ -878,18 +886,24 @@ def mission_step(p, plan, st, inp, events, n):
             decided = True
             cmd_phase, cmd_depth, cmd_mode = FOLLOW, target, MODE_FOLLOW
     if not decided and phase == STEP_DEPTH:
+        if p.steps_along_net and not math.isnan(heading) and not math.isnan(last_heading):
+            swept += plan.sign * wrap_angle(heading - last_heading)
+        if p.steps_along_net and not math.isnan(heading):
+            last_heading = heading
         target = bands[band]
         start = bands[band - 1] if band > 0 else target
         z_ref = depth_ramp(start, target, p.depth_rate_mps, t - since_s)
         decided = True
         if abs(inp.depth_m - target) < p.band_tolerance_m:
-            swept, last_heading = 0.0, heading
+            if not p.steps_along_net:
+                swept, last_heading = 0.0, heading
             phase, since_s, n = _go(
                 events, n, t, phase, since_s, FOLLOW, EventCode.AT_BAND, band + 1.0, target, nan
             )
             cmd_phase, cmd_depth, cmd_mode = FOLLOW, target, MODE_FOLLOW
-        else:  # along-net motion waits for the new band
-            cmd_phase, cmd_depth, cmd_mode, cmd_speed = STEP_DEPTH, z_ref, MODE_FOLLOW, 0.0
+        else:  # along-net motion waits for the new band (or flies on: steps_along_net)
+            cmd_speed = 1.0 if p.steps_along_net else 0.0
+            cmd_phase, cmd_depth, cmd_mode = STEP_DEPTH, z_ref, MODE_FOLLOW
     if not decided and phase in (ASCEND, ABORT):
         if inp.depth_m < p.surface_depth_m:
             phase, since_s, n = _go(

@@ -221,6 +221,8 @@ def build_brain(s: Scenario) -> Brain:
                 else None
             ),
             mission=_mission(s),
+            mission_plan=s.mission.plan,
+            net_circumference_m=getattr(s.net, "circumference_m", None) if s.net.kind == "cage" else None,
             camera=camera_config(s),
             sea=sea_params(s),
         )
@@ -260,7 +262,7 @@ def camera_config(s: Scenario) -> CameraConfig:
 
 def _mission(s: Scenario) -> MissionParams:
     """The [mission] table as the supervisor's parameters (every scenario key is one of them)."""
-    m = s.mission.model_dump()
+    m = s.mission.model_dump(exclude={"plan"})  # the plan is the brain's (BrainConfig.mission_plan)
     return MissionParams(**{**m, "depths_m": tuple(m["depths_m"])})
 
 

@@ -185,7 +185,10 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
     dict
         ``mission_outcome`` ("completed", "aborted" or "incomplete"), ``abort_reason``,
         ``mission_time_s`` (s), ``depth_bands_m`` (m), ``band_time_s`` (s per band),
-        ``bands_completed`` and ``mission_events`` (one line of text per event).
+        ``bands_completed`` and ``mission_events`` (one line of text per event); with mission
+        timing (``mission.plan`` "predict" or "fastest") also ``predicted_mission_time_s`` (the
+        prediction when the first lap began) and ``repredicted_mission_time_s`` (after the first
+        lap), s.
     """
     from netpen.brain.mission import EventCode
 
@@ -195,7 +198,12 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
     band_time = [
         round(float(np.ptp(t[band == b + 1])), 1) if np.any(band == b + 1) else 0.0 for b in range(len(bands))
     ]
-    return {
+    predicted = [e.args[0] for e in events if e.code == EventCode.MISSION_PREDICTED]
+    repredicted = [e.args[0] for e in events if e.code == EventCode.MISSION_REPREDICTED]
+    timing = {"predicted_mission_time_s": float(predicted[0])} if predicted else {}
+    if repredicted:
+        timing["repredicted_mission_time_s"] = float(repredicted[0])
+    return timing | {
         "mission_outcome": "completed" if final == "done" else ("aborted" if abort else "incomplete"),
         "abort_reason": abort.reason if abort else "",
         "mission_time_s": float(t[-1]) if t.size else 0.0,
@@ -248,7 +256,11 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
     clearance = surface_clearance(net, cols["north_m"], cols["east_m"], cols["down_m"])
     limit = s.metrics.collision_distance_m
     nearest = int(np.argmin(clearance.distance_m)) if t.size else None
-    return {
+    along = along_net_distance_m(cols, side, settled)
+    ratio = {}
+    if s.task == "inspection" and along > 0.0:  # the mission's time over the distance's at U_d
+        ratio["mission_time_ratio"] = sim_time * float(np.mean(speed_d[settled])) / along
+    return ratio | {
         "crosstrack_true_max_abs_m": _max_abs(cols["ye_true_m"][settled]),
         "crosstrack_true_rms_m": _rms(cols["ye_true_m"][settled]),
         "crosstrack_est_max_abs_m": _max_abs(cols["ye_est_m"][settled]),
@@ -262,7 +274,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "min_true_distance_m": min_d,
         "collided": bool(nearest is not None and clearance.distance_m[nearest] < limit),
         "contacts": contact_events(t, clearance, limit),
-        "along_net_distance_m": along_net_distance_m(cols, side, settled),
+        "along_net_distance_m": along,
         "laps": laps_completed(cols, net, side, settled),
         "mean_abs_thrust_n": float(np.mean(np.abs(thrust[settled]))) if settled.any() else math.nan,
         "thrust_saturation_fraction": float(np.mean(scale[np.isfinite(scale)] < 1.0 - 1e-9))
