@@ -28,8 +28,8 @@ BAD = {
     ),
     "physics absurdly fast": ("[sim]\nphysics_hz = 1e9\n", "sim.physics_hz"),
     "engine cannot run faults": (
-        '[sim]\nengine = "compiled"\n[faults]\ndvl_frozen_from_s = 10.0\n',
-        "sim.engine: 'compiled' cannot run this scenario: faults.dvl_frozen_from_s",
+        '[sim]\nengine = "compiled"\n[faults]\ndvl_nan_s = [10.0, 11.0]\n',
+        "sim.engine: 'compiled' cannot run this scenario: faults.dvl_nan_s",
     ),
     "engine cannot run path following": (
         'task = "path_following"\n[positioning]\nenabled = true\n[sim]\nengine = "compiled"\n',
@@ -105,11 +105,11 @@ def test_gain_of_another_law_is_rejected(tmp_path):
 
 def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     mission = tmp_path / "mission.toml"
-    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[faults]\ndvl_frozen_from_s = 9.0\n')
+    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[faults]\ndvl_nan_s = [9.0, 9.5]\n')
     result = runner.invoke(app, ["inspect", str(mission), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
-        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.dvl_frozen_from_s: "
+        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.dvl_nan_s: "
         "only the python engine injects this fault (use 'python')"
     ]
     campaign = tmp_path / "c.toml"

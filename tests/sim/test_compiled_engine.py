@@ -138,6 +138,11 @@ CASES = {
         "faults.current_step_speed_mps": 0.3,
         "faults.current_step_toward_deg": 120.0,
     },
+    "DVL frozen from 50 s, Kalman navigation (it detects the repeats)": {
+        "duration_s": 80.0,
+        "navigation.estimator": "kalman",
+        "faults.dvl_frozen_from_s": 50.0,
+    },
     "beam stuck at 1.5 m from 40 s, Kalman navigation (its gate)": {
         "duration_s": 100.0,
         "navigation.estimator": "kalman",
@@ -178,6 +183,8 @@ INSPECTIONS = {
         "waves.hs_m": 0.0,
         "navigation.estimator": "none",
     },
+    # a hung DVL in the first band: detected, abort to the surface
+    "DVL frozen from 120 s": {"duration_s": 300.0, "faults.dvl_frozen_from_s": 120.0},
     # a long blackout in the first band: coasting on the last thrust, then the saturation abort
     "DVL blackout 250-290 s in the first band (coasting, then the saturation abort)": {
         "duration_s": 400.0,
@@ -227,7 +234,6 @@ def _assert_same_run(ref, fast) -> None:
         ({"faults.thruster_failed": 2}, "faults.thruster_failed"),
         ({"task": "path_following", "positioning.enabled": True}, "task"),
         ({"net.current_deformation": True, "current.speed_mps": 0.2}, "net.current_deformation"),
-        ({"faults.dvl_frozen_from_s": 10.0}, "faults.dvl_frozen_from_s"),
         ({"faults.dvl_nan_s": [5.0, 6.0]}, "faults.dvl_nan_s"),
     ],
 )

@@ -47,6 +47,7 @@ from netpen.brain.estimator import (
     FRESH_FIT_S,
     N_BEAMS,
     N_D,
+    N_FROZEN,
     N_PSI,
     N_RAW_D,
     N_REJECT_RUN,
@@ -215,7 +216,10 @@ S_SPEEDUP = 47  # the sea laws' current speed-up factor on the along-net speed
 S_SIZE = 48
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
-W_SIZE = 4  # then the held thruster commands [n_thr]
+# the device's last message, repeated by a frozen DVL (DvlSensor.measure): its time (NaN before
+# the first), valid flags [4], bottom-track velocity [3], water track [3], figure of merit
+W_PING_T, W_PING_VALID, W_PING_VELOCITY, W_PING_WATER, W_PING_FOM = 4, 5, 9, 12, 15
+W_SIZE = 16  # then the held thruster commands [n_thr]
 
 
 @njit
@@ -277,6 +281,30 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
 
 
 @njit
+def _keep_ping(W, t, ranges, valid, velocity, water, fom) -> None:
+    """The device's message, kept in W (its ranges also for the log)."""
+    W[W_PING_T], W[W_PING_FOM] = t, fom
+    for j in range(4):
+        W[W_RANGES + j], W[W_PING_VALID + j] = ranges[j], 1.0 if valid[j] else 0.0
+    for i in range(3):
+        W[W_PING_VELOCITY + i], W[W_PING_WATER + i] = velocity[i], water[i]
+
+
+@njit
+def _last_ping(W):
+    """The message :func:`_keep_ping` kept: (t, ranges, valid, n_valid, velocity, water, fom)."""
+    valid = W[W_PING_VALID : W_PING_VALID + 4] > 0.5
+    n_valid = 0
+    for j in range(4):
+        n_valid += valid[j]
+    return (
+        W[W_PING_T], W[W_RANGES : W_RANGES + 4].copy(), valid, n_valid,
+        W[W_PING_VELOCITY : W_PING_VELOCITY + 3].copy(), W[W_PING_WATER : W_PING_WATER + 3].copy(),
+        W[W_PING_FOM],
+    )  # fmt: skip
+
+
+@njit
 def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, velocity, water, fom, current, sea):
     """Brain._on_dvl: the plane fit (or hold) of the raw estimator, or the Kalman
     estimator's update; the nearest returns; then the velocities moved from the transducer
@@ -309,7 +337,10 @@ def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, veloci
     l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
     l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
     l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
-    fresh = n_valid >= 3
+    # NetNavigation.velocity_dvl_b: a valid, finite velocity, and not from a frozen device
+    fresh = n_valid >= 3 and math.isfinite(velocity[0] + velocity[1] + velocity[2])
+    if brain.kalman and N[N_FROZEN] > 0:
+        fresh = False
     if fresh:  # the filter's velocity with the Kalman estimator, the device's without
         source = N[N_VX : N_VX + 3] if brain.kalman else velocity
         v0, v1, v2 = source[0], source[1], source[2]
@@ -620,12 +651,16 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, 
             _sample_depth(x, t, S, rng_depth, sensors)
         if k >= _next_step(counts[2], spe[2]):
             counts[2] += 1
-            ranges, valid, n_valid, velocity, water, fom = _dvl_ping(
-                x, t, E, sensors, net_f, outline, world_beams, rng_dvl
-            )
-            W[W_RANGES : W_RANGES + 4] = ranges
+            if t >= sensors.dvl_faults.frozen_from_s and not math.isnan(W[W_PING_T]):
+                t_ping, ranges, valid, n_valid, velocity, water, fom = _last_ping(W)  # a hung device
+            else:
+                t_ping = t
+                ranges, valid, n_valid, velocity, water, fom = _dvl_ping(
+                    x, t, E, sensors, net_f, outline, world_beams, rng_dvl
+                )
+                _keep_ping(W, t, ranges, valid, velocity, water, fom)
             current, sea = _brain_on_dvl(
-                t,
+                t_ping,
                 S,
                 N,
                 brain,
@@ -744,7 +779,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     S[S_VEL_T] = -math.inf
     S[S_ESCAPE] = S[S_CLOSEST] = math.nan
     W = np.zeros(W_SIZE + n_thr)
-    W[W_RANGES : W_RANGES + 4] = np.nan
+    W[W_RANGES : W_RANGES + 4] = W[W_PING_T] = np.nan
     rows = int(math.ceil(chunk_s * s.sim.control_hz)) + 2
     bufs = (
         np.empty((rows, len(STATE_COLUMNS))), np.empty((rows, n_thr)), np.empty((rows, 4)),

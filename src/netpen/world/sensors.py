@@ -84,6 +84,7 @@ class DvlFaults:
         return DvlFaultTimes(
             float(blackout[0]), float(blackout[1]), -1 if self.stuck_beam is None else int(self.stuck_beam),
             float(self.stuck_range_m), float(self.stuck_from_s),
+            math.nan if self.frozen_from_s is None else float(self.frozen_from_s),
         )  # fmt: skip
 
 
@@ -98,6 +99,8 @@ class DvlFaultTimes(NamedTuple):
         0-based beam stuck at ``stuck_range_m`` from ``stuck_from_s``; -1 for none.
     stuck_range_m, stuck_from_s : float
         The stuck beam's range, m, and when it sticks, s.
+    frozen_from_s : float
+        From then on the device repeats its last message, timestamp and all, s; NaN for never.
     """
 
     blackout_from_s: float
@@ -105,6 +108,7 @@ class DvlFaultTimes(NamedTuple):
     stuck_beam: int
     stuck_range_m: float
     stuck_from_s: float
+    frozen_from_s: float
 
 
 @njit
@@ -192,8 +196,7 @@ class DvlSensor:
             Slant ranges, validity, bottom-track velocity in {d} (and water track when enabled); the
             previous message unchanged once a freeze fault is active.
         """
-        f = self.faults
-        if f.frozen_from_s is not None and t_s >= f.frozen_from_s and self._last is not None:
+        if t_s >= self.faults.kernel.frozen_from_s and self._last is not None:  # False for NaN
             return self._last  # a hung device: the same message, timestamp and all
         msg = self._measure(t_s, eta, nu, net, water_velocity_n)
         self._last = msg
