@@ -70,7 +70,7 @@ def _tick(sup, t, d, scale=1.0, heading=0.4, closest=None):
 def test_name_tables_and_the_scenario_keys():
     assert PHASES[PHASE_CODES["step_depth"]] == "step_depth" and len(set(PHASES)) == len(PHASES)
     assert len(set(MODES)) == len(MODES) and NAV_STATUSES[NAV_OK] == "ok"
-    keys = set(MissionSpec.model_fields)
+    keys = set(MissionSpec.model_fields) - {"plan"}  # plan: the brain's (BrainConfig.mission_plan)
     assert keys <= set(MissionParams._fields)  # every [mission] key is a parameter
     p = _mission(default_inspection_scenario())  # build.py's one-line conversion still works
     assert isinstance(p, MissionParams) and p.depths_m == () and isinstance(hash(p), int)
@@ -157,6 +157,16 @@ TEXTS = {
     EventCode.OPERATOR_SPEED: ((0.2, 0.35), "operator: desired speed 0.2 m/s (was 0.35 m/s)"),
     EventCode.OPERATOR_DEPTH: ((8.0, 6.0), "operator: desired depth 8 m (was 6 m)"),
     EventCode.OPERATOR_DIRECTION: ((-1.0, 1.0), "operator: travel to port (was starboard)"),
+    EventCode.MISSION_PREDICTED: (
+        (3100.4, 610.0, 0.2549),
+        "mission predicted: 3100 s (610 s a lap, 0.25 m/s)",
+    ),
+    EventCode.MISSION_REPREDICTED: (
+        (3250.0, 1.048),
+        "mission time re-predicted 3250 s (laps 1.05 x the prediction)",
+    ),
+    EventCode.DIRECTION_CHOSEN: ((-1.0, 12.4), "plan: travel to port, 12 s a lap sooner than the other way"),
+    EventCode.BANDS_ORDERED: ((12.0, 3.0, 40.2), "plan: bands from 12.0 m to 3.0 m, 40 s sooner"),
 }
 
 

@@ -64,7 +64,10 @@ def test_every_metric_described_is_computed():
         "bands_completed",
         "mission_time_s",
         "coverage_fraction",
+        "mission_time_ratio",
     }
+    # [mission] plan = "predict" or "fastest" only (tests/brain/test_mission_timing.py)
+    inspection_only |= {"predicted_mission_time_s", "repredicted_mission_time_s"}
     # findings_* need camera images and shape_* the payload's net shape (an inspection with
     # [net.damage] / [payload]): tests/sim/test_inspection_findings.py computes those
     payload_only = {info.key for info in METRICS if info.key.startswith(("findings_", "shape_"))}
