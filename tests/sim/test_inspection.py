@@ -11,7 +11,7 @@ from netpen.brain.estimator import EstimatorParams
 from netpen.brain.frontend import VELOCITY_TIMEOUT_S
 from netpen.brain.mission import MissionParams
 from netpen.frames import wrap_angle
-from netpen.scenario import default_inspection_scenario
+from netpen.scenario import compiled_engine_unsupported, default_inspection_scenario
 from netpen.vehicle_config import load_vehicle_config
 
 
@@ -59,11 +59,17 @@ TRANSITION = re.compile(r"^([0-9.]+) s (\w+) -> (\w+): (.+)$")
 
 
 def _faulted(scenario_changes: dict | None = None, **faults):
-    """The default inspection (its sea, DVL and start) on one band at 3 m, a fault at 150 s."""
-    s = default_inspection_scenario().with_changes(
-        **{"duration_s": 400.0, "mission.depths_m": [3.0], **(scenario_changes or {})}
-    )
-    return netpen.simulate(s.with_changes(**{f"faults.{k}": v for k, v in faults.items()}))
+    """The default inspection (its sea, DVL and start) on one band at 3 m, a fault at 150 s.
+
+    On the compiled engine where it injects the fault (the same run as the reference to 1e-9,
+    faults included: tests/sim/test_compiled_engine.py), else on the python engine.
+    """
+    band = {"duration_s": 400.0, "mission.depths_m": [3.0], "mission.plan": "fixed"}
+    s = default_inspection_scenario().with_changes(**{**band, **(scenario_changes or {})})
+    s = s.with_changes(**{f"faults.{k}": v for k, v in faults.items()})
+    if compiled_engine_unsupported(s) is None:
+        s = s.with_changes(**{"sim.engine": "compiled"})
+    return netpen.simulate(s)
 
 
 def _events_after(r, t0):
