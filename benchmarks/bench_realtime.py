@@ -10,8 +10,12 @@ Reports, from one run:
   on each engine (``sim.engine = "python"``: the readable reference; ``"compiled"``:
   the fused numba loop): wall time and real-time factor;
 - the default inspection (``netpen inspect``: the whole mission, realistic DVL, Kalman
-  navigation, current and waves) on the engine that can run it, wall time and real-time
-  factor (``--no-inspection`` skips it);
+  navigation, current and waves) on the compiled engine, wall time and real-time factor
+  (``--no-inspection`` skips it). It runs with ``mission.plan = "fixed"`` (mission timing is
+  python-only): the prediction is an observer ("fixed" and "predict" fly identical
+  trajectories, tests/brain/test_mission_timing.py), and the default's "fastest" keeps the
+  planned order and direction there (top-down from the surface; a uniform current round a
+  circular cage is a tie), so this is the same mission without the predicted times;
 - the first run's compile time, measured in a fresh process with an empty numba cache
   (``--no-cold`` skips it).
 """
@@ -93,7 +97,8 @@ def inspection() -> tuple[str, float, float]:
     """(engine, simulated mission time, real-time factor) of the default inspection."""
     from netpen.scenario import compiled_engine_unsupported, default_inspection_scenario
 
-    s = default_inspection_scenario()
+    # the prediction is an observer: "fixed" flies the same mission (see the module docstring)
+    s = default_inspection_scenario().with_changes(**{"mission.plan": "fixed"})
     engine = "compiled" if compiled_engine_unsupported(s) is None else "python"
     s = s.with_changes(**{"sim.engine": engine})
     netpen.simulate(s.with_changes(duration_s=1.0))  # warm-up: load the kernels

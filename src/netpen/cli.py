@@ -74,6 +74,9 @@ INSPECTION_KEYS = (
     "mission_outcome",
     "abort_reason",
     "mission_time_s",
+    "predicted_mission_time_s",
+    "repredicted_mission_time_s",
+    "mission_time_ratio",
     "bands_completed",
     "coverage_fraction",
     "raw_fit_distance_error_rms_m",
@@ -134,6 +137,21 @@ def inspect(
 def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, keys, engine=None) -> None:
     given = (("seed", seed), ("duration_s", duration_s), ("sim.engine", engine))
     changes = {k: v for k, v in given if v is not None}
+    if engine == "compiled" and s.mission.plan != "fixed":
+        # mission timing is python-only; "predict" is an observer (the same trajectory as "fixed"),
+        # "fastest" may choose another band order or direction than the planned ones "fixed" flies
+        changes["mission.plan"] = "fixed"
+        same = (
+            "the same mission"
+            if s.mission.plan == "predict"
+            else "the planned band order and direction (what 'fastest' keeps from the surface in a uniform "
+            "current)"
+        )
+        err_console.print(
+            f'note: mission.plan "{s.mission.plan}" needs the python engine: the compiled engine flies '
+            f'{same} with "fixed", without the predicted mission time',
+            markup=False,
+        )
     if changes:
         try:
             s = s.with_changes(**changes)

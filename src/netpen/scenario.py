@@ -1123,12 +1123,19 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
         (not s.camera.images, "camera.images: camera images need the python engine"),
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
-        (s.mission.plan == "fixed", "mission.plan: mission timing needs the python engine"),
     ]
     no_faults = FaultsSpec()
     for name in COMPILED_ENGINE_REFUSED_FAULTS:
         same = getattr(s.faults, name) == getattr(no_faults, name)
         checks.append((same, f"faults.{name}: only the python engine injects this fault"))
+    # last: the default inspection has plan "fastest", so a fault named above is the more telling reason
+    checks.append(
+        (
+            s.mission.plan == "fixed",
+            'mission.plan: mission timing needs the python engine (or plan "fixed": on the default '
+            "inspection the same mission)",
+        )
+    )
     for ok, reason in checks:
         if not ok:
             return reason
@@ -1236,7 +1243,9 @@ def default_scenario() -> Scenario:
 def default_inspection_scenario() -> Scenario:
     """The built-in inspection: the 157 m cage in a 0.35 m/s current and Hs 1 m / Tp 8 s
     waves, a DVL with 2 % ping loss, 1 % range jumps, 2 cm noise and moderate fish; depth
-    bands from 3 to 12 m spaced by the camera footprint; the Kalman navigation."""
+    bands from 3 to 12 m spaced by the camera footprint, flown in the band order and direction that
+    finish soonest with the depth steps along the net and the mission time predicted (issue 13);
+    the Kalman navigation."""
     return scenario_from_dict(
         {
             "name": "inspection",
@@ -1254,7 +1263,14 @@ def default_inspection_scenario() -> Scenario:
                 "fish_density": 0.5,
             },
             "navigation": {"estimator": "kalman"},
-            "mission": {"first_depth_m": 3.0, "last_depth_m": 12.0},
+            # issue 13's mission timing: the band order and travel direction that finish soonest, the
+            # mission time predicted and re-predicted; the depth steps fly along the net
+            "mission": {
+                "first_depth_m": 3.0,
+                "last_depth_m": 12.0,
+                "plan": "fastest",
+                "steps_along_net": True,
+            },
             "metrics": {"settle_s": 0.0},
             # issue 13's additions (README "Holding the line in a real sea"); the thesis: all off
             "seakeeping": {

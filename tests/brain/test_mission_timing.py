@@ -80,3 +80,40 @@ def test_prediction_within_25_percent_calm_and_current_and_opt_out_is_today():
     fixed, predict = _short("fixed", 0.25, 120.0), _short("predict", 0.25, 120.0)
     for k in ("north_m", "east_m", "down_m", "yaw_rad"):
         np.testing.assert_array_equal(fixed.log[k], predict.log[k])
+
+
+def test_band_order_with_steps_along_net_from_the_surface_is_top_down():
+    # the steps fly along the net in either order: only the dive (at the depth ramp's rate at most)
+    # and the ascent differ, and from the surface top-down dives less
+    m = MissionParams(steps_along_net=True)
+    bands = [3.0, 5.25, 7.5, 9.75, 12.0]
+    order, saving = choose_band_order(ARGUS, m, bands, 0.5)
+    assert order == bands and saving == 0.0
+    assert choose_band_order(ARGUS, m, bands, 12.0)[0] == bands[::-1]
+
+
+def test_fastest_on_the_default_inspection_flies_the_fixed_mission():
+    """The default inspection's choices are the planned ones (from the surface top-down; a uniform
+    current round a circular cage is a tie), so "fixed" (the compiled engine's) is the same mission."""
+    from netpen.scenario import default_inspection_scenario
+    from netpen.sim.runner import simulate
+
+    s = default_inspection_scenario().with_changes(duration_s=90.0)
+    assert s.mission.plan == "fastest" and s.mission.steps_along_net
+    fastest, fixed = simulate(s), simulate(s.with_changes(**{"mission.plan": "fixed"}))
+    for k in ("north_m", "east_m", "down_m", "yaw_rad"):
+        np.testing.assert_array_equal(fastest.log[k], fixed.log[k])
+    assert "predicted_mission_time_s" in fastest.metrics and fastest.metrics["depth_bands_m"][0] == 3.0
+
+
+def test_depth_bands_metric_lists_the_bands_in_the_order_flown():
+    from netpen.brain.mission import EventCode, MissionEvent
+    from netpen.sim.metrics import mission_metrics
+
+    cols = {"t_s": np.array([0.0, 10.0, 20.0, 30.0]), "mission_band": np.array([1, 1, 2, 2])}
+    planned = [3.0, 7.5, 12.0]
+    reversed_ = MissionEvent(0.0, "dive", "dive", "", EventCode.BANDS_ORDERED, (12.0, 3.0, 40.0))
+    kept = MissionEvent(0.0, "dive", "dive", "", EventCode.BANDS_ORDERED, (3.0, 12.0, 0.0))
+    assert mission_metrics([reversed_], planned, cols)["depth_bands_m"] == [12.0, 7.5, 3.0]
+    assert mission_metrics([kept], planned, cols)["depth_bands_m"] == planned
+    assert mission_metrics([], planned, cols)["depth_bands_m"] == planned

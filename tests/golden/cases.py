@@ -48,6 +48,9 @@ SEAKEEPING_OFF = {
     "seakeeping.surge_priority": False,
     "seakeeping.current_speedup": False,
 }
+# mission timing and the steps along the net (issue 13) are on in the default inspection; the
+# goldens were frozen without them
+MISSION_TIMING_OFF = {"mission.plan": "fixed", "mission.steps_along_net": False}
 THESIS_CONTROL = {
     "control.heading": "smc",
     "control.depth": "sta",
@@ -58,7 +61,7 @@ THESIS_CONTROL = {
 
 def _faulted(**changes) -> Scenario:
     return default_inspection_scenario().with_changes(
-        **{"duration_s": 300.0, "mission.depths_m": [3.0], **SEAKEEPING_OFF, **changes}
+        **{"duration_s": 300.0, "mission.depths_m": [3.0], **SEAKEEPING_OFF, **MISSION_TIMING_OFF, **changes}
     )
 
 
@@ -118,7 +121,7 @@ def cases() -> dict[str, Scenario]:
             **{f"control.{d}": "sta" for d in ("heading", "depth", "surge", "sway")},
         ),
         "inspection_first_600_s": default_inspection_scenario().with_changes(
-            duration_s=600.0, **SEAKEEPING_OFF
+            duration_s=600.0, **SEAKEEPING_OFF, **MISSION_TIMING_OFF
         ),
         "inspection_dvl_frozen": _faulted(**{"faults.dvl_frozen_from_s": 150.0}),
         "inspection_thruster_failed": _faulted(

@@ -148,3 +148,28 @@ def test_events_keep_transitions_and_notes_apart(tmp_path):
     assert "2 phase transitions and 1 note." in text
     assert "40.8 s" in text and "4.1 m" in text  # 0.1 s and 0.1 m
     assert "40.800000000000004" not in text and "10.500000001" not in text
+
+
+def test_mission_time_shows_predicted_against_actual():
+    from netpen.report.html import mission_time_html, timeline_figure
+
+    metrics = {
+        "mission_time_s": 3100.0,
+        "predicted_mission_time_s": 2900.0,
+        "repredicted_mission_time_s": 3050.0,
+        "mission_time_ratio": 1.52,
+        "depth_bands_m": [3.0, 12.0],
+        "band_time_s": [1500.0, 1400.0],
+    }
+    text = _visible_text(mission_time_html(metrics))
+    assert "predicted when the first lap began 2900 s actual / predicted 1.07" in " ".join(text.split())
+    assert "re-predicted after the first lap 3050 s actual / predicted 1.02" in " ".join(text.split())
+    assert "mission time / (along-net distance / U_d) 1.52" in " ".join(text.split())
+    cols = {"t_s": np.linspace(0.0, 3100.0, 50), "down_m": np.full(50, 3.0), "phase": ["follow"] * 50}
+    names = [tr.name for tr in timeline_figure(cols, [3.0, 12.0], (), metrics).data]
+    assert {"predicted end (first lap): 2900 s", "re-predicted end (after lap 1): 3050 s",
+            "actual end: 3100 s"} <= set(names)  # fmt: skip
+    # without mission timing: neither the lines nor the rows
+    plain = {k: metrics[k] for k in ("mission_time_s", "depth_bands_m", "band_time_s")}
+    assert "predicted" not in mission_time_html(plain)
+    assert not any("end" in (tr.name or "") for tr in timeline_figure(cols, [3.0, 12.0], (), plain).data)

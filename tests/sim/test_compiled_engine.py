@@ -190,7 +190,9 @@ INSPECTIONS = {
 def test_compiled_and_reference_inspections_agree(changes):
     from netpen.scenario import default_inspection_scenario
 
-    ref, fast = _both(default_inspection_scenario().with_changes(**changes))
+    # mission timing (plan "fastest" in the default inspection) is python-only; there it keeps the
+    # planned order and direction (tests/brain/test_mission_timing.py): "fixed" flies the same mission
+    ref, fast = _both(default_inspection_scenario().with_changes(**{"mission.plan": "fixed", **changes}))
     _assert_same_run(ref, fast)
     assert ref.metrics["mission_events"] == fast.metrics["mission_events"]
 

@@ -18,8 +18,12 @@ from netpen.vehicle_config import load_vehicle_config
 @pytest.fixture(scope="module")
 def inspection():
     # the compiled engine: the same run as the reference to 1e-9 on every column and event
-    # (tests/sim/test_compiled_engine.py), about six times faster
-    return netpen.simulate(default_inspection_scenario().with_changes(**{"sim.engine": "compiled"}))
+    # (tests/sim/test_compiled_engine.py), about six times faster; with plan "fixed" (mission timing
+    # is python-only; on the default inspection "fastest" keeps the planned order and direction, so
+    # it is the same mission: tests/brain/test_mission_timing.py)
+    return netpen.simulate(
+        default_inspection_scenario().with_changes(**{"sim.engine": "compiled", "mission.plan": "fixed"})
+    )
 
 
 def test_default_inspection_completes_unattended(inspection):

@@ -55,7 +55,7 @@ def test_runs_are_grid_times_samples_times_seeds_with_stable_ids():
         ('[engine]\nkind = "spark"\n', "engine.kind"),
         (
             'base = "inspection"\n[set]\n"sim.engine" = "compiled"\n"faults.dvl_frozen_from_s" = 5.0\n',
-            "faults.dvl_frozen_from_s: no faults in this engine",
+            "faults.dvl_frozen_from_s: only the python engine injects this fault",
         ),
     ],
 )

@@ -232,7 +232,13 @@ def scene_figure(
     return fig
 
 
-def timeline_figure(cols: dict, bands_m=None, notes=()) -> go.Figure:
+PREDICTED_ENDS = (  # metric key, legend label, colour, dash
+    ("predicted_mission_time_s", "predicted end (first lap)", "#D55E00", "dash"),
+    ("repredicted_mission_time_s", "re-predicted end (after lap 1)", "#CC79A7", "dashdot"),
+)
+
+
+def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figure:
     """The mission timeline: the phases as a strip above depth against time (depth down).
 
     Parameters
@@ -243,6 +249,10 @@ def timeline_figure(cols: dict, bands_m=None, notes=()) -> go.Figure:
         Band depths to mark [m]; by default read from the log.
     notes : sequence of dict
         Events that did not change the phase (``t_s``, ``reason``), marked on the depth.
+    metrics : dict, optional
+        The run's metrics: with mission timing (``predicted_mission_time_s``,
+        ``repredicted_mission_time_s``) the predicted ends of the mission are drawn as vertical
+        lines against the actual end (``mission_time_s``).
 
     Returns
     -------
@@ -335,6 +345,21 @@ def timeline_figure(cols: dict, bands_m=None, notes=()) -> go.Figure:
             col=1,
         )
     deepest = float(np.nanmax(np.r_[down, bands])) if np.isfinite(down).any() else 1.0
+    ends = _mission_ends(metrics or {})
+    for label, t_end, colour, dash in ends:
+        fig.add_trace(
+            go.Scatter(
+                x=[t_end, t_end],
+                y=[0.0, deepest * 1.08 + 0.3],
+                mode="lines",
+                name=f"{label}: {t_end:.0f} s",
+                line={"color": colour, "width": 1.5, "dash": dash},
+                legend="legend3",
+                hovertemplate=f"{label}: {t_end:.0f} s<extra></extra>",
+            ),
+            row=2,
+            col=1,
+        )
     fig.update_yaxes(showticklabels=False, fixedrange=True, row=1, col=1)
     fig.update_yaxes(
         title={"text": "depth [m] (down)", "font": {"size": 14}},
@@ -345,8 +370,9 @@ def timeline_figure(cols: dict, bands_m=None, notes=()) -> go.Figure:
         col=1,
     )
     fig.update_xaxes(title={"text": "time [s]", "font": {"size": 14}}, tickfont={"size": 13}, row=2, col=1)
-    if t.size:
-        fig.update_xaxes(range=[float(t[0]), float(t[-1])])  # the bars' autorange pads past the run
+    if t.size:  # the bars' autorange pads past the run; a predicted end after it stays in view
+        t_max = max([float(t[-1])] + [e[1] * 1.01 for e in ends])
+        fig.update_xaxes(range=[float(t[0]), t_max])
     fig.update_layout(
         template="plotly_white",
         showlegend=True,
@@ -372,7 +398,33 @@ def timeline_figure(cols: dict, bands_m=None, notes=()) -> go.Figure:
             "font": {"size": 13},
         },
     )
+    if ends:  # predicted against actual end: a legend of its own under the time axis
+        fig.update_layout(
+            height=490,
+            margin={"b": 100},
+            legend3={
+                "orientation": "h",
+                "x": 0.0,
+                "y": -0.2,
+                "yanchor": "top",
+                "font": {"size": 13},
+                "title": {"text": "mission time: "},
+            },
+        )
     return fig
+
+
+def _mission_ends(metrics: dict) -> list[tuple[str, float, str, str]]:
+    """(label, t [s], colour, dash) of the predicted mission ends and the actual one; [] without timing."""
+    ends = [
+        (label, float(metrics[key]), colour, dash)
+        for key, label, colour, dash in PREDICTED_ENDS
+        if isinstance(metrics.get(key), int | float) and math.isfinite(metrics[key])
+    ]
+    actual = metrics.get("mission_time_s")
+    if ends and isinstance(actual, int | float) and math.isfinite(actual):
+        ends.append(("actual end", float(actual), "#009E73", "solid"))
+    return ends
 
 
 # -- page parts --------------------------------------------------------------------------------
@@ -518,9 +570,56 @@ def mission_time_html(metrics: dict) -> str:
     return (
         '<section id="mission-time"><h2>Mission time</h2>'
         f'<p class="total">Total: <b>{_esc(format_value("mission_time_s", total))}</b>{_esc(words)}</p>'
+        f"{predicted_time_html(metrics)}"
         f"{table}<p class='hint'>A band's time runs from its first to its last sample "
         "(band 1 includes the dive and the search).</p></section>"
     )
+
+
+def predicted_time_html(metrics: dict) -> str:
+    """Predicted versus actual mission time (``mission.plan`` "predict" or "fastest"), and the
+    time ratio; "" when neither is in the metrics.
+
+    Parameters
+    ----------
+    metrics : dict
+        The run's metrics.json.
+
+    Returns
+    -------
+    str
+        An HTML table (class ``timing``).
+    """
+    actual = metrics.get("mission_time_s")
+    rows = []
+    for key, label in (
+        ("predicted_mission_time_s", "predicted when the first lap began"),
+        ("repredicted_mission_time_s", "re-predicted after the first lap"),
+    ):
+        value = metrics.get(key)
+        if not isinstance(value, int | float) or not math.isfinite(value):
+            continue
+        share = (
+            f"actual / predicted {actual / value:.2f}"
+            if isinstance(actual, int | float) and math.isfinite(actual) and value > 0
+            else ""
+        )
+        rows.append(
+            f"<tr><th>{_esc(label)}</th><td class='num'>{_esc(format_value(key, value))}</td>"
+            f"<td class='num'>{share}</td></tr>"
+        )
+    if rows:
+        rows.append(
+            f"<tr><th>actual</th><td class='num'>{_esc(format_value('mission_time_s', actual))}</td>"
+            "<td></td></tr>"
+        )
+    ratio = metrics.get("mission_time_ratio")
+    if isinstance(ratio, int | float) and math.isfinite(ratio):
+        rows.append(
+            "<tr><th title='mission time over the time the distance travelled along the net takes at U_d'>"
+            f"mission time / (along-net distance / U_d)</th><td class='num'>{ratio:.2f}</td><td></td></tr>"
+        )
+    return f'<table class="timing"><tbody>{"".join(rows)}</tbody></table>' if rows else ""
 
 
 def contacts_html(metrics: dict, scenario) -> str:
@@ -866,7 +965,7 @@ def write_report(
     )
     events = load_events(out_dir, metrics)
     notes = [e for e in events if e.get("from_phase") == e.get("to_phase")]
-    timeline = timeline_figure(cols, metrics.get("depth_bands_m"), notes).to_html(
+    timeline = timeline_figure(cols, metrics.get("depth_bands_m"), notes, metrics).to_html(
         full_html=False, include_plotlyjs=False, div_id="timeline-plot"
     )
     pngs = {p.stem: p for p in sorted(out_dir.glob("*.png")) if p.stem not in FINDINGS_PNGS}

@@ -101,7 +101,7 @@ METRICS: tuple[MetricInfo, ...] = (
     MetricInfo("mission_time_ratio", "Mission time / (along-net distance / U_d)", "", "{:.2f}",
                "mission time over the time the distance travelled along the net (following phases) "
                "takes at U_d", "whole run"),
-    MetricInfo("predicted_mission_time_s", "Predicted mission time", "s", "{:.0f}",
+    MetricInfo("predicted_mission_time_s", "Mission time predicted when the first lap began", "s", "{:.0f}",
                "the brain's prediction when the first lap began (mission.plan predict or fastest)",
                "whole run"),
     MetricInfo("repredicted_mission_time_s", "Mission time re-predicted after the first lap", "s",

@@ -176,7 +176,9 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
         The mission supervisor's typed events (``netpen.brain.mission``), in order; each has
         ``t_s``, ``from_phase``, ``to_phase``, ``reason`` and ``code``.
     bands : list of float
-        Depths of the mission's bands, m.
+        Depths of the mission's bands as planned, m (listed in ``depth_bands_m`` in the order
+        flown: reversed when ``mission.plan = "fastest"`` chose bottom-up, a ``BANDS_ORDERED``
+        event).
     cols : dict of numpy.ndarray
         The log's columns (this reads ``t_s`` and ``mission_band``).
 
@@ -194,6 +196,9 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
 
     final = events[-1].to_phase if events else ""
     abort = next((e for e in events if e.to_phase == "abort"), None)
+    ordered = next((e for e in events if e.code == EventCode.BANDS_ORDERED), None)
+    if ordered is not None and len(bands) > 1 and abs(float(ordered.args[0]) - float(bands[0])) > 1e-6:
+        bands = list(bands)[::-1]  # "fastest" flies them bottom-up; mission_band counts in that order
     t, band = cols["t_s"], cols["mission_band"]
     band_time = [
         round(float(np.ptp(t[band == b + 1])), 1) if np.any(band == b + 1) else 0.0 for b in range(len(bands))
