@@ -1097,11 +1097,9 @@ class Scenario(_Model):
         return tomli_w.dumps(data)
 
 
-# The faults only the python engine injects: the brain's side of NaN ranges and of a failed
-# thruster (its reallocation) is not in the compiled tick. DVL blackout, a stuck beam, a frozen
-# device and a current step run on both.
+# The faults only the python engine injects: the brain's side of a failed thruster (its
+# reallocation) is not in the compiled tick. Every DVL fault and a current step run on both.
 COMPILED_ENGINE_REFUSED_FAULTS = (
-    "dvl_nan_s",
     "thruster_failed",
     "thruster_failed_from_s",
 )

@@ -143,6 +143,10 @@ CASES = {
         "navigation.estimator": "kalman",
         "faults.dvl_frozen_from_s": 50.0,
     },
+    "NaN ranges and velocity flagged valid 45-50 s, raw fit": {
+        "duration_s": 70.0,
+        "faults.dvl_nan_s": [45.0, 50.0],
+    },
     "beam stuck at 1.5 m from 40 s, Kalman navigation (its gate)": {
         "duration_s": 100.0,
         "navigation.estimator": "kalman",
@@ -185,6 +189,8 @@ INSPECTIONS = {
     },
     # a hung DVL in the first band: detected, abort to the surface
     "DVL frozen from 120 s": {"duration_s": 300.0, "faults.dvl_frozen_from_s": 120.0},
+    # NaN fields flagged valid in the first band: ignored, noted once (at the message's time)
+    "NaN ranges and velocity 200-205 s": {"duration_s": 260.0, "faults.dvl_nan_s": [200.0, 205.0]},
     # a long blackout in the first band: coasting on the last thrust, then the saturation abort
     "DVL blackout 250-290 s in the first band (coasting, then the saturation abort)": {
         "duration_s": 400.0,
@@ -236,7 +242,6 @@ def _assert_same_run(ref, fast) -> None:
         ({"faults.thruster_failed": 2}, "faults.thruster_failed"),
         ({"task": "path_following", "positioning.enabled": True}, "task"),
         ({"net.current_deformation": True, "current.speed_mps": 0.2}, "net.current_deformation"),
-        ({"faults.dvl_nan_s": [5.0, 6.0]}, "faults.dvl_nan_s"),
     ],
 )
 def test_what_the_compiled_engine_cannot_run_is_named(changes, field):

@@ -115,6 +115,7 @@ from netpen.world.sensors import (
     depth_reading,
     dvl_bottom_track,
     dvl_fault_state,
+    dvl_nan_fields,
     dvl_returns,
     dvl_water_track,
 )
@@ -192,9 +193,9 @@ NAV_TO_MISSION = np.array([MISSION_NAV_SEARCHING, MISSION_NAV_SEARCHING, MISSION
                            MISSION_NAV_COASTING, MISSION_NAV_DVL_FROZEN], np.int64)  # fmt: skip
 EVENTS_PER_CHUNK = 4096
 LOG_SEARCH = LOG_PHASES.index("search")
-DVL_BEAM_REJECTED, CURRENT, CURRENT_CHANGED, VELOCITY_LOST = (
+DVL_BEAM_REJECTED, CURRENT, CURRENT_CHANGED, VELOCITY_LOST, DVL_NAN_RANGES = (
     int(EventCode.DVL_BEAM_REJECTED), int(EventCode.CURRENT), int(EventCode.CURRENT_CHANGED),
-    int(EventCode.VELOCITY_LOST),
+    int(EventCode.VELOCITY_LOST), int(EventCode.DVL_NAN_RANGES),
 )  # fmt: skip
 DONE_PHASES = (LOG_PHASES.index("done"), LOG_PHASES.index("aborted"))
 
@@ -213,7 +214,8 @@ S_APPLIED = 40  # achieved [X, Y, Z, N] of the last allocation [4]
 S_D_GUIDE = 44  # the distance guidance reads (the sea laws': wave-filtered, minus the margin)
 S_FF_X, S_FF_Y = 45, 46  # the feedforward in last tick's surge and sway command
 S_SPEEDUP = 47  # the sea laws' current speed-up factor on the along-net speed
-S_SIZE = 48
+S_NAN_NOTE_T = 48  # the first DVL message with NaN ranges flagged valid since the last tick (NaN: none)
+S_SIZE = 49
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
 # the device's last message, repeated by a frozen DVL (DvlSensor.measure): its time (NaN before
@@ -262,7 +264,7 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
         for i in range(3):
             dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
         true_r[j] = net_ray(o, dj, net_f, *outline)
-    blackout, stuck = dvl_fault_state(t, sensors.dvl_faults)
+    blackout, stuck, nan_fields = dvl_fault_state(t, sensors.dvl_faults)
     ranges, valid = dvl_returns(true_r, rng, sensors.dvl, blackout, stuck, sensors.dvl_faults.stuck_range_m)
     n_valid = 0
     for j in range(4):
@@ -277,6 +279,9 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
     if sensors.water_track:
         w_n, _ = water_motion(x[0:3], t, E)
         water = dvl_water_track(v_dvl, R, w_n, rng, sensors.dvl)
+    if nan_fields:
+        dvl_nan_fields(ranges, valid, velocity)
+        n_valid = 4
     return ranges, valid, n_valid, velocity, water, fom
 
 
@@ -312,6 +317,14 @@ def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, veloci
     state and the sea laws' state."""
     if S[S_HAVE_ATT] == 0:
         return current, sea  # cannot place the hits in {n} without attitude
+    # NetNavigation.sanitised: NaN ranges flagged valid are not valid; noted at the next tick
+    if np.any(valid & ~np.isfinite(ranges)):
+        valid = valid & np.isfinite(ranges)
+        n_valid = 0
+        for j in range(4):
+            n_valid += valid[j]
+        if math.isnan(S[S_NAN_NOTE_T]):
+            S[S_NAN_NOTE_T] = t
     # the second-nearest return along the boresight, from the CO (NetNavigation.update)
     nearest, second = math.inf, math.inf
     for j in range(4):
@@ -412,6 +425,10 @@ def _inspection_references(t, S, N, brain, nav_prm, velocity_timeout_s, los_stat
                 S[S_BEAMS_NOTED] = float(int(S[S_BEAMS_NOTED]) | bit)
                 mission, n_events = mission_note(mission, t, DVL_BEAM_REJECTED, j + 1.0, math.nan, math.nan,
                                                  events, n_events)  # fmt: skip
+    if not math.isnan(S[S_NAN_NOTE_T]):  # Brain._notes: stamped with the message's time
+        mission, n_events = mission_note(mission, S[S_NAN_NOTE_T], DVL_NAN_RANGES, math.nan, math.nan,
+                                         math.nan, events, n_events)  # fmt: skip
+        S[S_NAN_NOTE_T] = math.nan
     current, kind, speed, toward, was = current_report(brain.current, current)
     if kind == REPORT_FIRST:
         mission, n_events = mission_note(mission, t, CURRENT, speed, toward, math.nan, events, n_events)
@@ -777,7 +794,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     S = np.zeros(S_SIZE)
     S[S_GOV] = S[S_HSCALE] = S[S_SPEEDUP] = 1.0
     S[S_VEL_T] = -math.inf
-    S[S_ESCAPE] = S[S_CLOSEST] = math.nan
+    S[S_ESCAPE] = S[S_CLOSEST] = S[S_NAN_NOTE_T] = math.nan
     W = np.zeros(W_SIZE + n_thr)
     W[W_RANGES : W_RANGES + 4] = W[W_PING_T] = np.nan
     rows = int(math.ceil(chunk_s * s.sim.control_hz)) + 2

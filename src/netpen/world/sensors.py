@@ -85,6 +85,7 @@ class DvlFaults:
             float(blackout[0]), float(blackout[1]), -1 if self.stuck_beam is None else int(self.stuck_beam),
             float(self.stuck_range_m), float(self.stuck_from_s),
             math.nan if self.frozen_from_s is None else float(self.frozen_from_s),
+            *((math.nan, math.nan) if self.nan_s is None else (float(self.nan_s[0]), float(self.nan_s[1]))),
         )  # fmt: skip
 
 
@@ -101,6 +102,9 @@ class DvlFaultTimes(NamedTuple):
         The stuck beam's range, m, and when it sticks, s.
     frozen_from_s : float
         From then on the device repeats its last message, timestamp and all, s; NaN for never.
+    nan_from_s, nan_to_s : float
+        [from, to) window in which ranges and velocity are NaN while the flags say valid, s;
+        NaN for none.
     """
 
     blackout_from_s: float
@@ -109,22 +113,29 @@ class DvlFaultTimes(NamedTuple):
     stuck_range_m: float
     stuck_from_s: float
     frozen_from_s: float
+    nan_from_s: float
+    nan_to_s: float
 
 
 @njit
-def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int]:
-    """Which return faults are active in a ping at ``t_s``: (blackout, stuck beam or -1).
+def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int, bool]:
+    """Which faults are active in a ping at ``t_s``: (blackout, stuck beam or -1, NaN fields).
 
-    The one definition of the fault times both engines read (the arguments of
-    :func:`dvl_returns`).
+    The one definition of the fault times both engines read (the first two are arguments of
+    :func:`dvl_returns`; NaN fields: :func:`dvl_nan_fields`).
     """
     blackout = f.blackout_from_s <= t_s < f.blackout_to_s  # False for NaN: no blackout
     stuck = f.stuck_beam if f.stuck_beam >= 0 and t_s >= f.stuck_from_s else -1
-    return blackout, stuck
+    return blackout, stuck, f.nan_from_s <= t_s < f.nan_to_s
 
 
-def _in(window: tuple[float, float] | None, t: float) -> bool:
-    return window is not None and window[0] <= t < window[1]
+@njit
+def dvl_nan_fields(slant_range_m, valid, velocity_d_mps) -> None:
+    """A device that sends NaN ranges and velocity and still flags them valid (in place)."""
+    for j in range(4):
+        slant_range_m[j], valid[j] = math.nan, True
+    for i in range(3):
+        velocity_d_mps[i] = math.nan
 
 
 @dataclass
@@ -207,7 +218,7 @@ class DvlSensor:
         R_nb = rotation_from_euler(eta[3], eta[4], eta[5])
         origin_n = eta[:3] + R_nb @ self.geometry.p_dvl_b_m
         ranges = np.array([net.ray_cast(origin_n, R_nb @ u) for u in self._unit_beams_b])
-        blackout, stuck = dvl_fault_state(t_s, f.kernel)
+        blackout, stuck, nan_fields = dvl_fault_state(t_s, f.kernel)
         slant, valid = dvl_returns(ranges, self.rng, self.model, blackout, stuck, f.stuck_range_m)
         # Velocity of the transducer over the (static) net, solved by the device from
         # the beam Doppler shifts; needs three good beams.
@@ -216,10 +227,8 @@ class DvlSensor:
         water = None
         if self.water_track and water_velocity_n is not None:
             water = dvl_water_track(v_dvl_b, R_nb, np.asarray(water_velocity_n, float), self.rng, self.model)
-        if _in(f.nan_s, t_s):
-            slant = np.full(4, np.nan)
-            velocity = np.full(3, np.nan)
-            valid = np.ones(4, bool)
+        if nan_fields:
+            dvl_nan_fields(slant, valid, velocity)
             vel_valid = True
         return DvlMessage(t_s, slant, valid, velocity, vel_valid, water, fom)
 
