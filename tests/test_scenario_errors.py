@@ -27,9 +27,9 @@ BAD = {
         "dvl.rate_hz: 2e+07 Hz is faster than sim.physics_hz = 100 Hz",
     ),
     "physics absurdly fast": ("[sim]\nphysics_hz = 1e9\n", "sim.physics_hz"),
-    "engine cannot run faults": (
-        '[sim]\nengine = "compiled"\n[faults]\nthruster_failed = 2\n',
-        "sim.engine: 'compiled' cannot run this scenario: faults.thruster_failed",
+    "engine cannot run the map net model": (
+        '[sim]\nengine = "compiled"\n[guidance]\nnet_model = "map"\n',
+        "sim.engine: 'compiled' cannot run this scenario: guidance.net_model",
     ),
     "engine cannot run path following": (
         'task = "path_following"\n[positioning]\nenabled = true\n[sim]\nengine = "compiled"\n',
@@ -105,32 +105,32 @@ def test_gain_of_another_law_is_rejected(tmp_path):
 
 def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     mission = tmp_path / "mission.toml"
-    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[faults]\nthruster_failed = 3\n')
+    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[guidance]\nnet_model = "map"\n')
     result = runner.invoke(app, ["inspect", str(mission), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
-        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.thruster_failed: "
-        "only the python engine injects this fault (use 'python')"
+        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: guidance.net_model: "
+        "only plane (use 'python')"
     ]
     campaign = tmp_path / "c.toml"
     campaign.write_text(
-        'base = "inspection"\nseeds = [1]\n[set]\n"sim.engine" = "compiled"\n"faults.thruster_failed" = 2\n'
+        'base = "inspection"\nseeds = [1]\n[set]\n"sim.engine" = "compiled"\n"guidance.net_model" = "map"\n'
     )
     result = runner.invoke(app, ["sweep", str(campaign), "--out", str(tmp_path / "s")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert "sim.engine: 'compiled' cannot run this scenario: faults.thruster_failed" in lines[0]
+    assert "sim.engine: 'compiled' cannot run this scenario: guidance.net_model" in lines[0]
 
 
 def test_run_engine_option_mismatch_is_one_line(tmp_path):
     path = tmp_path / "faulty.toml"
-    path.write_text("duration_s = 20.0\n[faults]\nthruster_failed = 2\n")
+    path.write_text('duration_s = 20.0\n[guidance]\nnet_model = "map"\n')
     result = runner.invoke(app, ["run", str(path), "--engine", "compiled", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
-    assert "faults.thruster_failed: only the python engine injects this fault" in lines[0]
+    assert "guidance.net_model: only plane" in lines[0]
 
 
 @pytest.mark.parametrize(

@@ -120,7 +120,7 @@ def inspect(
     duration_s: DurationOption = None,
     figures: FiguresOption = True,
     engine: Annotated[
-        str | None, typer.Option(help="python (every feature) or compiled (same result, faster; no faults).")
+        str | None, typer.Option(help="python (every feature) or compiled (same result, faster).")
     ] = None,
 ) -> None:
     """Inspect a whole net pen unattended: every depth band, all the way round; report.html at the end."""

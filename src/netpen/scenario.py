@@ -896,10 +896,11 @@ class SimSpec(_Model):
     engine: Literal["python", "compiled"] = "python"
     """"python": the brain and world objects, every feature (the reference); "compiled": one fused
     numba loop, faster, that logs the same trajectory and metrics as the reference
-    (tests/sim/test_compiled_engine.py). It runs net following only, with the plane net model,
-    feedforward_rho_m = 0 and compare_net_models off, on a wall, basin or cage net without
-    current deformation or sag, with no navigation DVL, no positioning and no faults; any other
-    scenario is refused when it is loaded, naming the key that stops it."""
+    (tests/sim/test_compiled_engine.py). It runs net following and the inspection mission with the
+    plane net model, feedforward_rho_m = 0 and compare_net_models off, on a wall, basin or cage
+    net without current deformation or sag, with no navigation DVL, no positioning, no operator
+    schedule and no camera images, faults included; any other scenario is refused when it is
+    loaded, naming the key that stops it (docs/performance.md)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1097,14 +1098,6 @@ class Scenario(_Model):
         return tomli_w.dumps(data)
 
 
-# The faults only the python engine injects: the brain's side of a failed thruster (its
-# reallocation) is not in the compiled tick. Every DVL fault and a current step run on both.
-COMPILED_ENGINE_REFUSED_FAULTS = (
-    "thruster_failed",
-    "thruster_failed_from_s",
-)
-
-
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
@@ -1121,10 +1114,6 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (not s.camera.images, "camera.images: camera images need the python engine"),
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
     ]
-    no_faults = FaultsSpec()
-    for name in COMPILED_ENGINE_REFUSED_FAULTS:
-        same = getattr(s.faults, name) == getattr(no_faults, name)
-        checks.append((same, f"faults.{name}: only the python engine injects this fault"))
     # last: the default inspection has plan "fastest", so a fault named above is the more telling reason
     checks.append(
         (

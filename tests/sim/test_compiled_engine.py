@@ -147,6 +147,11 @@ CASES = {
         "duration_s": 70.0,
         "faults.dvl_nan_s": [45.0, 50.0],
     },
+    "thruster 2 failed from 40 s: the world stops it, the brain re-allocates on its ESC report": {
+        "duration_s": 90.0,
+        "faults.thruster_failed": 2,
+        "faults.thruster_failed_from_s": 40.0,
+    },
     "beam stuck at 1.5 m from 40 s, Kalman navigation (its gate)": {
         "duration_s": 100.0,
         "navigation.estimator": "kalman",
@@ -189,6 +194,12 @@ INSPECTIONS = {
     },
     # a hung DVL in the first band: detected, abort to the surface
     "DVL frozen from 120 s": {"duration_s": 300.0, "faults.dvl_frozen_from_s": 120.0},
+    # a thruster lost in the first band: escape from the net, surface
+    "thruster 3 failed from 150 s": {
+        "duration_s": 300.0,
+        "faults.thruster_failed": 3,
+        "faults.thruster_failed_from_s": 150.0,
+    },
     # NaN fields flagged valid in the first band: ignored, noted once (at the message's time)
     "NaN ranges and velocity 200-205 s": {"duration_s": 260.0, "faults.dvl_nan_s": [200.0, 205.0]},
     # a long blackout in the first band: coasting on the last thrust, then the saturation abort
@@ -239,7 +250,7 @@ def _assert_same_run(ref, fast) -> None:
     "changes, field",
     [
         ({"guidance.net_model": "curved"}, "guidance.net_model"),
-        ({"faults.thruster_failed": 2}, "faults.thruster_failed"),
+        ({"guidance.net_model": "map"}, "guidance.net_model"),
         ({"task": "path_following", "positioning.enabled": True}, "task"),
         ({"net.current_deformation": True, "current.speed_mps": 0.2}, "net.current_deformation"),
     ],

@@ -33,7 +33,7 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.brain.actuation import BACK_OFF_PUSH_N, BACK_OFF_SPEED_MPS, HELD_AVERAGE_S
-from netpen.brain.allocation import allocate_into
+from netpen.brain.allocation import ThrustAllocator, allocate_into
 from netpen.brain.control import PID, STA_THESIS, ControlLaw, ControlState, control_step
 from netpen.brain.current_estimate import (
     REPORT_CHANGED,
@@ -83,6 +83,8 @@ from netpen.brain.mission import (
     MissionPlan,
     MissionState,
     events_from_rows,
+    mission_abort,
+    mission_escape,
     mission_note,
     mission_step,
 )
@@ -154,6 +156,8 @@ class SensorSetup(NamedTuple):
     dvl_faults: DvlFaultTimes  # blackout and stuck beam (DvlFaults.kernel)
     current_step_at_s: float  # WorldFaults.current_step_kernel: NaN for none
     current_step_n: np.ndarray  # the current after the step, {n}, m/s
+    thruster_failed: int  # WorldFaults.thruster_failed, 0-based; -1 for none
+    thruster_failed_from_s: float
 
 
 class BrainSetup(NamedTuple):
@@ -181,6 +185,9 @@ class BrainSetup(NamedTuple):
     damping_linear: tuple[float, float]  # the brain's vehicle: D for surge, sway (search thrust)
     damping_quadratic: tuple[float, float]
     sea: SeaParams  # the wave filter, current feedforward and adaptive margin (brain/sea.py)
+    # the allocation without thruster i, [i] (ThrustAllocator(failed=(i,)).B_pinv): what the
+    # brain switches to when its ESC telemetry reports that thruster failed
+    single_failure_pinv: np.ndarray
 
 
 # the log's phase names: net following's, then the mission's (its own codes map onto these)
@@ -196,6 +203,10 @@ LOG_SEARCH = LOG_PHASES.index("search")
 DVL_BEAM_REJECTED, CURRENT, CURRENT_CHANGED, VELOCITY_LOST, DVL_NAN_RANGES = (
     int(EventCode.DVL_BEAM_REJECTED), int(EventCode.CURRENT), int(EventCode.CURRENT_CHANGED),
     int(EventCode.VELOCITY_LOST), int(EventCode.DVL_NAN_RANGES),
+)  # fmt: skip
+THRUSTERS_REPORT_FAILURE, ESCAPE_THRUSTERS_FAILED, THRUSTERS_FAILED = (
+    int(EventCode.THRUSTERS_REPORT_FAILURE), int(EventCode.ESCAPE_THRUSTERS_FAILED),
+    int(EventCode.THRUSTERS_FAILED),
 )  # fmt: skip
 DONE_PHASES = (LOG_PHASES.index("done"), LOG_PHASES.index("aborted"))
 
@@ -215,7 +226,9 @@ S_D_GUIDE = 44  # the distance guidance reads (the sea laws': wave-filtered, min
 S_FF_X, S_FF_Y = 45, 46  # the feedforward in last tick's surge and sway command
 S_SPEEDUP = 47  # the sea laws' current speed-up factor on the along-net speed
 S_NAN_NOTE_T = 48  # the first DVL message with NaN ranges flagged valid since the last tick (NaN: none)
-S_SIZE = 49
+S_FAILED_THRUSTER = 49  # the thruster the ESC telemetry reports failed (-1: all healthy)
+S_FAIL_NOTE_T = 50  # when that report changed the allocation, not yet noted (NaN: nothing to note)
+S_SIZE = 51
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
 # the device's last message, repeated by a frozen DVL (DvlSensor.measure): its time (NaN before
@@ -425,15 +438,31 @@ def _inspection_references(t, S, N, brain, nav_prm, velocity_timeout_s, los_stat
                 S[S_BEAMS_NOTED] = float(int(S[S_BEAMS_NOTED]) | bit)
                 mission, n_events = mission_note(mission, t, DVL_BEAM_REJECTED, j + 1.0, math.nan, math.nan,
                                                  events, n_events)  # fmt: skip
-    if not math.isnan(S[S_NAN_NOTE_T]):  # Brain._notes: stamped with the message's time
-        mission, n_events = mission_note(mission, S[S_NAN_NOTE_T], DVL_NAN_RANGES, math.nan, math.nan,
-                                         math.nan, events, n_events)  # fmt: skip
-        S[S_NAN_NOTE_T] = math.nan
+    # Brain._notes in the order the messages came, each stamped with its message's time
+    fail_first = S[S_FAIL_NOTE_T] < S[S_NAN_NOTE_T] or math.isnan(S[S_NAN_NOTE_T])
+    for turn in range(2):
+        if (turn == 0) == fail_first and not math.isnan(S[S_FAIL_NOTE_T]):
+            mask = float(1 << int(S[S_FAILED_THRUSTER]))
+            mission, n_events = mission_note(mission, S[S_FAIL_NOTE_T], THRUSTERS_REPORT_FAILURE, mask,
+                                             math.nan, math.nan, events, n_events)  # fmt: skip
+            S[S_FAIL_NOTE_T] = math.nan
+        if (turn == 0) != fail_first and not math.isnan(S[S_NAN_NOTE_T]):
+            mission, n_events = mission_note(mission, S[S_NAN_NOTE_T], DVL_NAN_RANGES, math.nan, math.nan,
+                                             math.nan, events, n_events)  # fmt: skip
+            S[S_NAN_NOTE_T] = math.nan
     current, kind, speed, toward, was = current_report(brain.current, current)
     if kind == REPORT_FIRST:
         mission, n_events = mission_note(mission, t, CURRENT, speed, toward, math.nan, events, n_events)
     elif kind == REPORT_CHANGED:
         mission, n_events = mission_note(mission, t, CURRENT_CHANGED, speed, toward, was, events, n_events)
+    if S[S_FAILED_THRUSTER] >= 0 and brain.mission.abort_on_thruster_failure:  # leave the net, surface
+        mask = float(1 << int(S[S_FAILED_THRUSTER]))
+        if has:
+            mission, n_events = mission_escape(mission, t, S[S_EST_PSI], ESCAPE_THRUSTERS_FAILED, mask,
+                                               math.nan, math.nan, events, n_events)  # fmt: skip
+        else:
+            mission, n_events = mission_abort(mission, t, THRUSTERS_FAILED, mask, math.nan, math.nan, events,
+                                              n_events)  # fmt: skip
     if t - S[S_VEL_T] > velocity_timeout_s and (
         mission.phase == MISSION_FOLLOW or mission.phase == STEP_DEPTH
     ):
@@ -494,6 +523,8 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     (phase, nav_status, control states, LOS state, mission state, current state, sea state,
     events)."""
     B_pinv, B, lo, hi = alloc
+    if S[S_FAILED_THRUSTER] >= 0:  # the brain's allocation without it (ThrustAllocator(failed=...))
+        B_pinv = brain.single_failure_pinv[int(S[S_FAILED_THRUSTER])]
     for j in range(tel.shape[0]):
         tel[j] = math.nan
     if S[S_HAVE_ATT] == 0 or S[S_HAVE_DEPTH] == 0:
@@ -693,13 +724,20 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, 
                 sea,
             )
         if k >= _next_step(counts[3], spe[3]):
-            counts[3] += 1  # ESC telemetry: all healthy (no faults in this engine)
+            counts[3] += 1  # ESC telemetry -> ControlStage.set_failed_thrusters
+            failed = sensors.thruster_failed if t >= sensors.thruster_failed_from_s else -1
+            if failed != int(S[S_FAILED_THRUSTER]):
+                S[S_FAILED_THRUSTER] = failed
+                if failed >= 0:  # (the world's failures do not heal: no THRUSTERS_HEALTHY)
+                    S[S_FAIL_NOTE_T] = t
         if k >= _next_step(counts[4], spe[4]):
             counts[4] += 1
             phase, nav, laws_state, los_state, mission, current, sea, n_events = _control_tick(
                 t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, sea,
                 events, n_events, alloc, n_cmd, tau, commands, achieved, log_tel[rows],
             )  # fmt: skip
+            if sensors.thruster_failed >= 0 and t >= sensors.thruster_failed_from_s:  # World.command
+                n_cmd[sensors.thruster_failed] = 0.0
             if t >= sensors.current_step_at_s:  # World.command: the step acts from this tick on
                 E.current_n[:] = sensors.current_step_n
             _log_truth(t, x, W, P, E, d_d_m, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
@@ -730,6 +768,8 @@ def _sensor_setup(world) -> SensorSetup:
         tuple(float(c) for c in v.geometry.p_dvl_b_m), v.model, bool(v.water_track),
         a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m, v.faults.kernel,
         *world.faults.current_step_kernel,
+        -1 if world.faults.thruster_failed is None else int(world.faults.thruster_failed),
+        float(world.faults.thruster_failed_from_s),
     )  # fmt: skip
 
 
@@ -748,6 +788,7 @@ def _brain_setup(brain) -> BrainSetup:
         else mission_plan(MissionParams(), CameraConfig(), g.distance_m, g.direction)
     )
     vehicle = cfg.vehicle
+    n_thrusters = vehicle.thrusters.count
     return BrainSetup(
         tuple(float(c) for c in cfg.dvl.p_dvl_b_m), math.cos(cfg.dvl.beam_angle_rad), g.distance_m,
         g.depth_m, g.direction == "starboard", brain.guidance.yaw_bias_rad, g.relative_velocity,
@@ -755,6 +796,7 @@ def _brain_setup(brain) -> BrainSetup:
         brain.governor.record, laws, sup is not None, mission, plan, brain.current.params,
         brain.control.escape_force_n, (float(vehicle.D_linear[0]), float(vehicle.D_linear[1])),
         (float(vehicle.D_quadratic[0]), float(vehicle.D_quadratic[1])), brain.sea.params,
+        np.stack([ThrustAllocator(vehicle.thrusters, failed=(i,)).B_pinv for i in range(n_thrusters)]),
     )  # fmt: skip
 
 
@@ -794,7 +836,8 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     S = np.zeros(S_SIZE)
     S[S_GOV] = S[S_HSCALE] = S[S_SPEEDUP] = 1.0
     S[S_VEL_T] = -math.inf
-    S[S_ESCAPE] = S[S_CLOSEST] = S[S_NAN_NOTE_T] = math.nan
+    S[S_ESCAPE] = S[S_CLOSEST] = S[S_NAN_NOTE_T] = S[S_FAIL_NOTE_T] = math.nan
+    S[S_FAILED_THRUSTER] = -1.0
     W = np.zeros(W_SIZE + n_thr)
     W[W_RANGES : W_RANGES + 4] = W[W_PING_T] = np.nan
     rows = int(math.ceil(chunk_s * s.sim.control_hz)) + 2
