@@ -214,3 +214,75 @@ def outline_closest(q0, q1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, arc_
         if d2 < best_d2:
             best0, best1, best_d2 = p0, p1, d2
     return best0, best1
+
+
+CONE_GRID_POINTS = 1440  # rim azimuths of the cone's coarse search (0.25 deg apart)
+_GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
+
+
+@njit
+def _generator_closest(p0, p1, p2, net_f, a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid):
+    """The nearest point to p on the cone's generator at azimuth ``a`` (tip -> rim), and its
+    squared distance: (q0, q1, q2, d2)."""
+    c0, c1 = net_f[3], net_f[4]
+    ca, sa = math.cos(a), math.sin(a)
+    r = outline_ray(c0, c1, ca, sa, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+    e0, e1, e2 = r * ca, r * sa, net_f[0] - net_f[2]  # rim - tip
+    s = ((p0 - c0) * e0 + (p1 - c1) * e1 + (p2 - net_f[2]) * e2) / (e0 * e0 + e1 * e1 + e2 * e2)
+    s = min(max(s, 0.0), 1.0)
+    q0, q1, q2 = c0 + s * e0, c1 + s * e1, net_f[2] + s * e2
+    return q0, q1, q2, (q0 - p0) ** 2 + (q1 - p1) ** 2 + (q2 - p2) ** 2
+
+
+@njit
+def cone_closest(p0, p1, p2, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, xatol_rad=1e-10):
+    """The nearest point of a net cone (``net_f``'s bottom 2) to p.
+
+    The cone is the union of the segments from its tip below the centre to the outline at
+    the wall's depth. The nearest generator is found on a grid of :data:`CONE_GRID_POINTS`
+    azimuths, then refined by golden-section search within one grid step either side (the
+    outline's kinks make the distance non-smooth in azimuth, so no derivative is used).
+
+    Parameters
+    ----------
+    p0, p1, p2 : float
+        Point in {n}, m.
+    net_f : numpy.ndarray, shape (5,)
+        ``Net.kernel_params``.
+    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid : numpy.ndarray
+        The outline (:func:`outline_ray`).
+    xatol_rad : float
+        Width of the final azimuth bracket, rad.
+
+    Returns
+    -------
+    tuple of float
+        Nearest cone point (north, east, down) in {n}, m.
+    """
+    step = 2.0 * math.pi / CONE_GRID_POINTS
+    best_a, best_d2 = 0.0, math.inf
+    for k in range(CONE_GRID_POINTS):
+        a = -math.pi + k * step
+        d2 = _generator_closest(p0, p1, p2, net_f, a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+        if d2 < best_d2:
+            best_a, best_d2 = a, d2
+    lo, hi = best_a - step, best_a + step
+    x1, x2 = lo + _GOLDEN * (hi - lo), hi - _GOLDEN * (hi - lo)
+    f1 = _generator_closest(p0, p1, p2, net_f, x1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+    f2 = _generator_closest(p0, p1, p2, net_f, x2, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+    while hi - lo > xatol_rad:
+        if f1 <= f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = lo + _GOLDEN * (hi - lo)
+            f1 = _generator_closest(p0, p1, p2, net_f, x1, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = hi - _GOLDEN * (hi - lo)
+            f2 = _generator_closest(p0, p1, p2, net_f, x2, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+    a = 0.5 * (lo + hi)
+    q0, q1, q2, d2 = _generator_closest(p0, p1, p2, net_f, a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)
+    if d2 > best_d2:  # the bracket's interior lost to its centre: keep the grid's generator
+        q0, q1, q2, _ = _generator_closest(
+            p0, p1, p2, net_f, best_a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid
+        )
+    return q0, q1, q2

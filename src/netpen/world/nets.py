@@ -17,14 +17,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
-from netpen.world.net_kernels import net_ray, outline_closest, outline_ray
-
-
-def _sq_dist(points: np.ndarray, q: np.ndarray) -> np.ndarray:
-    d = points - q
-    return np.einsum("ij,ij->i", d, d)
+from netpen.world.net_kernels import cone_closest, net_ray, outline_closest, outline_ray
 
 
 @dataclass(frozen=True)
@@ -231,43 +225,9 @@ class Net:
                     best = cone_pt
         return best
 
-    def _cone_generators(self, azimuths_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tip T (3,) and rim points O (k, 3): the cone is the union of segments T -> O."""
-        c = self.center_ne
-        r = np.array([self._radius_at(a) for a in azimuths_rad])
-        rim = np.column_stack(
-            [
-                c[0] + r * np.cos(azimuths_rad),
-                c[1] + r * np.sin(azimuths_rad),
-                np.full(r.shape, self.wall_depth_m),
-            ]
-        )
-        return np.array([c[0], c[1], self.bottom_depth_m]), rim
-
-    @staticmethod
-    def _closest_on_segments(p: np.ndarray, tip: np.ndarray, rim: np.ndarray) -> np.ndarray:
-        e = rim - tip
-        s = np.clip(((p - tip) @ e.T) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-        return tip + s[:, None] * e
-
     def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
-        if "cone_grid" not in self.__dict__:  # rim sampled once per net
-            az = np.linspace(-math.pi, math.pi, 1441)[:-1]
-            object.__setattr__(self, "cone_grid", (az, *self._cone_generators(az)))
-        az, tip, rim = self.cone_grid
-        pts = self._closest_on_segments(p, tip, rim)
-        k = int(np.argmin(_sq_dist(pts, p)))
-        step = az[1] - az[0]
-
-        def dist2(a: float) -> float:
-            q = self._closest_on_segments(p, *self._cone_generators(np.array([a])))[0]
-            return float(np.sum((q - p) ** 2))
-
-        res = minimize_scalar(
-            dist2, bounds=(az[k] - step, az[k] + step), method="bounded", options={"xatol": 1e-10}
-        )
-        best = self._closest_on_segments(p, *self._cone_generators(np.array([res.x])))[0]
-        return best if dist2(res.x) <= float(_sq_dist(pts[k : k + 1], p)[0]) else pts[k]
+        return np.array(cone_closest(float(p[0]), float(p[1]), float(p[2]), self.kernel_params,
+                                     *self.outline.kernel_arrays[:6]))  # fmt: skip
 
     def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
         """Ground truth (d*, psi*): distance to the net and the direction of the nearest net point.

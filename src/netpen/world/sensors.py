@@ -119,10 +119,25 @@ class DvlFaultTimes(NamedTuple):
 
 @njit
 def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int, bool]:
-    """Which faults are active in a ping at ``t_s``: (blackout, stuck beam or -1, NaN fields).
+    """Which faults are active in a ping at ``t_s``.
 
-    The one definition of the fault times both engines read (the first two are arguments of
-    :func:`dvl_returns`; NaN fields: :func:`dvl_nan_fields`).
+    The one definition of the fault times both engines read.
+
+    Parameters
+    ----------
+    t_s : float
+        Ping time, s.
+    f : DvlFaultTimes
+        The faults (:attr:`DvlFaults.kernel`).
+
+    Returns
+    -------
+    blackout : bool
+        No returns on any beam (an argument of :func:`dvl_returns`).
+    stuck_beam : int
+        0-based beam stuck at ``f.stuck_range_m``, -1 for none (an argument of :func:`dvl_returns`).
+    nan_fields : bool
+        Ranges and velocity NaN, flagged valid (:func:`dvl_nan_fields`).
     """
     blackout = f.blackout_from_s <= t_s < f.blackout_to_s  # False for NaN: no blackout
     stuck = f.stuck_beam if f.stuck_beam >= 0 and t_s >= f.stuck_from_s else -1
@@ -131,7 +146,17 @@ def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int, bool]:
 
 @njit
 def dvl_nan_fields(slant_range_m, valid, velocity_d_mps) -> None:
-    """A device that sends NaN ranges and velocity and still flags them valid (in place)."""
+    """A device that sends NaN ranges and velocity and still flags them valid.
+
+    Parameters
+    ----------
+    slant_range_m : numpy.ndarray, shape (4,)
+        Slant ranges, m; set to NaN in place.
+    valid : numpy.ndarray of bool, shape (4,)
+        Beam validity; set to True in place.
+    velocity_d_mps : numpy.ndarray, shape (3,)
+        Bottom-track velocity in {d}, m/s; set to NaN in place.
+    """
     for j in range(4):
         slant_range_m[j], valid[j] = math.nan, True
     for i in range(3):
