@@ -73,6 +73,8 @@ def _sample(cls):
         messages.ThrusterStatusMessage: messages.ThrusterStatusMessage(1.0, np.ones(n_thr, bool)),
         messages.ThrusterCommand: messages.ThrusterCommand(1.0, np.zeros(n_thr)),
         messages.CameraImage: messages.CameraImage(1.0, np.zeros((54, 96), np.uint8)),
+        messages.FindingAlert: messages.FindingAlert(1.0, 1, 0.9, 0.5, 3.0),
+        messages.FindingVerdict: messages.FindingVerdict(1.0, 1, True, 3, 0.9, 5, 10),
     }[cls]  # fmt: skip
 
 
@@ -103,7 +105,11 @@ CLOCK = {"t_s"}
 def test_the_boundary_is_six_sensor_messages_the_command_and_the_camera_image():
     """The camera's image goes to the inspection payload (netpen.inspection), not to the brain."""
     assert len(SENSOR_MESSAGES) == 6
-    assert set(MESSAGE_CLASSES) == {*SENSOR_MESSAGES, messages.ThrusterCommand, messages.CameraImage}
+    # and the payload's finding alerts and verdicts to the brain (issue 14, the reaction)
+    assert set(MESSAGE_CLASSES) == {
+        *SENSOR_MESSAGES, messages.ThrusterCommand, messages.CameraImage, messages.FindingAlert,
+        messages.FindingVerdict,
+    }  # fmt: skip
     assert messages.CameraImage not in SENSOR_MESSAGES
     assert all(dataclasses.is_dataclass(c) for c in MESSAGE_CLASSES)
 

@@ -161,6 +161,69 @@ PayloadMessage = CameraImage
 
 
 @dataclass(frozen=True, slots=True)
+class FindingAlert:
+    """The inspection payload to the brain: "a finding worth a look" (issue 14, the reaction).
+
+    Vehicle-side knowledge only (the payload's detections and odometry). The brain applies it
+    at its next tick (:meth:`netpen.brain.brain.Brain.handle`): with the mission's reaction on it
+    stops along-net motion, closes in for a confirming look and resumes.
+
+    Attributes
+    ----------
+    t_s : float
+        When the payload raised it, s.
+    finding : int
+        The payload's id of the finding (the same in the verdict and the findings output).
+    confidence : float
+        The detector's best confidence for it so far, 0..1.
+    azimuth_rad : float
+        Net normal heading (toward the net) where it is, rad, NED: its azimuth on the net.
+    depth_m : float
+        Depth of its centre, m.
+    """
+
+    t_s: float
+    finding: int
+    confidence: float
+    azimuth_rad: float
+    depth_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class FindingVerdict:
+    """The inspection payload to the brain: what the confirming look at a finding showed.
+
+    Attributes
+    ----------
+    t_s : float
+        When the payload decided, s.
+    finding : int
+        The payload's id of the finding (:class:`FindingAlert`).
+    confirmed : bool
+        Whether enough of the look's frames detected it.
+    best_frame : int
+        The look's frame with the most confident detection of it (-1: none).
+    confidence : float
+        That detection's confidence (NaN: none).
+    seen : int
+        The look's frames that detected it ...
+    frames : int
+        ... of this many.
+    """
+
+    t_s: float
+    finding: int
+    confirmed: bool
+    best_frame: int
+    confidence: float
+    seen: int
+    frames: int
+
+
+FindingMessage = FindingAlert | FindingVerdict
+
+
+@dataclass(frozen=True, slots=True)
 class ThrusterCommand:
     """Normalised thruster commands, one per thruster.
 

@@ -501,6 +501,30 @@ class PayloadSpec(_Model):
     track (a cage; python engine)."""
 
 
+class ReactionSpec(_Model):
+    """The reaction to a finding (``[mission.reaction]``, issue 14): when the payload's detector
+    sees a likely hole, the mission stops along-net motion, holds station relative to the net,
+    closes to ``inspection_distance_m`` for a confirming look, backs out and resumes where it
+    stopped. Needs camera images (python engine)."""
+
+    enabled: bool = False
+    """React to findings (off: the mission never stops for one)."""
+    inspection_distance_m: PosFloat = 2.0
+    """Distance to the net of the confirming look: at least mission.min_distance_m (closer
+    would back off), within the camera's useful range."""
+    confirm_s: PosFloat = 10.0
+    """Dwell of the confirming look."""
+    min_confidence: Annotated[float, Field(ge=0, le=1)] = 0.6
+    """A detection this confident (the detector's 0..1) is worth a look."""
+    merge_radius_m: PosFloat = 1.0
+    """A detection within this of a finding already looked at (along the net and in depth) is
+    the same finding: no second look."""
+    max_per_band: Annotated[int, Field(ge=0)] = 3
+    """At most this many looks per depth band (the rest is noted and left to the merge)."""
+    frame_interval_s: PosFloat = 1.0
+    """During the look, one camera frame per this much time (it does not travel)."""
+
+
 class MissionSpec(_Model):
     """The inspection mission (task = "inspection"): dive, search, follow a lap per depth
     band, step down, ascend."""
@@ -531,6 +555,8 @@ class MissionSpec(_Model):
     """No net found after this long: abort."""
     abort_on_thruster_failure: bool = True
     """Escape from the net and surface when a thruster fails."""
+    reaction: ReactionSpec = ReactionSpec()
+    """The reaction to a finding (off by default)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1011,6 +1037,23 @@ class Scenario(_Model):
                     f"brain.vehicle: {len(brain_units)} thrusters, the world's vehicle has "
                     f"{len(world_units)} (the brain commands the world's thrusters)"
                 )
+        r = self.mission.reaction
+        if r.enabled:
+            if r.inspection_distance_m < self.mission.min_distance_m:
+                raise ValueError(
+                    f"mission.reaction.inspection_distance_m: {r.inspection_distance_m:g} m is closer than "
+                    f"mission.min_distance_m = {self.mission.min_distance_m:g} m (the look would back off)"
+                )
+            if not self.camera.min_range_m <= r.inspection_distance_m <= self.camera.max_range_m:
+                raise ValueError(
+                    f"mission.reaction.inspection_distance_m: {r.inspection_distance_m:g} m is outside the "
+                    f"camera's useful range {self.camera.min_range_m:g}-{self.camera.max_range_m:g} m"
+                )
+            if self.task == "inspection" and not self.camera.images_on(getattr(self.net, "damage", None)):
+                raise ValueError(
+                    "mission.reaction.enabled: the reaction needs camera images "
+                    "([net.damage] or camera.images)"
+                )
         if self.sim.engine == "compiled":
             reason = compiled_engine_unsupported(self)
             if reason is not None:
@@ -1102,6 +1145,7 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
         (not s.camera.images, "camera.images: camera images need the python engine"),
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
+        (not s.mission.reaction.enabled, "mission.reaction: the reaction needs the payload (python engine)"),
     ]
     no_faults = FaultsSpec()
     for name in FaultsSpec.model_fields:

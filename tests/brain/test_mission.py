@@ -70,7 +70,7 @@ def _tick(sup, t, d, scale=1.0, heading=0.4, closest=None):
 def test_name_tables_and_the_scenario_keys():
     assert PHASES[PHASE_CODES["step_depth"]] == "step_depth" and len(set(PHASES)) == len(PHASES)
     assert len(set(MODES)) == len(MODES) and NAV_STATUSES[NAV_OK] == "ok"
-    keys = set(MissionSpec.model_fields)
+    keys = set(MissionSpec.model_fields) - {"reaction"}  # [mission.reaction]: build.py maps its keys
     assert keys <= set(MissionParams._fields)  # every [mission] key is a parameter
     p = _mission(default_inspection_scenario())  # build.py's one-line conversion still works
     assert isinstance(p, MissionParams) and p.depths_m == () and isinstance(hash(p), int)

@@ -68,7 +68,7 @@ def test_every_metric_described_is_computed():
     # findings_* need camera images and shape_* the payload's net shape (an inspection with
     # [net.damage] / [payload]): tests/sim/test_inspection_findings.py computes those
     payload_only = {info.key for info in METRICS if info.key.startswith(("findings_", "shape_"))}
-    assert len(payload_only) == 8
+    assert len(payload_only) == 11  # with the reaction's three findings_looks* keys
     missing = {info.key for info in METRICS} - set(m) - inspection_only - payload_only
     assert not missing
 

@@ -50,6 +50,9 @@ from netpen.messages import (
     AttitudeMessage,
     DepthMessage,
     DvlMessage,
+    FindingAlert,
+    FindingMessage,
+    FindingVerdict,
     PositionMessage,
     SensorMessage,
     ThrusterCommand,
@@ -243,18 +246,22 @@ class Brain:
         self._manual: tuple[float, np.ndarray] | None = None  # (t received, sticks)
         self._hold: tuple[float, float] | None = None  # (heading, depth) held without a net estimate
         self._last_phase = "init"
+        self._findings: list[FindingAlert | FindingVerdict] = []  # the payload's, for the next tick
 
     # -- messages in ---------------------------------------------------------------------
-    def handle(self, msg: SensorMessage) -> None:
-        """Take one sensor message (any of :data:`netpen.messages.SensorMessage`).
+    def handle(self, msg: SensorMessage | FindingMessage) -> None:
+        """Take one sensor message (any of :data:`netpen.messages.SensorMessage`) or a message of
+        the inspection payload (:data:`netpen.messages.FindingMessage`).
 
         Attitude, depth, navigation velocity and position go to the front end, DVL pings to
         navigation (and the velocity, water track and current estimate), thruster status to the
-        allocation (failures are noted for the mission).
+        allocation (failures are noted for the mission). The payload's finding alerts and
+        verdicts are queued for the mission and applied at the next tick, like operator commands
+        (ignored unless the task is an inspection).
 
         Parameters
         ----------
-        msg : SensorMessage
+        msg : SensorMessage or FindingMessage
             The message.
 
         Raises
@@ -281,6 +288,9 @@ class Brain:
                     if failed
                     else (msg.t_s, EventCode.THRUSTERS_HEALTHY)
                 )
+        elif isinstance(msg, FindingAlert | FindingVerdict):
+            if self.mission is not None:
+                self._findings.append(msg)
         else:
             raise TypeError(f"unknown message type {type(msg).__name__}")
 
@@ -407,10 +417,16 @@ class Brain:
         u, v = self.front.feedback_velocity(self._last_refs.relative_velocity)
         return u - self._last_refs.u_d_mps, v - self._last_refs.v_d_mps
 
-    def _net_references(self, t_s: float, psi: float, extra: dict, along_scale: float = 1.0):
+    def _net_references(
+        self, t_s: float, psi: float, extra: dict, along_scale: float = 1.0, distance_offset_m: float = 0.0
+    ):
         est = self.navigation.estimate(t_s)
         if est is not None and self.sea.active:  # the wave-filtered distance, against d_d + margin
             est = dataclasses.replace(est, distance_m=self._sea_distance)
+        if est is not None and distance_offset_m != 0.0:
+            # a reaction's distance reference: the crosstrack d - d_ref = (d + offset) - d_d, so the
+            # guidance keeps its d_d (and its state) while the vehicle closes in
+            est = dataclasses.replace(est, distance_m=est.distance_m + distance_offset_m)
         out = self.net_following.step(
             t_s,
             psi,
@@ -463,6 +479,13 @@ class Brain:
                 mission.abort(t_s, EventCode.THRUSTERS_FAILED, mask)
         if not self.front.velocity_fresh(t_s) and mission.state.phase in ("follow", "step_depth"):
             mission.note(t_s, EventCode.VELOCITY_LOST)
+        self._apply_findings(t_s)
+        along = None
+        if seen and self.front.velocity_fresh(t_s):
+            # velocity over ground along the net's tangent (the normal turned 90 deg to starboard)
+            u, v = self.front.velocity_b[:2]
+            rel = est.net_heading_rad - psi
+            along = float(-math.sin(rel) * u + math.cos(rel) * v)
         cmd = mission.step(
             t_s,
             depth_m,
@@ -472,10 +495,16 @@ class Brain:
             est.net_heading_rad if seen else None,
             self.control.horizontal_scale,
             None if seen else nav.closest_return_m,
+            along,
+            self._wave_excursion_m(),
         )
         extra["mission_band"] = float(mission.state.band + 1)
         if cmd.mode == "follow" and seen:
-            _, refs = self._net_references(t_s, psi, extra, along_scale=cmd.speed_scale)
+            # a reaction's distance (on top of the sea laws' margin, which stays in force)
+            offset = 0.0 if cmd.distance_d_m is None else self.config.guidance.distance_m - cmd.distance_d_m
+            _, refs = self._net_references(
+                t_s, psi, extra, along_scale=cmd.speed_scale, distance_offset_m=offset
+            )
             return cmd.phase, References(
                 refs.psi_d_rad,
                 refs.u_d_mps,
@@ -493,6 +522,30 @@ class Brain:
             return cmd.phase, References(est.net_heading_rad, BACK_OFF_SPEED_MPS, 0.0, cmd.depth_d_m)
         heading = est.net_heading_rad if est is not None else self._hover_heading
         return cmd.phase, References(heading, 0.0, 0.0, cmd.depth_d_m)
+
+    def _wave_excursion_m(self) -> float:
+        """Standard deviation of the wave-induced horizontal displacement, m: the wave velocity's
+        (sqrt m0) over the wave filter's frequency; 0 without the wave filter or a spectrum yet."""
+        if not (self.sea.active and self.sea.params.wave_filter):
+            return 0.0
+        period = self.sea.wave_period_s
+        m0 = self.sea.state.spectrum.m0
+        if not (math.isfinite(period) and period > 0 and m0 > 0):
+            return 0.0
+        return math.sqrt(m0) * period / (2.0 * math.pi)
+
+    def _apply_findings(self, t_s: float) -> None:
+        """The payload's alerts and verdicts queued since the last tick, to the mission."""
+        for msg in self._findings:
+            if isinstance(msg, FindingAlert):
+                self.mission.alert(t_s, msg.finding, msg.confidence, msg.azimuth_rad, msg.depth_m)
+            elif msg.confirmed:
+                self.mission.note(
+                    t_s, EventCode.FINDING_CONFIRMED, msg.finding, msg.best_frame, msg.confidence
+                )
+            else:
+                self.mission.note(t_s, EventCode.FINDING_REJECTED, msg.finding, msg.seen, msg.frames)
+        self._findings.clear()
 
     # -- commands out ---------------------------------------------------------------------
     def step(self, t_s: float) -> BrainOutput:

@@ -57,6 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from netpen._jit import njit
+from netpen.brain.sea import SeaParams
 from netpen.frames import wrap_angle
 
 
@@ -93,8 +94,14 @@ PHASES = (
     "abort",
     "aborted",
     "done",
+    # the reaction to a finding (appended: the older codes stay what they were)
+    "react_stop",  # along-net motion stops; distance and heading to the net held
+    "react_close",  # the distance reference ramps in to the inspection distance
+    "react_look",  # the confirming look: held at the inspection distance for confirm_s
+    "react_back",  # the distance reference ramps back out to the band's d_d
 )
-DIVE, SEARCH, ACQUIRE, FOLLOW, STEP_DEPTH, BACK_OFF, ASCEND, ABORT, ABORTED, DONE = range(len(PHASES))
+DIVE, SEARCH, ACQUIRE, FOLLOW, STEP_DEPTH, BACK_OFF, ASCEND, ABORT, ABORTED, DONE = range(10)
+REACT_STOP, REACT_CLOSE, REACT_LOOK, REACT_BACK = range(10, 14)
 PHASE_CODES = {name: code for code, name in enumerate(PHASES)}
 
 MODES = ("hover", "search", "follow", "back_off", "ascend", "escape")
@@ -127,7 +134,21 @@ class MissionParams(NamedTuple):
     search_leg_s: float = 60.0
     search_timeout_s: float = 300.0
     abort_on_thruster_failure: bool = True  # a crippled vehicle leaves the net and surfaces
+    # -- the scenario's [mission.reaction] keys (netpen.sim.build maps them)
+    react: bool = False  # react to the payload's finding alerts (off: alerts are ignored)
+    inspection_distance_m: float = 2.0  # the confirming look's distance to the net
+    confirm_s: float = 10.0  # the confirming look's dwell
+    max_reactions_per_band: int = 3  # more alerts in one band are noted, not looked at
     # -- internal constants
+    react_distance_rate_mps: float = SeaParams().raise_mps  # the distance reference's ramp: the
+    # adaptive margin's own rate of change of d_d (netpen.brain.sea), smooth enough not to overshoot
+    react_stop_speed_mps: float = 0.05  # along-net speed below this: stopped
+    react_settle_s: float = 2.0  # stopped (or at the distance) this long before the next step
+    react_step_s: float = 40.0  # a reaction step that has not settled in this long moves on anyway
+    react_hold_m: float = 1.0  # drifted this far along the net from where it stopped: back at U_d ...
+    react_hold_scale: float = 1.0  # ... but never faster than U_d
+    react_hold_ti_s: float = 8.0  # integral time of the hold: U_d is through the water, and a
+    # current along the net needs a steady pull against it
     acquire_tolerance_m: float = 0.3
     back_off_limit_s: float = 8.0  # at 0.2 m/s: at most ~1.6 m backward, where no sensor looks
     overpowered_scale: float = 0.9  # horizontal demand scaled below this on average: saturated ...
@@ -180,6 +201,14 @@ class MissionState(NamedTuple):
     last_t_s: float = math.nan  # the previous tick
     distance_avg_m: float = math.nan  # net distance, averaged like scale_avg, m
     noted: int = 0  # bit (1 << code) set once a once-only note (EventCode.once) is recorded
+    # the reaction to a finding
+    finding: float = math.nan  # the payload's id of the finding being looked at
+    finding_band: int = -1  # the band the reactions are counted for ...
+    reactions: int = 0  # ... and how many began in it
+    distance_ref_m: float = math.nan  # the ramped distance reference; NaN: the plan's distance
+    react_ok_since_s: float = math.nan  # stopped / at the distance since
+    drift_m: float = 0.0  # along the net (in the travel direction) since it stopped, m
+    drift_int_m_s: float = 0.0  # its integral (the hold's integral action), m s
 
 
 class MissionInputs(NamedTuple):
@@ -193,6 +222,8 @@ class MissionInputs(NamedTuple):
     net_heading_rad: float  # the trusted net normal (toward the net), rad
     horizontal_scale: float  # how much of the horizontal demand the allocation achieved (0..1)
     closest_return_m: float  # nearest raw DVL return along the boresight, m (safety only)
+    along_speed_mps: float  # velocity over the net along its tangent, m/s (NaN: none); the reaction's
+    wave_excursion_m: float  # std of the wave-induced horizontal displacement, m (0: none); the reaction's
 
 
 class MissionCommandRecord(NamedTuple):
@@ -204,6 +235,7 @@ class MissionCommandRecord(NamedTuple):
     speed_scale: float = 1.0  # along-net speed
     heading_d_rad: float = math.nan  # NaN: none
     surge_d_mps: float = 0.0
+    distance_d_m: float = math.nan  # the distance to hold from the net, m; NaN: the plan's
 
 
 # -- typed events ----------------------------------------------------------------------------------
@@ -309,6 +341,46 @@ class EventCode(IntEnum):
     OPERATOR_SPEED = 36, "operator: desired speed {speed_mps:g} m/s (was {was_mps:g} m/s)"
     OPERATOR_DEPTH = 37, "operator: desired depth {depth_m:g} m (was {was_m:g} m)"
     OPERATOR_DIRECTION = 38, "operator: travel to {side:side} (was {was:side})"
+    # the reaction to a finding (netpen.inspection.payload alerts, the brain applies them)
+    FINDING_ALERT = 39, "payload: finding {finding:.0f} worth a look (confidence {confidence:.2f})"
+    REACT_STOP = (
+        40,
+        "finding {finding:.0f} at net heading {azimuth_deg:03.0f} deg, depth {depth_m:.1f} m: "
+        "stopping along-net motion",
+    )
+    REACT_STOPPED = 41, "stopped ({speed_mps:.2f} m/s along the net): closing to {distance_m:.2f} m"
+    REACT_NOT_STOPPED = (
+        42,
+        "still {speed_mps:.2f} m/s along the net after {limit_s:g} s: closing to {distance_m:.2f} m anyway",
+    )
+    REACT_AT_DISTANCE = (
+        43,
+        "at {distance_m:.2f} m: confirming look at finding {finding:.0f} for {confirm_s:g} s",
+    )
+    REACT_NOT_AT_DISTANCE = (
+        44,
+        "{distance_m:.2f} m from the net after {limit_s:g} s: confirming look at finding {finding:.0f} "
+        "from there",
+    )
+    REACT_LOOKED = 45, "look at finding {finding:.0f} done: backing out to {distance_m:g} m"
+    REACT_RESUME = 46, "back at {distance_m:.2f} m: resuming along-net motion after finding {finding:.0f}"
+    REACT_NOT_BACK = (
+        47,
+        "{distance_m:.2f} m from the net after {limit_s:g} s: resuming along-net motion after finding "
+        "{finding:.0f}",
+    )
+    REACT_SKIPPED_BAND = 48, "finding {finding:.0f} not looked at: {count:.0f} looks in this band already"
+    REACT_SKIPPED_PHASE = 49, "finding {finding:.0f} not looked at: not following the net"
+    FINDING_CONFIRMED = (
+        50,
+        "payload: finding {finding:.0f} confirmed by the close look (best frame {frame:.0f}, "
+        "confidence {confidence:.2f})",
+    )
+    FINDING_REJECTED = (
+        51,
+        "payload: finding {finding:.0f} not confirmed by the close look (seen in {seen:.0f} of "
+        "{frames:.0f} frames)",
+    )
 
 
 assert all(0 <= c < 63 and len(c.arg_names) <= N_EVENT_ARGS for c in EventCode)
@@ -534,7 +606,13 @@ def _note(events, n, t_s, phase, noted, code, a0, a1, a2):
 @njit
 def _near_net(phase):
     """The phases that work near the net."""
-    return phase in (ACQUIRE, FOLLOW, STEP_DEPTH, BACK_OFF)
+    return phase in (ACQUIRE, FOLLOW, STEP_DEPTH, BACK_OFF) or _reacting(phase)
+
+
+@njit
+def _reacting(phase):
+    """The phases of the reaction to a finding."""
+    return REACT_STOP <= phase <= REACT_BACK
 
 
 @njit
@@ -560,6 +638,13 @@ def _with(st, phase, since_s, escape_heading_rad, noted):
         last_t_s=st.last_t_s,
         distance_avg_m=st.distance_avg_m,
         noted=noted,
+        finding=st.finding,
+        finding_band=st.finding_band,
+        reactions=st.reactions,
+        distance_ref_m=st.distance_ref_m,
+        react_ok_since_s=st.react_ok_since_s,
+        drift_m=st.drift_m,
+        drift_int_m_s=st.drift_int_m_s,
     )
 
 
@@ -654,11 +739,13 @@ def mission_escape(st, t_s, toward_net_rad, code, a0, a1, a2, events, n):
 
 
 @njit
-def _watch_overpowered(p, plan, t_s, phase, distance_m, horizontal_scale, scale_avg, last_t_s, distance_avg_m,
-                       saturated_from_s, saturated_from_m):  # fmt: skip
+def _watch_overpowered(p, distance_d_m, t_s, phase, distance_m, horizontal_scale, scale_avg, last_t_s,
+                       distance_avg_m, saturated_from_s, saturated_from_m):  # fmt: skip
     """Escape early when saturated thrusters lose ground to the net: by the time the
     vehicle is at min_distance_m it is too late to turn away. Scale and distance are
     averaged over about a wave period, so the wave-frequency swings do not count.
+    ``distance_d_m`` is the distance held (the plan's, or a reaction's ramped reference:
+    closing in on purpose is no ground lost).
 
     Returns (scale_avg, last_t_s, distance_avg_m, saturated_from_s, saturated_from_m,
     escape, saturated_for_s, lost_m)."""
@@ -682,9 +769,202 @@ def _watch_overpowered(p, plan, t_s, phase, distance_m, horizontal_scale, scale_
             escape = (
                 saturated_for_s >= p.overpowered_s
                 and lost_m >= p.overpowered_loss_m
-                and distance_avg_m < plan.distance_m - p.overpowered_loss_m
+                and distance_avg_m < distance_d_m - p.overpowered_loss_m
             )
     return scale_avg, t_s, distance_avg_m, saturated_from_s, saturated_from_m, escape, saturated_for_s, lost_m
+
+
+@njit
+def _settled(ok, t_s, ok_since_s, hold_s):
+    """(settled, ok_since_s): ``ok`` continuously for ``hold_s``."""
+    if not ok:
+        return False, math.nan
+    ok_since_s = t_s if math.isnan(ok_since_s) else ok_since_s
+    return t_s - ok_since_s >= hold_s, ok_since_s
+
+
+@njit
+def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, ok_since, finding, drift,
+           drift_int):  # fmt: skip
+    """One tick of the reaction to a finding: stop, close in, look, back out, resume.
+
+    Each step holds the bow on the net normal (mode follow: the LOS law keeps its crosstrack
+    correction, so the distance is held relative to the net). ``react_stop`` asks for no
+    along-net speed until the vehicle stands still; from then on the along-net velocity over
+    the net is integrated into ``drift`` and the along-net speed asked for pulls it back, a PI
+    law: a fraction -(drift + int drift dt / ``react_hold_ti_s``) / ``react_hold_m`` of U_d, at
+    most ``react_hold_scale`` (the integral frozen while saturated). U_d is through the water:
+    without the integral a current along the net carries the vehicle off the finding, and the
+    lap would not resume where it stopped. The distance reference moves at ``react_distance_rate_mps``
+    (:func:`depth_ramp` as a rate limiter) so the distance loop is never asked for a step. A
+    step that does not settle in ``react_step_s`` moves on, saying so.
+
+    Returns (phase, since_s, n, distance_ref, ok_since, finding, drift, drift_int, cmd_phase,
+    cmd_depth, cmd_mode, cmd_speed, cmd_distance); cmd_phase -1: the reaction is over (FOLLOW decides this
+    tick).
+    """
+    nan = math.nan
+    seen = not math.isnan(inp.distance_m)
+    # the wave filter lets the vehicle ride the waves: the look's reference keeps one standard
+    # deviation of the wave-induced displacement outside the inspection distance (never beyond d_d)
+    near = max(p.inspection_distance_m, min(p.inspection_distance_m + inp.wave_excursion_m, plan.distance_m))
+    if math.isnan(distance_ref):
+        distance_ref = plan.distance_m
+    elapsed = t - since_s
+    if phase != REACT_STOP and not math.isnan(inp.along_speed_mps):
+        drift += plan.sign * inp.along_speed_mps * dt  # in the travel direction
+    if phase == REACT_STOP:
+        speed = abs(inp.along_speed_mps)  # NaN (no velocity): never settled, the timeout moves on
+        done, ok_since = _settled(speed < p.react_stop_speed_mps, t, ok_since, p.react_settle_s)
+        if done:
+            phase, since_s, n = _go(
+                events, n, t, phase, since_s, REACT_CLOSE, EventCode.REACT_STOPPED, speed, near, nan
+            )
+            ok_since = nan
+        elif elapsed > p.react_step_s:
+            phase, since_s, n = _go(
+                events, n, t, phase, since_s, REACT_CLOSE, EventCode.REACT_NOT_STOPPED, speed,
+                p.react_step_s, near,
+            )  # fmt: skip
+            ok_since = nan
+    elif phase == REACT_CLOSE:
+        distance_ref = depth_ramp(distance_ref, near, p.react_distance_rate_mps, dt)
+        there = seen and distance_ref == near and abs(inp.distance_m - near) < p.band_tolerance_m
+        done, ok_since = _settled(there, t, ok_since, p.react_settle_s)
+        if done:
+            phase, since_s, n = _go(
+                events, n, t, phase, since_s, REACT_LOOK, EventCode.REACT_AT_DISTANCE, inp.distance_m,
+                finding, p.confirm_s,
+            )  # fmt: skip
+            ok_since = nan
+        elif elapsed > p.react_step_s:
+            phase, since_s, n = _go(
+                events, n, t, phase, since_s, REACT_LOOK, EventCode.REACT_NOT_AT_DISTANCE, inp.distance_m,
+                p.react_step_s, finding,
+            )  # fmt: skip
+            ok_since = nan
+    elif phase == REACT_LOOK:
+        if elapsed >= p.confirm_s:
+            phase, since_s, n = _go(
+                events,
+                n,
+                t,
+                phase,
+                since_s,
+                REACT_BACK,
+                EventCode.REACT_LOOKED,
+                finding,
+                plan.distance_m,
+                nan,
+            )
+    else:  # REACT_BACK
+        distance_ref = depth_ramp(distance_ref, plan.distance_m, p.react_distance_rate_mps, dt)
+        there = (
+            seen
+            and distance_ref == plan.distance_m
+            and abs(inp.distance_m - plan.distance_m) < p.acquire_tolerance_m
+        )
+        done, ok_since = _settled(there, t, ok_since, 0.0)
+        timeout = elapsed > p.react_step_s
+        if done or timeout:
+            code = EventCode.REACT_RESUME if done else EventCode.REACT_NOT_BACK
+            a1 = finding if done else p.react_step_s
+            a2 = nan if done else finding
+            phase, since_s, n = _go(events, n, t, phase, since_s, FOLLOW, code, inp.distance_m, a1, a2)
+            return phase, since_s, n, nan, nan, nan, 0.0, 0.0, -1, 0.0, MODE_FOLLOW, 1.0, nan
+    if phase == REACT_LOOK:  # a look begun on the timeout keeps closing in while it looks
+        distance_ref = depth_ramp(distance_ref, near, p.react_distance_rate_mps, dt)
+    speed = 0.0
+    if phase != REACT_STOP:
+        demand = -(drift + drift_int / p.react_hold_ti_s) / p.react_hold_m
+        speed = max(-p.react_hold_scale, min(p.react_hold_scale, demand))
+        if speed == demand:  # anti-windup: integrate only while the demand is met
+            drift_int += drift * dt
+    return (phase, since_s, n, distance_ref, ok_since, finding, drift, drift_int, phase, target, MODE_FOLLOW,
+            speed, distance_ref)  # fmt: skip
+
+
+@njit
+def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events, n):
+    """The payload's alert "a finding worth a look": begin the reaction, or note why not.
+
+    Only while following the net (``FOLLOW``), with the reaction on (``p.react``) and fewer
+    than ``max_reactions_per_band`` reactions begun in this band. The alert is noted first
+    (its reason: the finding and the detector's confidence), then the transition to
+    ``react_stop`` (where the finding is) or the note that it is not looked at.
+
+    Parameters
+    ----------
+    p : MissionParams
+        As :func:`compiled_params` gives it.
+    st : MissionState
+        The supervisor's state.
+    t_s : float
+        Time, s.
+    finding : float
+        The payload's id of the finding.
+    confidence : float
+        The detector's confidence in [0, 1].
+    azimuth_rad : float
+        Net normal heading (toward the net) where the finding is, rad, NED: its azimuth in
+        net coordinates.
+    depth_m : float
+        Depth of the finding, m.
+    events : numpy.ndarray of EVENT_DTYPE
+        The buffer; written from row ``n``.
+    n : int
+        The first free row.
+
+    Returns
+    -------
+    (MissionState, int)
+        The new state and the next free row.
+    """
+    if not p.react:
+        return st, n
+    nan = math.nan
+    noted, n = _note(events, n, t_s, st.phase, st.noted, EventCode.FINDING_ALERT, finding, confidence, nan)
+    st = _with(st, st.phase, st.since_s, st.escape_heading_rad, noted)
+    if st.phase != FOLLOW:
+        noted, n = _note(events, n, t_s, st.phase, st.noted, EventCode.REACT_SKIPPED_PHASE, finding, nan, nan)
+        return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
+    reactions = st.reactions if st.finding_band == st.band else 0
+    if reactions >= p.max_reactions_per_band:
+        noted, n = _note(
+            events, n, t_s, st.phase, st.noted, EventCode.REACT_SKIPPED_BAND, finding, float(reactions), nan
+        )
+        return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
+    az_deg = math.degrees(azimuth_rad) % 360.0
+    phase, since_s, n = _go(events, n, t_s, st.phase, st.since_s, REACT_STOP, EventCode.REACT_STOP, finding,
+                            az_deg, depth_m)  # fmt: skip
+    return MissionState(
+        phase=phase,
+        band=st.band,
+        since_s=since_s,
+        swept_rad=st.swept_rad,
+        last_net_heading_rad=st.last_net_heading_rad,
+        search_heading_rad=st.search_heading_rad,
+        acquire_ok_since_s=st.acquire_ok_since_s,
+        saturated_since_s=st.saturated_since_s,
+        resume_phase=st.resume_phase,
+        lost_since_s=st.lost_since_s,
+        close_count=st.close_count,
+        back_off_entry_m=st.back_off_entry_m,
+        escape_heading_rad=st.escape_heading_rad,
+        saturated_from_s=st.saturated_from_s,
+        saturated_from_m=st.saturated_from_m,
+        scale_avg=st.scale_avg,
+        last_t_s=st.last_t_s,
+        distance_avg_m=st.distance_avg_m,
+        noted=st.noted,
+        finding=finding,
+        finding_band=st.band,
+        reactions=reactions + 1,
+        distance_ref_m=math.nan,
+        react_ok_since_s=math.nan,
+        drift_m=0.0,
+        drift_int_m_s=0.0,
+    ), n
 
 
 @njit
@@ -727,6 +1007,14 @@ def mission_step(p, plan, st, inp, events, n):
     escape_heading, noted = st.escape_heading_rad, st.noted
     saturated_from_s, saturated_from_m = st.saturated_from_s, st.saturated_from_m
     scale_avg, last_t, distance_avg = st.scale_avg, st.last_t_s, st.distance_avg_m
+    finding, finding_band, reactions = st.finding, st.finding_band, st.reactions
+    distance_ref, react_ok_since, drift, drift_int = (
+        st.distance_ref_m,
+        st.react_ok_since_s,
+        st.drift_m,
+        st.drift_int_m_s,
+    )
+    dt = 0.0 if math.isnan(st.last_t_s) else max(0.0, inp.t_s - st.last_t_s)  # before safety updates it
 
     distance, heading = inp.distance_m, inp.net_heading_rad
     seen = not math.isnan(distance)
@@ -750,9 +1038,10 @@ def mission_step(p, plan, st, inp, events, n):
                 noted, n = _note(events, n, t, phase, noted, EventCode.NET_LOST_COASTING, nan, nan, nan)
         if inp.nav_status != NAV_LOST:
             lost_since = nan
+        held_m = plan.distance_m if math.isnan(distance_ref) else distance_ref
         scale_avg, last_t, distance_avg, saturated_from_s, saturated_from_m, overpowered, for_s, lost_m = (
             _watch_overpowered(
-                p, plan, t, phase, distance, inp.horizontal_scale, scale_avg, last_t, distance_avg,
+                p, held_m, t, phase, distance, inp.horizontal_scale, scale_avg, last_t, distance_avg,
                 saturated_from_s, saturated_from_m,
             )
         )  # fmt: skip
@@ -776,6 +1065,7 @@ def mission_step(p, plan, st, inp, events, n):
     # the command, once a phase has decided it
     decided = False
     cmd_phase, cmd_depth, cmd_mode, cmd_speed, cmd_heading, cmd_surge = phase, 0.0, MODE_ASCEND, 1.0, nan, 0.0
+    cmd_distance = nan
     # -- never closer than min_distance_m: back off, in any phase that moves near the net ----
     if phase == SEARCH or _near_net(phase):
         closest = inp.closest_return_m
@@ -859,11 +1149,21 @@ def mission_step(p, plan, st, inp, events, n):
             acquire_ok_since = nan
         decided = True  # this tick still holds the distance: the lap starts on the next
         cmd_phase, cmd_depth, cmd_mode, cmd_speed = ACQUIRE, target, MODE_FOLLOW, 0.0
-    if not decided and phase == FOLLOW:
+    if not decided and (phase == FOLLOW or _reacting(phase)):
+        # the net normal swept: a reaction's stop sweeps (almost) nothing, and what it drifts
+        # along the net is real travel; the sum telescopes, so heading noise does not add up
         if not math.isnan(heading) and not math.isnan(last_heading):
             swept += plan.sign * wrap_angle(heading - last_heading)
         if not math.isnan(heading):
             last_heading = heading
+    if not decided and _reacting(phase):
+        (phase, since_s, n, distance_ref, react_ok_since, finding, drift, drift_int, cmd_phase, cmd_depth,
+         cmd_mode, cmd_speed, cmd_distance) = _react(
+            p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, react_ok_since, finding,
+            drift, drift_int,
+        )  # fmt: skip
+        decided = cmd_phase >= 0
+    if not decided and phase == FOLLOW:
         if swept >= 2 * math.pi + math.radians(p.lap_margin_deg):
             if band + 1 < bands.shape[0]:
                 band += 1
@@ -926,6 +1226,13 @@ def mission_step(p, plan, st, inp, events, n):
         last_t_s=last_t,
         distance_avg_m=distance_avg,
         noted=noted,
+        finding=finding,
+        finding_band=finding_band,
+        reactions=reactions,
+        distance_ref_m=distance_ref,
+        react_ok_since_s=react_ok_since,
+        drift_m=drift,
+        drift_int_m_s=drift_int,
     )
     cmd = MissionCommandRecord(
         phase=cmd_phase,
@@ -934,6 +1241,7 @@ def mission_step(p, plan, st, inp, events, n):
         speed_scale=cmd_speed,
         heading_d_rad=cmd_heading,
         surge_d_mps=cmd_surge,
+        distance_d_m=cmd_distance,
     )
     return new, cmd, n
 
@@ -951,6 +1259,7 @@ class MissionCommand:
     speed_scale: float = 1.0  # along-net speed
     heading_d_rad: float | None = None
     surge_d_mps: float = 0.0
+    distance_d_m: float | None = None  # the distance to hold from the net (a reaction); None: d_d
 
 
 class MissionStateView:
@@ -1142,6 +1451,8 @@ class MissionSupervisor:
         net_heading_rad: float | None,
         horizontal_scale: float,
         closest_return_m: float | None = None,
+        along_speed_mps: float | None = None,
+        wave_excursion_m: float = 0.0,
     ) -> MissionCommand:
         """One supervisor tick (:func:`mission_step`).
 
@@ -1164,6 +1475,12 @@ class MissionSupervisor:
         closest_return_m : float or None, optional
             Nearest raw DVL return along the boresight, m, which counts for safety even before
             the estimate trusts the net.
+        along_speed_mps : float or None, optional
+            Velocity over the net along its tangent, m/s (a reaction's stop waits for it to
+            settle); None when there is none.
+        wave_excursion_m : float, optional
+            Standard deviation of the wave-induced horizontal displacement, m (0: none); a
+            reaction's look keeps it outside the inspection distance.
 
         Returns
         -------
@@ -1180,6 +1497,8 @@ class MissionSupervisor:
             _none_to_nan(net_heading_rad),
             float(horizontal_scale),
             _none_to_nan(closest_return_m),
+            _none_to_nan(along_speed_mps),
+            float(wave_excursion_m),
         )
         self.record, c, n = mission_step(self.kernel_params, self.plan, self.record, inp, self._buffer, 0)
         self._keep(n)
@@ -1190,4 +1509,27 @@ class MissionSupervisor:
             float(c.speed_scale),
             None if math.isnan(c.heading_d_rad) else float(c.heading_d_rad),
             float(c.surge_d_mps),
+            None if math.isnan(c.distance_d_m) else float(c.distance_d_m),
         )
+
+    def alert(self, t: float, finding: int, confidence: float, azimuth_rad: float, depth_m: float) -> None:
+        """The payload's "a finding worth a look" (:func:`mission_alert`).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        finding : int
+            The payload's id of the finding.
+        confidence : float
+            The detector's confidence, 0..1.
+        azimuth_rad : float
+            Net normal heading (toward the net) at the finding, rad, NED.
+        depth_m : float
+            Depth of the finding, m.
+        """
+        self.record, n = mission_alert(
+            self.kernel_params, self.record, float(t), float(finding), float(confidence), float(azimuth_rad),
+            float(depth_m), self._buffer, 0,
+        )  # fmt: skip
+        self._keep(n)

@@ -308,7 +308,16 @@ class NetFinding:
     t_s : float
         Time of the best frame, s.
     thumbnail : numpy.ndarray or None
-        A crop of the best frame around the detection (uint8), for the report.
+        A crop of the best frame around the detection (uint8), for the report; after a confirming
+        look, of the look's best frame.
+    confirmed : bool or None
+        The verdict of a reaction's confirming look at it; None: not looked at.
+    look : int
+        The payload's id of the finding looked at (-1: none).
+    look_frame : int
+        The look's best frame (-1: none), ...
+    look_t_s : float
+        ... taken at this time, s.
     """
 
     arc_m: float
@@ -321,6 +330,10 @@ class NetFinding:
     best_frame: int
     t_s: float = math.nan
     thumbnail: np.ndarray | None = field(default=None, repr=False)
+    confirmed: bool | None = None
+    look: int = -1
+    look_frame: int = -1
+    look_t_s: float = math.nan
 
     def as_dict(self) -> dict:
         """The finding as plain numbers (findings.json/CSV; no thumbnail).
@@ -340,6 +353,9 @@ class NetFinding:
             "views": self.views,
             "best_frame": self.best_frame,
             "t_s": round(self.t_s, 2),
+            "confirmed": self.confirmed,
+            "look_frame": self.look_frame,
+            "look_t_s": round(self.look_t_s, 2),
         }
 
 

@@ -14,6 +14,23 @@ the net, the phase and the depth band). From these it keeps
 
 At the end :meth:`InspectionPayload.findings` fits the chart by lap closure and merges the
 detections of all frames.
+
+The reaction (issue 14, with a :class:`ReactionConfig`)
+--------------------------------------------------------
+The payload tells the brain "a finding worth a look" as a typed message
+(:class:`~netpen.messages.FindingAlert`, taken from :meth:`InspectionPayload.take_messages`
+and applied by the brain at its next tick); it never commands motion itself. A detection at
+least ``min_confidence`` confident becomes a *candidate* at its place in odometry terms (along
+the net, depth); the alert goes out once the candidate is ``lead_m`` ahead of the camera's axis
+(the stopping distance, so the vehicle stops with the finding in the middle of the image) and not
+once it has passed more than ``behind_m`` behind it. A detection within ``merge_radius_m`` of a
+candidate is the same finding: it never triggers a second look (within a lap: odometry is not
+closed until the end). While the mission looks (phase ``react_look``) frames are taken every
+``frame_interval_s``; when the look ends the payload sends its verdict
+(:class:`~netpen.messages.FindingVerdict`): confirmed when at least ``confirm_fraction`` of the
+look's frames detected it, with the most confident of those as the best frame. With a reaction
+the detector runs in the vehicle's loop (no worker thread), so when an alert goes out does not
+depend on the machine's timing.
 """
 
 from __future__ import annotations
@@ -26,13 +43,145 @@ import numpy as np
 
 from netpen.frames import rotation_from_euler, wrap_angle
 from netpen.inspection.netmap import Footprint, MergeParams, NetFinding, Sighting, fit_chart, merge_sightings
-from netpen.messages import AttitudeMessage, CameraImage, DepthMessage, DvlMessage
+from netpen.messages import (
+    AttitudeMessage,
+    CameraImage,
+    DepthMessage,
+    DvlMessage,
+    FindingAlert,
+    FindingMessage,
+    FindingVerdict,
+)
 from netpen.vision.holes import DetectorParams, detect_holes
 
 MAX_PENDING = 3  # frames waiting for the detector before the loop waits for it
 
 # phases in which psi_d is the net normal and the odometry runs
-NET_PHASES = ("follow", "step_depth", "back_off")
+NET_PHASES = ("follow", "step_depth", "back_off", "react_stop", "react_close", "react_look", "react_back")
+LOOK_PHASE = "react_look"  # the mission's confirming look (netpen.brain.mission)
+
+
+@dataclass(frozen=True)
+class ReactionConfig:
+    """When a detection is worth a look, and how a look confirms it (module docstring).
+
+    Attributes
+    ----------
+    min_confidence : float
+        A detection at least this confident (0..1) is a candidate.
+    merge_radius_m : float
+        A detection within this of a candidate (along the net and in depth) is the same finding, m.
+    travel_sign : float
+        +1 when the odometry grows as the vehicle travels (starboard), -1 (port).
+    lead_m : float
+        Alert when the candidate is this far ahead of the camera's axis along the net, m: about
+        the distance the vehicle takes to stop from the along-net speed.
+    behind_m : float
+        A candidate farther than this behind the camera's axis is passed: no alert, m.
+    frame_interval_s : float
+        During the look, a frame per this much time, s.
+    confirm_fraction : float
+        Confirmed when at least this fraction of the look's frames detected it (and one did).
+    match_m : float
+        A look frame's detection is the finding's when its centre is within this plus half its
+        size of the candidate (along and in depth), m: the odometry drifts little while stopped.
+    """
+
+    min_confidence: float = 0.6
+    merge_radius_m: float = 1.0
+    travel_sign: float = 1.0
+    lead_m: float = 0.4
+    behind_m: float = 0.5
+    frame_interval_s: float = 1.0
+    confirm_fraction: float = 0.5
+    match_m: float = 0.4
+
+
+@dataclass
+class Candidate:
+    """A detection worth a look, in odometry terms (:class:`ReactionConfig`).
+
+    Attributes
+    ----------
+    finding : int
+        Its id (in the alert, the verdict and the findings output).
+    band : int
+        Depth band it was seen in (1-based).
+    s_net_m : float
+        Its place along the net, odometry, m.
+    depth_m : float
+        Depth of its centre, m.
+    confidence : float
+        The most confident detection of it, 0..1.
+    azimuth_rad : float
+        Net normal heading of that frame, rad, NED.
+    state : str
+        "candidate", "alerted" or "passed".
+    """
+
+    finding: int
+    band: int
+    s_net_m: float
+    depth_m: float
+    confidence: float
+    azimuth_rad: float
+    state: str = "candidate"
+
+
+@dataclass
+class Look:
+    """One confirming look: which finding, when, the frames and the verdict.
+
+    Attributes
+    ----------
+    finding : int
+        The candidate looked at.
+    t_stop_s, t_start_s, t_end_s : float
+        When the mission stopped for it, began and ended the look, s.
+    frames : list of int
+        The look's frames.
+    seen : int
+        Frames that detected the finding.
+    best_frame : int
+        The most confident of those (-1: none).
+    best_sighting : int
+        Its index in the payload's sightings (-1: none).
+    confidence : float
+        That detection's confidence (NaN: none).
+    confirmed : bool or None
+        The verdict (None until the look ends).
+    """
+
+    finding: int
+    t_stop_s: float
+    t_start_s: float = math.nan
+    t_end_s: float = math.nan
+    frames: list = field(default_factory=list)
+    seen: int = 0
+    best_frame: int = -1
+    best_sighting: int = -1
+    confidence: float = math.nan
+    confirmed: bool | None = None
+
+    def as_dict(self) -> dict:
+        """The look as plain numbers (looks.json).
+
+        Returns
+        -------
+        dict
+            Every attribute, times rounded to 0.01 s.
+        """
+        return {
+            "finding": self.finding,
+            "t_stop_s": round(self.t_stop_s, 2),
+            "t_start_s": round(self.t_start_s, 2),
+            "t_end_s": round(self.t_end_s, 2),
+            "frames": list(self.frames),
+            "seen": self.seen,
+            "best_frame": self.best_frame,
+            "confidence": None if math.isnan(self.confidence) else round(self.confidence, 3),
+            "confirmed": self.confirmed,
+        }
 
 
 @dataclass(frozen=True)
@@ -70,7 +219,9 @@ class PayloadConfig:
         about 1 s for the Kalman estimator at 5 Hz pings, measured in simulation): the chart pairs
         each heading with the odometry this much earlier.
     detector_thread : bool
-        Run the detector in a worker thread beside the vehicle's loop.
+        Run the detector in a worker thread beside the vehicle's loop (not with a reaction).
+    reaction : ReactionConfig or None
+        Alert the brain to findings worth a look and judge the looks; None: no reaction.
     """
 
     width_px: int = 960
@@ -88,6 +239,7 @@ class PayloadConfig:
     landmark_arcs_m: tuple[float, ...] = ()
     heading_lag_s: float = 1.0
     detector_thread: bool = True
+    reaction: ReactionConfig | None = None
 
     @property
     def focal_px(self) -> float:
@@ -187,7 +339,15 @@ class InspectionPayload:
         self.shape = None  # the net's shape, when reconstructed after the run
         self.start = None  # (net normal heading, distance, dead-reckoned position) when following began
         self._pending: list = []
-        self._pool = ThreadPoolExecutor(1) if config.images and config.detector_thread else None
+        # with a reaction the detector runs in the loop: an alert's time must not depend on timing
+        threaded = config.images and config.detector_thread and config.reaction is None
+        self._pool = ThreadPoolExecutor(1) if threaded else None
+        # the reaction
+        self.candidates: list[Candidate] = []
+        self.looks: list[Look] = []
+        self._outbox: list[FindingMessage] = []
+        self._alerted: Candidate | None = None  # the last alert, until the mission stops for it
+        self._last_frame_t = -math.inf
 
     # -- inputs ----------------------------------------------------------------------------------
     def handle(self, msg) -> None:
@@ -222,13 +382,13 @@ class InspectionPayload:
             The brain's telemetry (``netpen.brain.telemetry.TELEMETRY_KEYS`` and the phase).
         """
         phase = str(telemetry.get("phase", "init"))
-        self.phase = phase
         psi_d = float(telemetry.get("psi_d_rad", math.nan))
         u, v = float(telemetry.get("u_est_mps", math.nan)), float(telemetry.get("v_est_mps", math.nan))
         d = float(telemetry.get("d_est_m", math.nan))
         band = telemetry.get("mission_band", math.nan)
         if math.isfinite(band):
             self.band = int(band)
+        previous, self.phase = self.phase, phase
         self.d_est = d
         if phase in NET_PHASES and math.isfinite(psi_d):
             self.started = True
@@ -261,12 +421,110 @@ class InspectionPayload:
         self.track.append(
             (t_s, self.s_net, self.psi_unwrapped, self.band, float(phase == "follow"), *self.ne, self.depth_m)
         )
+        if self.config.reaction is not None:
+            self._react(t_s, previous, phase)
+
+    # -- the reaction ----------------------------------------------------------------------------
+    def take_messages(self) -> list[FindingMessage]:
+        """The alerts and verdicts for the brain since the last call (module docstring).
+
+        Returns
+        -------
+        list of FindingAlert or FindingVerdict
+            In the order raised; the brain applies them at its next tick.
+        """
+        out, self._outbox = self._outbox, []
+        return out
+
+    def _camera_axis_s(self) -> float:
+        """Where the camera's axis meets the net, odometry, m."""
+        if self.att is None or not math.isfinite(self.psi_n) or not math.isfinite(self.d_est):
+            return self.s_net
+        return self.s_net + self._camera_geometry()[2]
+
+    def _react(self, t_s: float, previous: str, phase: str) -> None:
+        """Follow the mission's reaction phases: alert, open a look, close it with a verdict."""
+        r = self.config.reaction
+        look = self.looks[-1] if self.looks else None
+        if phase == "react_stop" and previous != "react_stop" and self._alerted is not None:
+            self.looks.append(Look(self._alerted.finding, t_s))  # the mission stopped for the alert
+            self._alerted = None
+            look = self.looks[-1]
+        if look is not None and look.confirmed is None:
+            if phase == LOOK_PHASE and previous != LOOK_PHASE:
+                look.t_start_s = t_s
+            elif previous == LOOK_PHASE and phase != LOOK_PHASE:
+                self._verdict(t_s, look)
+        if phase != "follow":
+            return
+        axis = self._camera_axis_s()
+        for c in self.candidates:
+            if c.state != "candidate" or c.band != self.band:
+                continue
+            ahead = r.travel_sign * (c.s_net_m - axis)
+            if ahead < -r.behind_m:
+                c.state = "passed"
+            elif ahead <= r.lead_m:
+                c.state = "alerted"
+                self._alerted = c
+                self._outbox.append(FindingAlert(t_s, c.finding, c.confidence, c.azimuth_rad, c.depth_m))
+                break  # one at a time: the mission stops for this one (or notes why not)
+
+    def _candidate(self, sighting: Sighting, psi_n: float) -> None:
+        """A confident detection becomes a candidate, unless it is one already (merge radius)."""
+        r = self.config.reaction
+        if sighting.confidence < r.min_confidence:
+            return
+        s = sighting.s_net_m + sighting.along_m
+        for c in self.candidates:
+            if (
+                abs(c.s_net_m - s) <= r.merge_radius_m
+                and abs(c.depth_m - sighting.depth_m) <= r.merge_radius_m
+            ):
+                if c.state == "candidate" and sighting.confidence > c.confidence:
+                    c.s_net_m, c.depth_m = s, sighting.depth_m  # the better look places it
+                    c.confidence, c.azimuth_rad = sighting.confidence, psi_n
+                return
+        self.candidates.append(
+            Candidate(
+                len(self.candidates) + 1, sighting.band, s, sighting.depth_m, sighting.confidence, psi_n
+            )
+        )
+
+    def _verdict(self, t_s: float, look: Look) -> None:
+        """Judge a look by its frames' detections at the candidate's place; send the verdict."""
+        r = self.config.reaction
+        self.finish_pending()
+        c = self.candidates[look.finding - 1]
+        frames = set(look.frames)
+        best: dict[int, tuple[float, int]] = {}  # frame -> (confidence, sighting index)
+        for i, sg in enumerate(self.sightings):
+            if sg.frame not in frames or sg.confidence < self.config.merge.min_confidence:
+                continue
+            if (
+                abs(sg.s_net_m + sg.along_m - c.s_net_m) <= r.match_m + 0.5 * sg.width_m
+                and abs(sg.depth_m - c.depth_m) <= r.match_m + 0.5 * sg.height_m
+                and sg.confidence > best.get(sg.frame, (-1.0, -1))[0]
+            ):
+                best[sg.frame] = (sg.confidence, i)
+        look.t_end_s = t_s
+        look.seen = len(best)
+        look.confirmed = bool(best) and look.seen >= r.confirm_fraction * len(frames)
+        if best:
+            frame, (conf, idx) = max(best.items(), key=lambda kv: (kv[1][0], -kv[0]))
+            look.best_frame, look.best_sighting, look.confidence = frame, idx, conf
+        self._outbox.append(
+            FindingVerdict(
+                t_s, look.finding, look.confirmed, look.best_frame, look.confidence, look.seen, len(frames)
+            )
+        )
 
     def wants_frame(self, t_s: float) -> bool:
         """Whether the camera should be triggered now.
 
         While following the net (phase "follow"), with the net in range, once per
-        ``frame_spacing_m`` of net travelled.
+        ``frame_spacing_m`` of net travelled; during a reaction's look (phase "react_look"),
+        once per ``frame_interval_s``.
 
         Parameters
         ----------
@@ -279,10 +537,13 @@ class InspectionPayload:
             True: trigger the camera.
         """
         c = self.config
-        if not c.images or self.phase != "follow" or self.att is None or not math.isfinite(self.d_est):
+        looking = c.reaction is not None and self.phase == LOOK_PHASE
+        if not c.images or not (self.phase == "follow" or looking) or self.att is None:
             return False
-        if self.d_est - c.camera_b_m[0] > c.max_range_m:
+        if not math.isfinite(self.d_est) or self.d_est - c.camera_b_m[0] > c.max_range_m:
             return False
+        if looking:  # standing still: frames by time
+            return t_s - self._last_frame_t >= c.reaction.frame_interval_s - 1e-9
         return abs(self.s_net - self._last_frame_s) >= c.frame_spacing_m
 
     # -- frames ----------------------------------------------------------------------------------
@@ -299,11 +560,14 @@ class InspectionPayload:
     def _frame(self, msg: CameraImage) -> None:
         c = self.config
         self._last_frame_s = self.s_net
+        self._last_frame_t = msg.t_s
         if self.att is None or not math.isfinite(self.psi_n) or not math.isfinite(self.d_est):
             return
         k = self.frames
         self.frames += 1
         self.frame_times[k] = msg.t_s
+        if c.reaction is not None and self.phase == LOOK_PHASE and self.looks:
+            self.looks[-1].frames.append(k)
         r_cam, z_cam, s_cam = self._camera_geometry()
         a = self.att
         f, W, H = c.focal_px, c.width_px, c.height_px
@@ -347,10 +611,14 @@ class InspectionPayload:
         ctx, image, fut = self._pending.pop(0)
         self._place(ctx, image, fut.result())
 
-    def finish(self) -> None:
-        """Wait for the frames still being detected (call before reading the results)."""
+    def finish_pending(self) -> None:
+        """Wait for the frames still being detected."""
         while self._pending:
             self._drain_one()
+
+    def finish(self) -> None:
+        """Wait for the frames still being detected (call before reading the results)."""
+        self.finish_pending()
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
@@ -380,6 +648,8 @@ class InspectionPayload:
                     float(det.elongation),
                 )
             )
+            if c.reaction is not None:
+                self._candidate(self.sightings[-1], psi_n)
             if c.thumbnail_px > 0 and det.confidence >= 0.5:
                 h = c.thumbnail_px
                 half = max(h // 2, int(0.6 * max(x1 - x0, y1 - y0)))
@@ -479,11 +749,46 @@ class InspectionPayload:
             Most confident first.
         """
         self.finish()
-        return merge_sightings(
+        chart = self.chart()
+        found = merge_sightings(
             self.sightings,
             self.footprints,
-            self.chart(),
+            chart,
             params or self.config.merge,
             self.frame_times,
             self.thumbnails,
         )
+        self._mark_looked(found, chart)
+        return found
+
+    def _mark_looked(self, found: list[NetFinding], chart) -> None:
+        """Mark each finding a look judged (the nearest within its half size plus the merge gate)
+        with the verdict, and give a confirmed one the look's best frame and crop (closer: sharper)."""
+        P, gate = chart.perimeter_m, self.config.merge
+        for look in self.looks:
+            if look.confirmed is None:
+                continue
+            c = self.candidates[look.finding - 1]
+            arc = chart.arc_m(c.s_net_m, c.band)
+            best, best_d = None, math.inf
+            for f in found:
+                da = arc - f.arc_m
+                if math.isfinite(P):
+                    da = (da + 0.5 * P) % P - 0.5 * P
+                dz = c.depth_m - f.depth_m
+                if (
+                    abs(da) <= 0.5 * f.width_m + gate.gate_along_m + self.config.reaction.match_m
+                    and abs(dz) <= 0.5 * f.height_m + gate.gate_depth_m
+                    and math.hypot(da, dz) < best_d
+                ):
+                    best, best_d = f, math.hypot(da, dz)
+            if best is None:
+                continue
+            best.confirmed = look.confirmed
+            best.look = look.finding
+            if look.confirmed and look.best_frame >= 0:
+                best.look_frame = look.best_frame
+                best.look_t_s = self.frame_times.get(look.best_frame, math.nan)
+                crop = self.thumbnails.get(look.best_sighting)
+                if crop is not None:
+                    best.thumbnail = crop

@@ -15,7 +15,7 @@ from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
 from netpen.brain.sea import SeaParams
 from netpen.dvl_geometry import DvlGeometry
-from netpen.inspection.payload import InspectionPayload, PayloadConfig
+from netpen.inspection.payload import InspectionPayload, PayloadConfig, ReactionConfig
 from netpen.scenario import Scenario
 from netpen.vehicle_config import VehicleConfig
 from netpen.world.camera import CameraParams, NetCamera
@@ -261,7 +261,14 @@ def camera_config(s: Scenario) -> CameraConfig:
 def _mission(s: Scenario) -> MissionParams:
     """The [mission] table as the supervisor's parameters (every scenario key is one of them)."""
     m = s.mission.model_dump()
-    return MissionParams(**{**m, "depths_m": tuple(m["depths_m"])})
+    r = m.pop("reaction")  # the supervisor's share of [mission.reaction]; the payload has the rest
+    return MissionParams(
+        **{**m, "depths_m": tuple(m["depths_m"])},
+        react=r["enabled"],
+        inspection_distance_m=r["inspection_distance_m"],
+        confirm_s=r["confirm_s"],
+        max_reactions_per_band=r["max_per_band"],
+    )
 
 
 def mission_bands(s: Scenario) -> list[float]:
@@ -341,9 +348,24 @@ def build_payload(s: Scenario) -> InspectionPayload:
         frame_spacing_m=c.frame_spacing_m,
         max_range_m=c.max_range_m,
         images=camera_images(s),
+        reaction=_reaction(s),
         **_design_chart(s),
     )
     return InspectionPayload(config, dvl_geometry(s, vehicle).unit_beams_d(), vehicle.p_dvl_b_m)
+
+
+def _reaction(s: Scenario) -> ReactionConfig | None:
+    """The payload's share of [mission.reaction] (None when off); the travel direction tells it
+    which way the odometry grows."""
+    r = s.mission.reaction
+    if not r.enabled:
+        return None
+    return ReactionConfig(
+        min_confidence=r.min_confidence,
+        merge_radius_m=r.merge_radius_m,
+        travel_sign=1.0 if s.guidance.direction == "starboard" else -1.0,
+        frame_interval_s=r.frame_interval_s,
+    )
 
 
 def design_cage(s: Scenario) -> Net:

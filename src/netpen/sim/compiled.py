@@ -388,6 +388,7 @@ def _inspection_references(t, S, N, brain, nav_prm, velocity_timeout_s, los_stat
     inputs = MissionInputs(
         t, S[S_DEPTH], S[S_YAW], status, S[S_EST_D] if seen else math.nan, S[S_EST_PSI] if seen else math.nan,
         S[S_HSCALE], math.nan if seen else S[S_CLOSEST],
+        math.nan, 0.0,  # along-net speed, wave excursion: the reaction's, and no payload here reacts
     )  # fmt: skip
     mission, cmd, n_events = mission_step(brain.mission, brain.plan, mission, inputs, events, n_events)
     phase = MISSION_TO_LOG[cmd.phase]

@@ -134,7 +134,38 @@ def findings_metrics(score: dict, chart_perimeter_m: float, true_perimeter_m: fl
     return out
 
 
-def write_findings(out_dir, findings: list[NetFinding], score: dict | None = None) -> None:
+def looks_metrics(looks: list, findings: list[NetFinding], damage: NetDamage, perimeter_m: float) -> dict:
+    """The reaction's confirming looks (``findings_looks*`` keys): how many, how many confirmed, and
+    recall and precision once the findings a look did not confirm are dropped.
+
+    Parameters
+    ----------
+    looks : list of netpen.inspection.payload.Look
+        The payload's looks (empty without a reaction: the "after" scores equal the findings').
+    findings : list of NetFinding
+        The merged findings, marked by the looks.
+    damage : NetDamage
+        The world's damage (truth).
+    perimeter_m : float
+        The net's true perimeter, m.
+
+    Returns
+    -------
+    dict
+        ``findings_looks``, ``findings_looks_confirmed``, ``findings_recall_after_looks``,
+        ``findings_precision_after_looks``.
+    """
+    kept = [f for f in findings if f.confirmed is not False]
+    after = score_findings(kept, damage, perimeter_m)
+    return {
+        "findings_looks": len(looks),
+        "findings_looks_confirmed": sum(1 for look in looks if look.confirmed),
+        "findings_recall_after_looks": after["recall"],
+        "findings_precision_after_looks": after["precision"],
+    }
+
+
+def write_findings(out_dir, findings: list[NetFinding], score: dict | None = None, looks=None) -> None:
     """findings.json and findings.csv (for a maintenance system), one row per finding.
 
     Parameters
@@ -145,6 +176,8 @@ def write_findings(out_dir, findings: list[NetFinding], score: dict | None = Non
         The findings.
     score : dict, optional
         :func:`score_findings`: adds the matched true hole (simulation only).
+    looks : list of netpen.inspection.payload.Look, optional
+        The reaction's confirming looks: looks.json.
     """
     out = Path(out_dir)
     rows = [f.as_dict() for f in findings]
@@ -153,6 +186,8 @@ def write_findings(out_dir, findings: list[NetFinding], score: dict | None = Non
         for k, row in enumerate(rows):
             row["true_hole"] = by_finding.get(k, {}).get("hole", -1)
     (out / "findings.json").write_text(json.dumps(rows, indent=2) + "\n")
+    if looks:  # the reaction's confirming looks, each with its verdict and best frame
+        (out / "looks.json").write_text(json.dumps([look.as_dict() for look in looks], indent=2) + "\n")
     with open(out / "findings.csv", "w", newline="") as fh:
         names = list(rows[0]) if rows else ["arc_m", "depth_m", "width_m", "height_m", "confidence"]
         w = csv.DictWriter(fh, fieldnames=names)
@@ -322,6 +357,7 @@ def inspection_results(payload, world, s: Scenario) -> tuple[list, dict | None, 
         P = true_perimeter_m(world.net)
         score = score_findings(findings, world.damage, P)
         out.update(findings_metrics(score, payload.chart().perimeter_m, P, payload.frames))
+        out.update(looks_metrics(payload.looks, findings, world.damage, P))
     if s.payload.net_shape and s.net.kind == "cage" and len(payload.hits) > 100:
         radius = design_radius_function(s)
         shape = reconstruct(

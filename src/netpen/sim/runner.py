@@ -160,7 +160,7 @@ def simulate(
         if findings is not None and world.camera is not None:
             from netpen.sim.inspection_score import write_findings
 
-            write_findings(out, findings, score)
+            write_findings(out, findings, score, payload.looks)
         if figures:
             from netpen.report.figures import write_figures
 
@@ -245,6 +245,8 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
                     payload.observe(t, output.telemetry)
                     if camera and payload.wants_frame(t):
                         payload.handle(world.sample_camera(t))
+                    for msg in payload.take_messages():  # alerts and verdicts: the brain's next tick
+                        brain.handle(msg)
                 if output.done:
                     break
             if progress is not None and k % progress_every == 0:

@@ -1,0 +1,171 @@
+"""Issue 14 point 5, the reaction: on a finding the mission stops, closes in for a confirming look,
+backs out and resumes where it stopped.
+
+One band (3 m) of the default inspection (current, waves, fish) with three planted holes and the
+reaction on, small images; the lap is completed, so the band is finished after the looks.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import netpen
+from netpen.brain.mission import (
+    EVENT_DTYPE,
+    FOLLOW,
+    REACT_STOP,
+    EventCode,
+    MissionParams,
+    MissionState,
+    compiled_params,
+    mission_alert,
+)
+from netpen.scenario import ScenarioError, default_inspection_scenario
+
+HOLES = [(26.5, 3.0, 0.35, 0.3), (28.5, 3.4, 0.3, 0.4), (70.0, 3.2, 0.4, 0.3)]  # arc, depth, width, height
+INSPECTION_M = 2.0
+REACT_PHASES = ("react_stop", "react_close", "react_look", "react_back")
+
+
+def _scenario(**reaction):
+    base = default_inspection_scenario().model_dump(exclude_none=True)
+    base["net"]["damage"] = {
+        "holes": [{"arc_m": a, "depth_m": z, "width_m": w, "height_m": h, "seed": k}
+                  for k, (a, z, w, h) in enumerate(HOLES)],
+        "fish_density_per_m3": 0.3,
+    }  # fmt: skip
+    base["camera"].update({"width_px": 480, "frame_spacing_m": 1.0})
+    base["mission"].update({"depths_m": [3.0], "reaction": {"enabled": True, **reaction}})
+    base["duration_s"] = 1200.0
+    return netpen.scenario.scenario_from_dict(base, source="test")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return netpen.simulate(
+        _scenario(inspection_distance_m=INSPECTION_M), out_dir=tmp_path_factory.mktemp("react")
+    )
+
+
+def _segments(phase: np.ndarray, name: str) -> list[tuple[int, int]]:
+    """(first, last) row of each contiguous run of ``name``."""
+    on = np.flatnonzero(phase == name)
+    if not len(on):
+        return []
+    breaks = np.flatnonzero(np.diff(on) > 1)
+    starts = np.r_[on[0], on[breaks + 1]]
+    ends = np.r_[on[breaks], on[-1]]
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def test_the_mission_reacts_and_still_finishes_its_band(run):
+    m = run.metrics
+    assert m["mission_outcome"] == "completed", m["mission_events"]
+    assert m["bands_completed"] == 1
+    assert m["findings_looks"] >= 1 and m["findings_looks_confirmed"] >= 1
+    assert m["min_true_distance_m"] >= 1.5  # back-off and closest-approach protections still hold
+    phase = np.asarray(run.columns["phase"])
+    assert set(REACT_PHASES) <= set(phase.tolist())  # the phase column shows the reaction
+
+
+def test_closest_approach_during_each_look_is_kept(run):
+    phase, d_true = np.asarray(run.columns["phase"]), np.asarray(run.columns["d_true_m"])
+    looks = _segments(phase, "react_look")
+    assert len(looks) == run.metrics["findings_looks"]
+    for a, b in looks:
+        assert d_true[a : b + 1].min() >= INSPECTION_M - 0.3, (a, b)
+        assert d_true[a : b + 1].mean() < 3.0 - 0.5  # it did close in
+
+
+def test_each_reaction_resumes_in_the_band_where_it_stopped(run):
+    c = run.columns
+    phase = np.asarray(c["phase"])
+    north, east = np.asarray(c["north_m"]), np.asarray(c["east_m"])
+    radius = 157.0 / (2 * math.pi)
+    arc = np.unwrap(np.arctan2(east, north)) * radius  # along the net, about the cage centre (truth)
+    for _, b in _segments(phase, "react_stop"):
+        stopped = arc[b]  # the stop settled
+        resume = b + 1 + int(np.argmax(phase[b + 1 :] == "follow"))
+        assert phase[resume] == "follow" and set(phase[b + 1 : resume].tolist()) <= set(REACT_PHASES) | {
+            "back_off"
+        }
+        assert abs(arc[resume] - stopped) < 1.5, (arc[resume], stopped)
+        # and moving on along the net in the travel direction (starboard: clockwise, growing arc)
+        later = min(resume + 200, len(arc) - 1)
+        if phase[later] == "follow":
+            assert arc[later] > arc[resume] + 2.0
+
+
+def test_every_step_is_logged_in_order_with_its_reason(run):
+    reacting = {int(c) for c in EventCode if EventCode.FINDING_ALERT <= c <= EventCode.FINDING_REJECTED}
+    codes = [ev for ev in _events(run.out_dir) if ev["code"] in reacting]
+    stops = [k for k, ev in enumerate(codes) if ev["code"] == EventCode.REACT_STOP]
+    assert stops
+    ends = (EventCode.REACT_RESUME, EventCode.REACT_NOT_BACK)
+    for k in stops:
+        finding = codes[k]["args"][0]
+        end = next(j for j in range(k, len(codes)) if codes[j]["code"] in ends)
+        steps = codes[k - 1 : end + 1]
+        names = [EventCode(ev["code"]).name for ev in steps]
+        assert names[:2] == ["FINDING_ALERT", "REACT_STOP"], names
+        assert names[2] in ("REACT_STOPPED", "REACT_NOT_STOPPED")
+        assert names[3] in ("REACT_AT_DISTANCE", "REACT_NOT_AT_DISTANCE")
+        assert names[4] == "REACT_LOOKED"
+        assert names[5] in ("FINDING_CONFIRMED", "FINDING_REJECTED") and len(names) == 7, names
+        assert [ev["to_phase"] for ev in steps[1:5]] == [
+            "react_stop",
+            "react_close",
+            "react_look",
+            "react_back",
+        ]
+        assert steps[-1]["to_phase"] == "follow"
+        # the reason names the finding at every step but the stop's settling
+        assert all(finding in ev["args"] for ev in steps if ev["code"] not in _STEPS_WITHOUT_ID)
+        assert all(ev["reason"] for ev in steps)
+    stop = codes[stops[0]]
+    assert "finding" in stop["reason"] and "net heading" in stop["reason"] and "depth" in stop["reason"]
+
+
+_STEPS_WITHOUT_ID = {int(EventCode.REACT_STOPPED), int(EventCode.REACT_NOT_STOPPED)}
+
+
+def _events(out_dir) -> list[dict]:
+    return [json.loads(line) for line in (out_dir / "events.jsonl").read_text().splitlines()]
+
+
+def test_findings_output_marks_the_confirmed_ones(run):
+    rows = json.loads((run.out_dir / "findings.json").read_text())
+    looked = [r for r in rows if r["confirmed"] is not None]
+    confirmed = [r for r in looked if r["confirmed"]]
+    assert confirmed and all(r["look_frame"] >= 0 and r["true_hole"] >= 0 for r in confirmed)
+    looks = json.loads((run.out_dir / "looks.json").read_text())
+    assert {r["look_frame"] for r in confirmed} <= {lk["best_frame"] for lk in looks if lk["confirmed"]}
+    assert "confirmed" in (run.out_dir / "findings.csv").read_text().splitlines()[0]
+
+
+def test_inspection_distance_is_validated():
+    with pytest.raises(ScenarioError, match="mission.reaction.inspection_distance_m"):
+        _scenario(inspection_distance_m=1.2)  # closer than mission.min_distance_m
+    with pytest.raises(ScenarioError, match="mission.reaction.inspection_distance_m"):
+        _scenario(inspection_distance_m=5.0)  # beyond the camera's useful range
+    with pytest.raises(ScenarioError, match="cannot run"):  # the payload runs on the python engine only
+        _scenario().with_changes(**{"sim.engine": "compiled"})
+
+
+def test_alerts_outside_following_or_beyond_the_band_limit_are_noted_not_followed():
+    p = compiled_params(MissionParams(react=True, max_reactions_per_band=1))
+    buf = np.zeros(8, EVENT_DTYPE)
+    st, n = mission_alert(p, MissionState(phase=FOLLOW), 10.0, 1.0, 0.9, 0.5, 3.0, buf, 0)
+    assert st.phase == REACT_STOP and st.reactions == 1 and st.finding == 1.0
+    assert [int(c) for c in buf["code"][:n]] == [EventCode.FINDING_ALERT, EventCode.REACT_STOP]
+    again = st._replace(phase=FOLLOW)
+    st2, n = mission_alert(p, again, 20.0, 2.0, 0.9, 0.5, 3.0, buf, 0)
+    assert st2.phase == FOLLOW and int(buf["code"][n - 1]) == EventCode.REACT_SKIPPED_BAND
+    st3, n = mission_alert(p, MissionState(), 5.0, 3.0, 0.9, 0.5, 3.0, buf, 0)  # diving
+    assert st3.phase == MissionState().phase and int(buf["code"][n - 1]) == EventCode.REACT_SKIPPED_PHASE
+    off, n = mission_alert(
+        compiled_params(MissionParams()), MissionState(phase=FOLLOW), 1.0, 1.0, 1.0, 0, 3, buf, 0
+    )
+    assert off.phase == FOLLOW and n == 0  # the reaction off: alerts are ignored
