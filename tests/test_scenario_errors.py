@@ -28,8 +28,8 @@ BAD = {
     ),
     "physics absurdly fast": ("[sim]\nphysics_hz = 1e9\n", "sim.physics_hz"),
     "engine cannot run faults": (
-        '[sim]\nengine = "compiled"\n[faults]\ndvl_frozen_from_s = 10.0\n',
-        "sim.engine: 'compiled' cannot run this scenario: faults.dvl_frozen_from_s",
+        '[sim]\nengine = "compiled"\n[faults]\ndvl_nan_s = [10.0, 11.0]\n',
+        "sim.engine: 'compiled' cannot run this scenario: faults.dvl_nan_s",
     ),
     "engine cannot run path following": (
         'task = "path_following"\n[positioning]\nenabled = true\n[sim]\nengine = "compiled"\n',
@@ -105,12 +105,12 @@ def test_gain_of_another_law_is_rejected(tmp_path):
 
 def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     mission = tmp_path / "mission.toml"
-    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[faults]\ndvl_frozen_from_s = 9.0\n')
+    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[faults]\ndvl_nan_s = [9.0, 9.5]\n')
     result = runner.invoke(app, ["inspect", str(mission), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
-        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.dvl_frozen_from_s: "
-        "no faults in this engine (use 'python')"
+        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: faults.dvl_nan_s: "
+        "only the python engine injects this fault (use 'python')"
     ]
     campaign = tmp_path / "c.toml"
     campaign.write_text(
@@ -129,7 +129,8 @@ def test_run_engine_option_mismatch_is_one_line(tmp_path):
     result = runner.invoke(app, ["run", str(path), "--engine", "compiled", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "faults.dvl_nan_s: no faults in this engine" in lines[0], result.stderr
+    assert len(lines) == 1, result.stderr
+    assert "faults.dvl_nan_s: only the python engine injects this fault" in lines[0]
 
 
 @pytest.mark.parametrize(

@@ -557,6 +557,16 @@ class MissionSpec(_Model):
     """Escape from the net and surface when a thruster fails."""
     reaction: ReactionSpec = ReactionSpec()
     """The reaction to a finding (off by default)."""
+    plan: Literal["fixed", "predict", "fastest"] = "fixed"
+    """Mission timing (brain/mission_timing.py): "fixed" flies the bands top-down in
+    guidance.direction; "predict" also predicts the mission time from the current estimate when
+    the first lap begins and after every lap (events, metrics); "fastest" predicts and chooses
+    the band order (before the dive) and the travel direction (when the first lap begins) that
+    finish soonest. Python engine only, unless "fixed"."""
+    steps_along_net: bool = False
+    """Keep moving along the net while stepping to the next depth band, the step counting toward
+    the next band's lap (the neighbouring bands' footprint overlap covers the slanted strip);
+    false: along-net motion waits at each step (the mission before issue 13)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1130,6 +1140,16 @@ class Scenario(_Model):
         return tomli_w.dumps(data)
 
 
+# The faults only the python engine injects: the brain's side of NaN ranges and of a failed
+# thruster (its reallocation) is not in the compiled tick. DVL blackout, a stuck beam, a frozen
+# device and a current step run on both.
+COMPILED_ENGINE_REFUSED_FAULTS = (
+    "dvl_nan_s",
+    "thruster_failed",
+    "thruster_failed_from_s",
+)
+
+
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
@@ -1146,11 +1166,12 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
         (not s.camera.images, "camera.images: camera images need the python engine"),
         (not s.payload.net_shape, "payload.net_shape: needs the python engine"),
         (not s.mission.reaction.enabled, "mission.reaction: the reaction needs the payload (python engine)"),
+        (s.mission.plan == "fixed", "mission.plan: mission timing needs the python engine"),
     ]
     no_faults = FaultsSpec()
-    for name in FaultsSpec.model_fields:
+    for name in COMPILED_ENGINE_REFUSED_FAULTS:
         same = getattr(s.faults, name) == getattr(no_faults, name)
-        checks.append((same, f"faults.{name}: no faults in this engine"))
+        checks.append((same, f"faults.{name}: only the python engine injects this fault"))
     for ok, reason in checks:
         if not ok:
             return reason

@@ -139,6 +139,7 @@ class MissionParams(NamedTuple):
     inspection_distance_m: float = 2.0  # the confirming look's distance to the net
     confirm_s: float = 10.0  # the confirming look's dwell
     max_reactions_per_band: int = 3  # more alerts in one band are noted, not looked at
+    steps_along_net: bool = False  # keep moving along the net during depth steps (brain/mission_timing.py)
     # -- internal constants
     react_distance_rate_mps: float = SeaParams().raise_mps  # the distance reference's ramp: the
     # adaptive margin's own rate of change of d_d (netpen.brain.sea), smooth enough not to overshoot
@@ -372,15 +373,20 @@ class EventCode(IntEnum):
     REACT_SKIPPED_BAND = 48, "finding {finding:.0f} not looked at: {count:.0f} looks in this band already"
     REACT_SKIPPED_PHASE = 49, "finding {finding:.0f} not looked at: not following the net"
     FINDING_CONFIRMED = (
-        50,
+        58,
         "payload: finding {finding:.0f} confirmed by the close look (best frame {frame:.0f}, "
         "confidence {confidence:.2f})",
     )
     FINDING_REJECTED = (
-        51,
+        59,
         "payload: finding {finding:.0f} not confirmed by the close look (seen in {seen:.0f} of "
         "{frames:.0f} frames)",
     )
+    # mission timing (netpen.brain.mission_timing), [mission] plan = "predict" or "fastest"
+    MISSION_PREDICTED = 50, "mission predicted: {total_s:.0f} s ({lap_s:.0f} s a lap, {speed_mps:.2f} m/s)"
+    MISSION_REPREDICTED = 51, "mission time re-predicted {total_s:.0f} s (laps {ratio:.2f} x the prediction)"
+    DIRECTION_CHOSEN = 52, "plan: travel to {side:side}, {saving_s:.0f} s a lap sooner than the other way"
+    BANDS_ORDERED = 53, "plan: bands from {first_m:.1f} m to {last_m:.1f} m, {saving_s:.0f} s sooner"
 
 
 assert all(0 <= c < 63 and len(c.arg_names) <= N_EVENT_ARGS for c in EventCode)
@@ -1167,6 +1173,8 @@ def mission_step(p, plan, st, inp, events, n):
         if swept >= 2 * math.pi + math.radians(p.lap_margin_deg):
             if band + 1 < bands.shape[0]:
                 band += 1
+                if p.steps_along_net:  # the next lap's sweep starts now, the step flies along the net
+                    swept = 0.0
                 phase, since_s, n = _go(
                     events, n, t, phase, since_s, STEP_DEPTH, EventCode.LAP_DONE, band + 1.0, bands[band], nan
                 )
@@ -1178,18 +1186,24 @@ def mission_step(p, plan, st, inp, events, n):
             decided = True
             cmd_phase, cmd_depth, cmd_mode = FOLLOW, target, MODE_FOLLOW
     if not decided and phase == STEP_DEPTH:
+        if p.steps_along_net and not math.isnan(heading) and not math.isnan(last_heading):
+            swept += plan.sign * wrap_angle(heading - last_heading)
+        if p.steps_along_net and not math.isnan(heading):
+            last_heading = heading
         target = bands[band]
         start = bands[band - 1] if band > 0 else target
         z_ref = depth_ramp(start, target, p.depth_rate_mps, t - since_s)
         decided = True
         if abs(inp.depth_m - target) < p.band_tolerance_m:
-            swept, last_heading = 0.0, heading
+            if not p.steps_along_net:
+                swept, last_heading = 0.0, heading
             phase, since_s, n = _go(
                 events, n, t, phase, since_s, FOLLOW, EventCode.AT_BAND, band + 1.0, target, nan
             )
             cmd_phase, cmd_depth, cmd_mode = FOLLOW, target, MODE_FOLLOW
-        else:  # along-net motion waits for the new band
-            cmd_phase, cmd_depth, cmd_mode, cmd_speed = STEP_DEPTH, z_ref, MODE_FOLLOW, 0.0
+        else:  # along-net motion waits for the new band (or flies on: steps_along_net)
+            cmd_speed = 1.0 if p.steps_along_net else 0.0
+            cmd_phase, cmd_depth, cmd_mode = STEP_DEPTH, z_ref, MODE_FOLLOW
     if not decided and phase in (ASCEND, ABORT):
         if inp.depth_m < p.surface_depth_m:
             phase, since_s, n = _go(

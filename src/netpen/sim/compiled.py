@@ -47,6 +47,7 @@ from netpen.brain.estimator import (
     FRESH_FIT_S,
     N_BEAMS,
     N_D,
+    N_FROZEN,
     N_PSI,
     N_RAW_D,
     N_REJECT_RUN,
@@ -108,10 +109,12 @@ from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, thrust_c
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
 from netpen.world.net_kernels import net_ray, outline_closest
 from netpen.world.sensors import (
+    DvlFaultTimes,
     DvlModel,
     attitude_reading,
     depth_reading,
     dvl_bottom_track,
+    dvl_fault_state,
     dvl_returns,
     dvl_water_track,
 )
@@ -138,7 +141,8 @@ class Schedule(NamedTuple):
 
 
 class SensorSetup(NamedTuple):
-    """The world's sensors: their mounting, device model and noise (the world's side)."""
+    """The world's sensors: their mounting, device model, noise and faults, and the world's
+    current step (the world's side)."""
 
     p_dvl_b_m: tuple[float, float, float]  # where the DVL sits on the world's vehicle
     dvl: DvlModel
@@ -146,6 +150,9 @@ class SensorSetup(NamedTuple):
     angle_noise_std_rad: float
     rate_noise_std_radps: float
     depth_noise_std_m: float
+    dvl_faults: DvlFaultTimes  # blackout and stuck beam (DvlFaults.kernel)
+    current_step_at_s: float  # WorldFaults.current_step_kernel: NaN for none
+    current_step_n: np.ndarray  # the current after the step, {n}, m/s
 
 
 class BrainSetup(NamedTuple):
@@ -209,7 +216,10 @@ S_SPEEDUP = 47  # the sea laws' current speed-up factor on the along-net speed
 S_SIZE = 48
 # -- the world's and the log's carried state W --------------------------------------------------
 W_RANGES = 0  # the last DVL slant ranges [4], for the log
-W_SIZE = 4  # then the held thruster commands [n_thr]
+# the device's last message, repeated by a frozen DVL (DvlSensor.measure): its time (NaN before
+# the first), valid flags [4], bottom-track velocity [3], water track [3], figure of merit
+W_PING_T, W_PING_VALID, W_PING_VELOCITY, W_PING_WATER, W_PING_FOM = 4, 5, 9, 12, 15
+W_SIZE = 16  # then the held thruster commands [n_thr]
 
 
 @njit
@@ -252,7 +262,8 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
         for i in range(3):
             dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
         true_r[j] = net_ray(o, dj, net_f, *outline)
-    ranges, valid = dvl_returns(true_r, rng, sensors.dvl, False, -1, 0.0)
+    blackout, stuck = dvl_fault_state(t, sensors.dvl_faults)
+    ranges, valid = dvl_returns(true_r, rng, sensors.dvl, blackout, stuck, sensors.dvl_faults.stuck_range_m)
     n_valid = 0
     for j in range(4):
         n_valid += valid[j]
@@ -267,6 +278,30 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
         w_n, _ = water_motion(x[0:3], t, E)
         water = dvl_water_track(v_dvl, R, w_n, rng, sensors.dvl)
     return ranges, valid, n_valid, velocity, water, fom
+
+
+@njit
+def _keep_ping(W, t, ranges, valid, velocity, water, fom) -> None:
+    """The device's message, kept in W (its ranges also for the log)."""
+    W[W_PING_T], W[W_PING_FOM] = t, fom
+    for j in range(4):
+        W[W_RANGES + j], W[W_PING_VALID + j] = ranges[j], 1.0 if valid[j] else 0.0
+    for i in range(3):
+        W[W_PING_VELOCITY + i], W[W_PING_WATER + i] = velocity[i], water[i]
+
+
+@njit
+def _last_ping(W):
+    """The message :func:`_keep_ping` kept: (t, ranges, valid, n_valid, velocity, water, fom)."""
+    valid = W[W_PING_VALID : W_PING_VALID + 4] > 0.5
+    n_valid = 0
+    for j in range(4):
+        n_valid += valid[j]
+    return (
+        W[W_PING_T], W[W_RANGES : W_RANGES + 4].copy(), valid, n_valid,
+        W[W_PING_VELOCITY : W_PING_VELOCITY + 3].copy(), W[W_PING_WATER : W_PING_WATER + 3].copy(),
+        W[W_PING_FOM],
+    )  # fmt: skip
 
 
 @njit
@@ -302,7 +337,10 @@ def _brain_on_dvl(t, S, N, brain, nav_prm, beams, ranges, valid, n_valid, veloci
     l0 = S[S_Q] * p_dvl[2] - S[S_R] * p_dvl[1]
     l1 = S[S_R] * p_dvl[0] - S[S_P] * p_dvl[2]
     l2 = S[S_P] * p_dvl[1] - S[S_Q] * p_dvl[0]
-    fresh = n_valid >= 3
+    # NetNavigation.velocity_dvl_b: a valid, finite velocity, and not from a frozen device
+    fresh = n_valid >= 3 and math.isfinite(velocity[0] + velocity[1] + velocity[2])
+    if brain.kalman and N[N_FROZEN] > 0:
+        fresh = False
     if fresh:  # the filter's velocity with the Kalman estimator, the device's without
         source = N[N_VX : N_VX + 3] if brain.kalman else velocity
         v0, v1, v2 = source[0], source[1], source[2]
@@ -614,12 +652,16 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, 
             _sample_depth(x, t, S, rng_depth, sensors)
         if k >= _next_step(counts[2], spe[2]):
             counts[2] += 1
-            ranges, valid, n_valid, velocity, water, fom = _dvl_ping(
-                x, t, E, sensors, net_f, outline, world_beams, rng_dvl
-            )
-            W[W_RANGES : W_RANGES + 4] = ranges
+            if t >= sensors.dvl_faults.frozen_from_s and not math.isnan(W[W_PING_T]):
+                t_ping, ranges, valid, n_valid, velocity, water, fom = _last_ping(W)  # a hung device
+            else:
+                t_ping = t
+                ranges, valid, n_valid, velocity, water, fom = _dvl_ping(
+                    x, t, E, sensors, net_f, outline, world_beams, rng_dvl
+                )
+                _keep_ping(W, t, ranges, valid, velocity, water, fom)
             current, sea = _brain_on_dvl(
-                t,
+                t_ping,
                 S,
                 N,
                 brain,
@@ -642,6 +684,8 @@ def run_chunk(x, S, N, W, counts, laws_state, los_state, mission, current, sea, 
                 t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_state, mission, current, sea,
                 events, n_events, alloc, n_cmd, tau, commands, achieved, log_tel[rows],
             )  # fmt: skip
+            if t >= sensors.current_step_at_s:  # World.command: the step acts from this tick on
+                E.current_n[:] = sensors.current_step_n
             _log_truth(t, x, W, P, E, d_d_m, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
                        log_water[rows])  # fmt: skip
             log_phase[rows], log_nav[rows] = phase, nav
@@ -668,7 +712,8 @@ def _sensor_setup(world) -> SensorSetup:
     a, d, v = world.attitude_sensor, world.depth_sensor, world.dvl
     return SensorSetup(
         tuple(float(c) for c in v.geometry.p_dvl_b_m), v.model, bool(v.water_track),
-        a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m,
+        a.angle_noise_std_rad, a.rate_noise_std_radps, d.noise_std_m, v.faults.kernel,
+        *world.faults.current_step_kernel,
     )  # fmt: skip
 
 
@@ -735,7 +780,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     S[S_VEL_T] = -math.inf
     S[S_ESCAPE] = S[S_CLOSEST] = math.nan
     W = np.zeros(W_SIZE + n_thr)
-    W[W_RANGES : W_RANGES + 4] = np.nan
+    W[W_RANGES : W_RANGES + 4] = W[W_PING_T] = np.nan
     rows = int(math.ceil(chunk_s * s.sim.control_hz)) + 2
     bufs = (
         np.empty((rows, len(STATE_COLUMNS))), np.empty((rows, n_thr)), np.empty((rows, 4)),
@@ -747,8 +792,9 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
 
     nav_prm = brain.nav.params if brain.nav is not None else EstimatorParams()
     brain_dvl = brain.config.dvl
+    env = world.env._replace(current_n=world.env.current_n.copy())  # a current step writes into it
     args = (
-        dt, world.params, world.env, schedule, _sensor_setup(world), _brain_setup(brain), nav_prm,
+        dt, world.params, env, schedule, _sensor_setup(world), _brain_setup(brain), nav_prm,
         VELOCITY_TIMEOUT_S, s.guidance.distance_m, (alloc.B_pinv, alloc.B, alloc.lo, alloc.hi),
         (world.dvl.geometry.unit_beams_d(), (brain_dvl.unit_beams_d(), brain_dvl.beam_vectors_d())),
         net.kernel_params,
