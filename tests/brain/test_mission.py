@@ -158,6 +158,54 @@ TEXTS = {
     EventCode.OPERATOR_SPEED: ((0.2, 0.35), "operator: desired speed 0.2 m/s (was 0.35 m/s)"),
     EventCode.OPERATOR_DEPTH: ((8.0, 6.0), "operator: desired depth 8 m (was 6 m)"),
     EventCode.OPERATOR_DIRECTION: ((-1.0, 1.0), "operator: travel to port (was starboard)"),
+    EventCode.FINDING_ALERT: ((3.0, 0.712), "payload: finding 3 worth a look (confidence 0.71)"),
+    EventCode.REACT_STOP: (
+        (3.0, 89.6, 7.45),
+        "finding 3 at net heading 090 deg, depth 7.5 m: stopping along-net motion",
+    ),
+    EventCode.REACT_STOPPED: ((0.031, 2.3), "stopped (0.03 m/s along the net): closing to 2.30 m"),
+    EventCode.REACT_NOT_STOPPED: (
+        (0.12, 40.0, 2.3),
+        "still 0.12 m/s along the net after 40 s: closing to 2.30 m anyway",
+    ),
+    EventCode.REACT_AT_DISTANCE: ((2.31, 3.0, 8.0), "at 2.31 m: confirming look at finding 3 for 8 s"),
+    EventCode.REACT_NOT_AT_DISTANCE: (
+        (2.62, 40.0, 3.0),
+        "2.62 m from the net after 40 s: confirming look at finding 3 from there",
+    ),
+    EventCode.REACT_LOOKED: ((3.0, 3.0), "look at finding 3 done: backing out to 3 m"),
+    EventCode.REACT_RESUME: ((2.95, 3.0), "back at 2.95 m: resuming along-net motion after finding 3"),
+    EventCode.REACT_NOT_BACK: (
+        (2.4, 40.0, 3.0),
+        "2.40 m from the net after 40 s: resuming along-net motion after finding 3",
+    ),
+    EventCode.REACT_SKIPPED_BAND: ((3.0, 3.0), "finding 3 not looked at: 3 looks in this band already"),
+    EventCode.REACT_SKIPPED_PHASE: ((3.0,), "finding 3 not looked at: not following the net"),
+    EventCode.FINDING_CONFIRMED: (
+        (3.0, 1234.0, 0.81),
+        "payload: finding 3 confirmed by the close look (best frame 1234, confidence 0.81)",
+    ),
+    EventCode.FINDING_REJECTED: (
+        (3.0, 2.0, 80.0),
+        "payload: finding 3 not confirmed by the close look (seen in 2 of 80 frames)",
+    ),
+    EventCode.REACT_REFUSED_SATURATED: (
+        (3.0, 0.8123, 0.9),
+        "finding 3 not looked at: thrusters saturated (0.81 of the demand met on average, below 0.90): "
+        "no thrust to spare for closing in",
+    ),
+    EventCode.REACT_REFUSED_MARGIN: (
+        (3.0, 0.347),
+        "finding 3 not looked at: the sea raised the distance margin by 0.35 m: no closing in",
+    ),
+    EventCode.REACT_SATURATED: (
+        (5.0, 3.0),
+        "thrusters saturated for 5 s during the reaction to finding 3: backing out early",
+    ),
+    EventCode.REACT_TOO_CLOSE: (
+        (1.764, 1.8, 3.0),
+        "1.76 m from the net, closer than 1.80 m, during the reaction to finding 3: backing out early",
+    ),
     EventCode.MISSION_PREDICTED: (
         (3100.4, 610.0, 0.2549),
         "mission predicted: 3100 s (610 s a lap, 0.25 m/s)",
@@ -486,6 +534,8 @@ def _follow_in_a_kernel(p, plan, st, t0_s, depth_m, headings_rad, distance_m, ev
             net_heading_rad=headings_rad[k],
             horizontal_scale=1.0,
             closest_return_m=math.nan,
+            along_speed_mps=math.nan,
+            wave_excursion_m=0.0,
         )
         st, cmd, n = mission_step(p, plan, st, inp, events, n)
         phases[k] = cmd.phase

@@ -15,12 +15,18 @@ import netpen
 from netpen.brain.mission import (
     EVENT_DTYPE,
     FOLLOW,
+    NAV_OK,
+    REACT_BACK,
+    REACT_CLOSE,
     REACT_STOP,
     EventCode,
+    MissionInputs,
     MissionParams,
+    MissionPlan,
     MissionState,
     compiled_params,
     mission_alert,
+    mission_step,
 )
 from netpen.scenario import ScenarioError, default_inspection_scenario
 
@@ -110,6 +116,10 @@ def test_every_step_is_logged_in_order_with_its_reason(run):
         steps = codes[k - 1 : end + 1]
         names = [EventCode(ev["code"]).name for ev in steps]
         assert names[:2] == ["FINDING_ALERT", "REACT_STOP"], names
+        if set(names) & {"REACT_SATURATED", "REACT_TOO_CLOSE"}:  # the gate backed out early
+            early = next(j for j, nm in enumerate(names) if nm in ("REACT_SATURATED", "REACT_TOO_CLOSE"))
+            assert steps[early]["to_phase"] == "react_back" and steps[-1]["to_phase"] == "follow"
+            continue
         assert names[2] in ("REACT_STOPPED", "REACT_NOT_STOPPED")
         assert names[3] in ("REACT_AT_DISTANCE", "REACT_NOT_AT_DISTANCE")
         assert names[4] == "REACT_LOOKED"
@@ -169,3 +179,37 @@ def test_alerts_outside_following_or_beyond_the_band_limit_are_noted_not_followe
         compiled_params(MissionParams()), MissionState(phase=FOLLOW), 1.0, 1.0, 1.0, 0, 3, buf, 0
     )
     assert off.phase == FOLLOW and n == 0  # the reaction off: alerts are ignored
+
+
+def test_the_gate_refuses_an_alert_the_thrusters_cannot_afford():
+    """Saturated on average (the supervisor's own average) or a raised sea margin: noted, not followed."""
+    p = compiled_params(MissionParams(react=True))
+    buf = np.zeros(8, EVENT_DTYPE)
+    saturated = MissionState(phase=FOLLOW, scale_avg=0.8)
+    st, n = mission_alert(p, saturated, 10.0, 1.0, 0.9, 0.5, 3.0, buf, 0)
+    assert st.phase == FOLLOW and st.reactions == 0
+    assert [int(c) for c in buf["code"][:n]] == [EventCode.FINDING_ALERT, EventCode.REACT_REFUSED_SATURATED]
+    assert tuple(buf["args"][1]) == pytest.approx((1.0, 0.8, MissionParams().overpowered_scale))
+    # a margin that leaves the look no room (2 m + 1 m reaches d_d = 3 m): refused
+    st, n = mission_alert(p, MissionState(phase=FOLLOW), 10.0, 2.0, 0.9, 0.5, 3.0, buf, 0, 1.0, 3.0)
+    assert st.phase == FOLLOW and int(buf["code"][n - 1]) == EventCode.REACT_REFUSED_MARGIN
+    # a smaller one stays in force on top of the look's distance: the look goes ahead
+    st, n = mission_alert(p, MissionState(phase=FOLLOW), 10.0, 3.0, 0.9, 0.5, 3.0, buf, 0, 0.3, 3.0)
+    assert st.phase == REACT_STOP
+
+
+@pytest.mark.parametrize("case", ["too_close", "saturated"])
+def test_a_reaction_backs_out_early_when_too_close_or_saturated(case):
+    p = compiled_params(MissionParams(react=True, inspection_distance_m=2.0))
+    plan = MissionPlan(np.array([3.0]), 3.0, 1.0)
+    st = MissionState(phase=REACT_CLOSE, since_s=0.0, last_t_s=0.0, finding=4.0)
+    buf = np.zeros(16, EVENT_DTYPE)
+    d, scale = (1.7, 1.0) if case == "too_close" else (2.5, 0.0)  # 1.7 m: inside 2 m - 0.2 m
+    for k in range(1, 200):
+        inp = MissionInputs(0.1 * k, 3.0, 0.0, NAV_OK, d, 0.0, scale, math.nan, 0.0, 0.0)
+        st, _, n = mission_step(p, plan, st, inp, buf, 0)
+        codes = [int(c) for c in buf["code"][:n]]
+        if EventCode.REACT_TOO_CLOSE in codes or EventCode.REACT_SATURATED in codes:
+            break
+    code = EventCode.REACT_TOO_CLOSE if case == "too_close" else EventCode.REACT_SATURATED
+    assert code in codes and st.phase == REACT_BACK

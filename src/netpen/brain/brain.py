@@ -571,7 +571,12 @@ class Brain:
         """The payload's alerts and verdicts queued since the last tick, to the mission."""
         for msg in self._findings:
             if isinstance(msg, FindingAlert):
-                self.mission.alert(t_s, msg.finding, msg.confidence, msg.azimuth_rad, msg.depth_m)
+                # the gate refuses to close in where the sea laws' adaptive margin leaves no room
+                margin = self.sea.margin_m if self.sea.active and self.sea.params.adaptive_distance else 0.0
+                self.mission.alert(
+                    t_s, msg.finding, msg.confidence, msg.azimuth_rad, msg.depth_m, margin,
+                    self.config.guidance.distance_m,
+                )  # fmt: skip
             elif msg.confirmed:
                 self.mission.note(
                     t_s, EventCode.FINDING_CONFIRMED, msg.finding, msg.best_frame, msg.confidence

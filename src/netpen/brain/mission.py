@@ -382,6 +382,27 @@ class EventCode(IntEnum):
         "payload: finding {finding:.0f} not confirmed by the close look (seen in {seen:.0f} of "
         "{frames:.0f} frames)",
     )
+    # the reaction's safety gate: no close look the thrusters cannot afford
+    REACT_REFUSED_SATURATED = (
+        54,
+        "finding {finding:.0f} not looked at: thrusters saturated ({scale:.2f} of the demand met on "
+        "average, below {limit:.2f}): no thrust to spare for closing in",
+    )
+    REACT_REFUSED_MARGIN = (
+        55,
+        "finding {finding:.0f} not looked at: the sea raised the distance margin by {margin_m:.2f} m: "
+        "no closing in",
+    )
+    REACT_SATURATED = (
+        56,
+        "thrusters saturated for {duration_s:g} s during the reaction to finding {finding:.0f}: "
+        "backing out early",
+    )
+    REACT_TOO_CLOSE = (
+        57,
+        "{distance_m:.2f} m from the net, closer than {limit_m:.2f} m, during the reaction to finding "
+        "{finding:.0f}: backing out early",
+    )
     # mission timing (netpen.brain.mission_timing), [mission] plan = "predict" or "fastest"
     MISSION_PREDICTED = 50, "mission predicted: {total_s:.0f} s ({lap_s:.0f} s a lap, {speed_mps:.2f} m/s)"
     MISSION_REPREDICTED = 51, "mission time re-predicted {total_s:.0f} s (laps {ratio:.2f} x the prediction)"
@@ -791,7 +812,7 @@ def _settled(ok, t_s, ok_since_s, hold_s):
 
 @njit
 def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, ok_since, finding, drift,
-           drift_int):  # fmt: skip
+           drift_int, saturated_s):  # fmt: skip
     """One tick of the reaction to a finding: stop, close in, look, back out, resume.
 
     Each step holds the bow on the net normal (mode follow: the LOS law keeps its crosstrack
@@ -804,6 +825,12 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     lap would not resume where it stopped. The distance reference moves at ``react_distance_rate_mps``
     (:func:`depth_ramp` as a rate limiter) so the distance loop is never asked for a step. A
     step that does not settle in ``react_step_s`` moves on, saying so.
+
+    The safety gate: before the look is over, thrusters saturated for longer than
+    ``saturation_note_s`` (``saturated_s``: the supervisor's own saturation, horizontal scale below
+    ``saturated_scale``, the SATURATED note's criterion) or the trusted distance below
+    ``inspection_distance_m`` - ``band_tolerance_m`` (the close step's own tolerance) end the
+    reaction early: it backs out at once, saying why.
 
     Returns (phase, since_s, n, distance_ref, ok_since, finding, drift, drift_int, cmd_phase,
     cmd_depth, cmd_mode, cmd_speed, cmd_distance); cmd_phase -1: the reaction is over (FOLLOW decides this
@@ -819,6 +846,19 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     elapsed = t - since_s
     if phase != REACT_STOP and not math.isnan(inp.along_speed_mps):
         drift += plan.sign * inp.along_speed_mps * dt  # in the travel direction
+    too_close_m = p.inspection_distance_m - p.band_tolerance_m
+    if phase != REACT_BACK and saturated_s > p.saturation_note_s:
+        phase, since_s, n = _go(
+            events, n, t, phase, since_s, REACT_BACK, EventCode.REACT_SATURATED, p.saturation_note_s,
+            finding, nan,
+        )  # fmt: skip
+        ok_since = nan
+    elif phase != REACT_BACK and seen and inp.distance_m < too_close_m:
+        phase, since_s, n = _go(
+            events, n, t, phase, since_s, REACT_BACK, EventCode.REACT_TOO_CLOSE, inp.distance_m, too_close_m,
+            finding,
+        )  # fmt: skip
+        ok_since = nan
     if phase == REACT_STOP:
         speed = abs(inp.along_speed_mps)  # NaN (no velocity): never settled, the timeout moves on
         done, ok_since = _settled(speed < p.react_stop_speed_mps, t, ok_since, p.react_settle_s)
@@ -891,13 +931,19 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
 
 
 @njit
-def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events, n):
+def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events, n, margin_m=0.0,
+                  distance_d_m=math.inf):  # fmt: skip
     """The payload's alert "a finding worth a look": begin the reaction, or note why not.
 
-    Only while following the net (``FOLLOW``), with the reaction on (``p.react``) and fewer
-    than ``max_reactions_per_band`` reactions begun in this band. The alert is noted first
-    (its reason: the finding and the detector's confidence), then the transition to
-    ``react_stop`` (where the finding is) or the note that it is not looked at.
+    Only while following the net (``FOLLOW``), with the reaction on (``p.react``), when the
+    vehicle can afford to close in (the safety gate: thrusters not saturated on average,
+    ``scale_avg`` at least ``overpowered_scale``, and the sea laws' adaptive margin not raised so
+    far that ``inspection_distance_m`` + margin reaches the following distance: the margin stays
+    in force on top of the look's distance, so such a look could come no closer, and the sea
+    pushes harder than the reverse thrust holds) and
+    with fewer than ``max_reactions_per_band`` reactions begun in this band. The alert is
+    noted first (its reason: the finding and the detector's confidence), then the transition
+    to ``react_stop`` (where the finding is) or the note why it is not looked at.
 
     Parameters
     ----------
@@ -920,6 +966,10 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
         The buffer; written from row ``n``.
     n : int
         The first free row.
+    margin_m : float
+        The sea laws' adaptive margin on the following distance now, m (0: none raised).
+    distance_d_m : float
+        The following distance d_d the margin is added to, m.
 
     Returns
     -------
@@ -933,6 +983,17 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
     st = _with(st, st.phase, st.since_s, st.escape_heading_rad, noted)
     if st.phase != FOLLOW:
         noted, n = _note(events, n, t_s, st.phase, st.noted, EventCode.REACT_SKIPPED_PHASE, finding, nan, nan)
+        return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
+    if st.scale_avg < p.overpowered_scale:
+        noted, n = _note(
+            events, n, t_s, st.phase, st.noted, EventCode.REACT_REFUSED_SATURATED, finding, st.scale_avg,
+            p.overpowered_scale,
+        )  # fmt: skip
+        return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
+    if margin_m > 0.0 and p.inspection_distance_m + margin_m >= distance_d_m:
+        noted, n = _note(
+            events, n, t_s, st.phase, st.noted, EventCode.REACT_REFUSED_MARGIN, finding, margin_m, nan
+        )
         return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
     reactions = st.reactions if st.finding_band == st.band else 0
     if reactions >= p.max_reactions_per_band:
@@ -1166,7 +1227,7 @@ def mission_step(p, plan, st, inp, events, n):
         (phase, since_s, n, distance_ref, react_ok_since, finding, drift, drift_int, cmd_phase, cmd_depth,
          cmd_mode, cmd_speed, cmd_distance) = _react(
             p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, react_ok_since, finding,
-            drift, drift_int,
+            drift, drift_int, 0.0 if math.isnan(saturated_since) else t - saturated_since,
         )  # fmt: skip
         decided = cmd_phase >= 0
     if not decided and phase == FOLLOW:
@@ -1526,7 +1587,16 @@ class MissionSupervisor:
             None if math.isnan(c.distance_d_m) else float(c.distance_d_m),
         )
 
-    def alert(self, t: float, finding: int, confidence: float, azimuth_rad: float, depth_m: float) -> None:
+    def alert(
+        self,
+        t: float,
+        finding: int,
+        confidence: float,
+        azimuth_rad: float,
+        depth_m: float,
+        margin_m: float = 0.0,
+        distance_d_m: float = math.inf,
+    ) -> None:
         """The payload's "a finding worth a look" (:func:`mission_alert`).
 
         Parameters
@@ -1541,9 +1611,14 @@ class MissionSupervisor:
             Net normal heading (toward the net) at the finding, rad, NED.
         depth_m : float
             Depth of the finding, m.
+        margin_m : float
+            The sea laws' adaptive distance margin now, m (0: none raised; the gate refuses
+            to close in when the inspection distance plus the margin reaches ``distance_d_m``).
+        distance_d_m : float
+            The following distance d_d, m.
         """
         self.record, n = mission_alert(
             self.kernel_params, self.record, float(t), float(finding), float(confidence), float(azimuth_rad),
-            float(depth_m), self._buffer, 0,
+            float(depth_m), self._buffer, 0, float(margin_m), float(distance_d_m),
         )  # fmt: skip
         self._keep(n)

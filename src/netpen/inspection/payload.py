@@ -23,7 +23,10 @@ and applied by the brain at its next tick); it never commands motion itself. A d
 least ``min_confidence`` confident becomes a *candidate* at its place in odometry terms (along
 the net, depth); the alert goes out once the candidate is ``lead_m`` ahead of the camera's axis
 (the stopping distance, so the vehicle stops with the finding in the middle of the image) and not
-once it has passed more than ``behind_m`` behind it. A detection within ``merge_radius_m`` of a
+once it has passed more than ``behind_m`` behind it, and only when its depth lies inside the
+camera's vertical field of view from ``inspection_distance_m`` (the close look could not see it
+otherwise: it stays a finding without a look). The mission may still refuse the alert (its safety
+gate, :func:`netpen.brain.mission.mission_alert`). A detection within ``merge_radius_m`` of a
 candidate is the same finding: it never triggers a second look (within a lap: odometry is not
 closed until the end). While the mission looks (phase ``react_look``) frames are taken every
 ``frame_interval_s``; when the look ends the payload sends its verdict
@@ -85,6 +88,10 @@ class ReactionConfig:
     match_m : float
         A look frame's detection is the finding's when its centre is within this plus half its
         size of the candidate (along and in depth), m: the odometry drifts little while stopped.
+    inspection_distance_m : float
+        The mission's confirming-look distance to the net (``[mission.reaction]
+        inspection_distance_m``), m: only a candidate whose depth the camera's vertical field of
+        view covers from there is alerted; one outside it is a finding without a look.
     """
 
     min_confidence: float = 0.6
@@ -95,6 +102,7 @@ class ReactionConfig:
     frame_interval_s: float = 1.0
     confirm_fraction: float = 0.5
     match_m: float = 0.4
+    inspection_distance_m: float = 2.0
 
 
 @dataclass
@@ -116,7 +124,8 @@ class Candidate:
     azimuth_rad : float
         Net normal heading of that frame, rad, NED.
     state : str
-        "candidate", "alerted" or "passed".
+        "candidate", "alerted", "passed" or "out_of_view" (outside the camera's vertical field of
+        view at the inspection distance: no alert, a finding without a look).
     """
 
     finding: int
@@ -464,11 +473,27 @@ class InspectionPayload:
             ahead = r.travel_sign * (c.s_net_m - axis)
             if ahead < -r.behind_m:
                 c.state = "passed"
+            elif ahead <= r.lead_m and not self._in_look_view(c):
+                c.state = "out_of_view"  # the close look could not see it: a finding without a look
             elif ahead <= r.lead_m:
                 c.state = "alerted"
                 self._alerted = c
                 self._outbox.append(FindingAlert(t_s, c.finding, c.confidence, c.azimuth_rad, c.depth_m))
                 break  # one at a time: the mission stops for this one (or notes why not)
+
+    def _look_half_height_m(self) -> float:
+        """Half the height of the net the camera sees from the inspection distance, m (a level
+        camera facing the net: its range there times the vertical field of view's half tangent)."""
+        c = self.config
+        return (c.reaction.inspection_distance_m - c.camera_b_m[0]) * 0.5 * c.height_px / c.focal_px
+
+    def _in_look_view(self, c: Candidate) -> bool:
+        """Whether the candidate's depth lies inside the camera's vertical field of view from the
+        inspection distance, the camera at its depth now (the band's)."""
+        if self.att is None:
+            return False
+        camera_depth = self._camera_geometry()[1] if math.isfinite(self.psi_n) else self.depth_m
+        return abs(c.depth_m - camera_depth) <= self._look_half_height_m()
 
     def _candidate(self, sighting: Sighting, psi_n: float) -> None:
         """A confident detection becomes a candidate, unless it is one already (merge radius)."""

@@ -367,6 +367,7 @@ def _reaction(s: Scenario) -> ReactionConfig | None:
         merge_radius_m=r.merge_radius_m,
         travel_sign=1.0 if s.guidance.direction == "starboard" else -1.0,
         frame_interval_s=r.frame_interval_s,
+        inspection_distance_m=r.inspection_distance_m,
     )
 
 

@@ -117,6 +117,18 @@ def dvl_fault_state(t_s: float, f: DvlFaultTimes) -> tuple[bool, int]:
 
     The one definition of the fault times both engines read (the arguments of
     :func:`dvl_returns`).
+
+    Parameters
+    ----------
+    t_s : float
+        Time of the ping, s.
+    f : DvlFaultTimes
+        The scenario's DVL fault times.
+
+    Returns
+    -------
+    (bool, int)
+        Whether the DVL is blacked out, and the stuck beam (-1: none).
     """
     blackout = f.blackout_from_s <= t_s < f.blackout_to_s  # False for NaN: no blackout
     stuck = f.stuck_beam if f.stuck_beam >= 0 and t_s >= f.stuck_from_s else -1
