@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from netpen._jit import njit
 
 EPS = 1e-9
@@ -235,7 +237,41 @@ def _generator_closest(p0, p1, p2, net_f, a, line_A, line_e, arc_C, arc_rho, arc
 
 
 @njit
-def cone_closest(p0, p1, p2, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, xatol_rad=1e-10):
+def _segment_d2(p0, p1, p2, t0, t1, t2, e0, e1, e2) -> float:
+    """Squared distance from p to the segment t -> t + e."""
+    s = ((p0 - t0) * e0 + (p1 - t1) * e1 + (p2 - t2) * e2) / (e0 * e0 + e1 * e1 + e2 * e2)
+    s = min(max(s, 0.0), 1.0)
+    return (t0 + s * e0 - p0) ** 2 + (t1 + s * e1 - p1) ** 2 + (t2 + s * e2 - p2) ** 2
+
+
+@njit
+def cone_rim_radii(net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid):
+    """The outline's radius on the coarse grid of :func:`cone_closest`.
+
+    Parameters
+    ----------
+    net_f : numpy.ndarray, shape (5,)
+        ``Net.kernel_params`` (its centre).
+    line_A, line_e, arc_C, arc_rho, arc_n, arc_mid : numpy.ndarray
+        The outline (:func:`outline_ray`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (CONE_GRID_POINTS,)
+        Distance from the centre to the outline at the azimuths -pi + k 2 pi / CONE_GRID_POINTS, m.
+    """
+    step = 2.0 * math.pi / CONE_GRID_POINTS
+    r = np.empty(CONE_GRID_POINTS)
+    for k in range(CONE_GRID_POINTS):
+        a = -math.pi + k * step
+        r[k] = outline_ray(
+            net_f[3], net_f[4], math.cos(a), math.sin(a), line_A, line_e, arc_C, arc_rho, arc_n, arc_mid
+        )
+    return r
+
+
+@njit
+def cone_closest(p0, p1, p2, net_f, rim_r, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid, xatol_rad=1e-10):
     """The nearest point of a net cone (``net_f``'s bottom 2) to p.
 
     The cone is the union of the segments from its tip below the centre to the outline at
@@ -249,6 +285,8 @@ def cone_closest(p0, p1, p2, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_m
         Point in {n}, m.
     net_f : numpy.ndarray, shape (5,)
         ``Net.kernel_params``.
+    rim_r : numpy.ndarray, shape (CONE_GRID_POINTS,)
+        The outline's radius on the grid (:func:`cone_rim_radii`), m.
     line_A, line_e, arc_C, arc_rho, arc_n, arc_mid : numpy.ndarray
         The outline (:func:`outline_ray`).
     xatol_rad : float
@@ -263,7 +301,8 @@ def cone_closest(p0, p1, p2, net_f, line_A, line_e, arc_C, arc_rho, arc_n, arc_m
     best_a, best_d2 = 0.0, math.inf
     for k in range(CONE_GRID_POINTS):
         a = -math.pi + k * step
-        d2 = _generator_closest(p0, p1, p2, net_f, a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid)[3]
+        e0, e1 = rim_r[k] * math.cos(a), rim_r[k] * math.sin(a)  # rim - tip
+        d2 = _segment_d2(p0, p1, p2, net_f[3], net_f[4], net_f[2], e0, e1, net_f[0] - net_f[2])
         if d2 < best_d2:
             best_a, best_d2 = a, d2
     lo, hi = best_a - step, best_a + step

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from netpen.world.net_kernels import cone_closest, net_ray, outline_closest, outline_ray
+from netpen.world.net_kernels import cone_closest, cone_rim_radii, net_ray, outline_closest, outline_ray
 
 
 @dataclass(frozen=True)
@@ -226,8 +226,11 @@ class Net:
         return best
 
     def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
-        return np.array(cone_closest(float(p[0]), float(p[1]), float(p[2]), self.kernel_params,
-                                     *self.outline.kernel_arrays[:6]))  # fmt: skip
+        outline = self.outline.kernel_arrays[:6]
+        if "cone_rim_r" not in self.__dict__:  # the rim sampled once per net
+            object.__setattr__(self, "cone_rim_r", cone_rim_radii(self.kernel_params, *outline))
+        p0, p1, p2 = (float(c) for c in p)
+        return np.array(cone_closest(p0, p1, p2, self.kernel_params, self.cone_rim_r, *outline))
 
     def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
         """Ground truth (d*, psi*): distance to the net and the direction of the nearest net point.
