@@ -676,7 +676,9 @@ class GuidanceSpec(_Model):
     map_memory_s: PosFloat = 20.0
     """net_model = "map": how long DVL hits are kept."""
     look_ahead_yaw_deg: Annotated[float, Field(ge=0, le=45)] = 0.0
-    """Heading turned from the net normal toward the travel direction (corner anticipation)."""
+    """Heading turned from the net normal toward the travel direction: corner anticipation, and
+    part of the along-net force on surge (forward), which relieves the reverse surge that holds
+    the distance where the current pushes onto the net."""
     compare_net_models: bool = False
     """Log the alternatives' crosstracks too (Fig. 10.1)."""
     sigma: NonNegFloat = 0.0
@@ -1306,6 +1308,10 @@ def default_inspection_scenario() -> Scenario:
                 "steps_along_net": True,
             },
             "metrics": {"settle_s": 0.0},
+            # the bow 10 deg toward the travel direction: part of the along-net force becomes
+            # forward surge, which relieves the reverse surge that holds the distance where the
+            # current pushes onto the net (README "Holding the line in a real sea")
+            "guidance": {"look_ahead_yaw_deg": 10.0},
             # issue 13's additions (README "Holding the line in a real sea"); the thesis: all off
             "seakeeping": {
                 "wave_filter": True,

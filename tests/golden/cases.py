@@ -50,7 +50,12 @@ SEAKEEPING_OFF = {
 }
 # mission timing and the steps along the net (issue 13) are on in the default inspection; the
 # goldens were frozen without them
-MISSION_TIMING_OFF = {"mission.plan": "fixed", "mission.steps_along_net": False}
+# ... and without the default inspection's heading offset (both came after the goldens)
+MISSION_TIMING_OFF = {
+    "mission.plan": "fixed",
+    "mission.steps_along_net": False,
+    "guidance.look_ahead_yaw_deg": 0.0,
+}
 THESIS_CONTROL = {
     "control.heading": "smc",
     "control.depth": "sta",
