@@ -47,6 +47,7 @@ from netpen.brain.sea import SeaParams, SeaStage, sea_tick
 from netpen.brain.tasks import NetFollowingReferences, PathReferences
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS, BrainOutput
 from netpen.dvl_geometry import DvlGeometry
+from netpen.frames import wrap_angle
 from netpen.messages import (
     AttitudeMessage,
     DepthMessage,
@@ -714,6 +715,7 @@ class Brain:
                 "d_est_m": d_est,
                 "ye_est_m": d_est - cfg.guidance.distance_m,
                 "psi_d_rad": refs.psi_d_rad,
+                "psi_n_est_rad": wrap_angle(refs.psi_d_rad - self.guidance.yaw_bias_rad),
                 "u_d_mps": refs.u_d_mps,
                 "v_d_mps": refs.v_d_mps,
                 "depth_d_m": refs.depth_d_m,

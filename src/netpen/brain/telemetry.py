@@ -17,6 +17,7 @@ TELEMETRY_KEYS = (
     "d_est_m",  # the estimated distance guidance used (m)
     "ye_est_m",  # d_est - d_d (m)
     "psi_d_rad",  # heading reference
+    "psi_n_est_rad",  # psi_d less the heading offset: the net normal the vehicle follows (net phases)
     "u_d_mps",  # surge and sway references (through the water with relative velocities)
     "v_d_mps",
     "depth_d_m",

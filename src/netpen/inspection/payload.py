@@ -2,13 +2,13 @@
 
 What it sees, and nothing else: the camera's images, the attitude, depth and DVL messages
 (the same the brain gets) and the brain's telemetry every control tick (its estimates: the
-net normal heading psi_d during net following, the distance to the net, the velocity over
+net normal heading ``psi_n_est_rad`` during net following, the distance to the net, the velocity over
 the net, the phase and the depth band). From these it keeps
 
 - the odometry along the net (:mod:`netpen.inspection.netmap`), and triggers a frame every
   ``frame_spacing_m`` of net travelled while following the net;
 - per frame, the detector's findings placed on the net through the camera model: the ray
-  through a detection, rotated by the measured attitude into the net's frame (normal psi_d),
+  through a detection, rotated by the measured attitude into the net's frame (normal psi_n_est_rad),
   meets the net plane at the camera's distance from it;
 - every DVL ping with the dead-reckoned position (:mod:`netpen.inspection.shape`).
 
@@ -59,7 +59,7 @@ from netpen.vision.holes import DetectorParams, detect_holes
 
 MAX_PENDING = 3  # frames waiting for the detector before the loop waits for it
 
-# phases in which psi_d is the net normal and the odometry runs
+# phases in which psi_n_est_rad is the net normal and the odometry runs
 NET_PHASES = ("follow", "step_depth", "back_off", "react_stop", "react_close", "react_look", "react_back")
 LOOK_PHASE = "react_look"  # the mission's confirming look (netpen.brain.mission)
 
@@ -391,7 +391,8 @@ class InspectionPayload:
             The brain's telemetry (``netpen.brain.telemetry.TELEMETRY_KEYS`` and the phase).
         """
         phase = str(telemetry.get("phase", "init"))
-        psi_d = float(telemetry.get("psi_d_rad", math.nan))
+        # the net normal, not the heading reference: they differ by guidance.look_ahead_yaw_deg
+        psi_n = float(telemetry.get("psi_n_est_rad", math.nan))
         u, v = float(telemetry.get("u_est_mps", math.nan)), float(telemetry.get("v_est_mps", math.nan))
         d = float(telemetry.get("d_est_m", math.nan))
         band = telemetry.get("mission_band", math.nan)
@@ -399,7 +400,7 @@ class InspectionPayload:
             self.band = int(band)
         previous, self.phase = self.phase, phase
         self.d_est = d
-        if phase in NET_PHASES and math.isfinite(psi_d):
+        if phase in NET_PHASES and math.isfinite(psi_n):
             self.started = True
         if not self.started or self.att is None:
             self.t_prev = t_s
@@ -414,19 +415,19 @@ class InspectionPayload:
             else np.zeros(2)
         )
         self.ne = self.ne + v_ne * dt
-        if phase in NET_PHASES and math.isfinite(psi_d):
+        if phase in NET_PHASES and math.isfinite(psi_n):
             if not math.isfinite(self.psi_n_prev):
-                self.psi_n_prev = psi_d
-                self.psi_unwrapped = psi_d
-                self.start = (psi_d, d, self.ne.copy())
-            dpsi = wrap_angle(psi_d - self.psi_n_prev)
-            tangent = np.array([-math.sin(psi_d), math.cos(psi_d)])
+                self.psi_n_prev = psi_n
+                self.psi_unwrapped = psi_n
+                self.start = (psi_n, d, self.ne.copy())
+            dpsi = wrap_angle(psi_n - self.psi_n_prev)
+            tangent = np.array([-math.sin(psi_n), math.cos(psi_n)])
             ds_path = float(v_ne @ tangent) * dt
             self.s_path += ds_path
             self.s_net += ds_path + (d if math.isfinite(d) else 0.0) * dpsi
             self.psi_unwrapped += dpsi
-            self.psi_n_prev = psi_d
-            self.psi_n = psi_d
+            self.psi_n_prev = psi_n
+            self.psi_n = psi_n
         self.track.append(
             (t_s, self.s_net, self.psi_unwrapped, self.band, float(phase == "follow"), *self.ne, self.depth_m)
         )

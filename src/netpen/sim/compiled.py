@@ -129,7 +129,7 @@ TELEMETRY_FILLED = (
     "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
     "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams", "mission_band",
     "s_surge", "s_sway", "s_depth", "s_heading", "alpha_surge", "alpha_sway", "alpha_depth", "alpha_heading",
-    "tau_ff_x_n", "tau_ff_y_n", "d_margin_m", "wave_period_s",
+    "tau_ff_x_n", "tau_ff_y_n", "d_margin_m", "wave_period_s", "psi_n_est_rad",
 )  # fmt: skip
 
 
@@ -633,6 +633,7 @@ def _control_tick(t, S, N, brain, nav_prm, velocity_timeout_s, laws_state, los_s
     if brain.sea.wave_filter:
         w0 = wave_frequency_radps(brain.sea, sea)
         tel[len(row) + 11] = 2.0 * math.pi / w0 if not math.isnan(w0) else math.nan
+    tel[len(row) + 12] = wrap_angle(psi_d - brain.yaw_bias_rad)  # Brain._telemetry
     if brain.kalman:
         nav = nav_status(N, t, nav_prm)
     else:
