@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -77,9 +78,9 @@ class DvlFaults:
     stuck_from_s: float = 0.0
     nan_s: tuple[float, float] | None = None  # ranges and velocity NaN, flags still valid
 
-    @property
+    @cached_property
     def kernel(self) -> DvlFaultTimes:
-        """The faults that change a ping's returns, as :func:`dvl_fault_state` reads them."""
+        """The faults as :func:`dvl_fault_state` reads them (built once: read at every ping)."""
         blackout = self.blackout_s if self.blackout_s is not None else (math.nan, math.nan)
         return DvlFaultTimes(
             float(blackout[0]), float(blackout[1]), -1 if self.stuck_beam is None else int(self.stuck_beam),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -53,7 +54,7 @@ class WorldFaults:
     current_step_at_s: float | None = None  # the current switches at once to current_step
     current_step: ConstantCurrent | None = None
 
-    @property
+    @cached_property
     def current_step_kernel(self) -> tuple[float, np.ndarray]:
         """The current step for compiled code: (time or NaN for none, s; the current after it in {n}, m/s).
 
