@@ -24,6 +24,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import enum
+import functools
 import importlib
 import inspect
 import textwrap
@@ -151,7 +152,7 @@ def _documented_objects():
                 for member_name, member in vars(target).items():
                     if member_name.startswith("_") or member_name in generated:
                         continue
-                    if isinstance(member, property):
+                    if isinstance(member, property | functools.cached_property):
                         found.append((f"{qualname}.{member_name}", member, "property"))
                     elif isinstance(member, staticmethod | classmethod):
                         found.append((f"{qualname}.{member_name}", member.__func__, "method"))
