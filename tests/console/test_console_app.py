@@ -168,6 +168,7 @@ def test_command_websocket():
 
 def _row(t_s: float, seq_phase: str = "follow", **extra) -> dict:
     row = {"t_s": t_s, "phase": seq_phase, "d_est_m": 3.0, "ye_est_m": 0.0, "psi_d_rad": math.pi / 2}
+    row["psi_n_est_rad"] = row["psi_d_rad"]
     row.update({"depth_d_m": 6.0, "dvl_reports": 5.0 * t_s, "range_1_m": math.nan, "yaw_rad": math.nan})
     row.update(extra)
     return row
@@ -208,7 +209,12 @@ def test_hub_frames_acks_coverage_and_dvl_rate():
 def test_coverage_bin_needs_following():
     assert coverage_bin(_row(1.0, "search")) is None
     assert coverage_bin(_row(1.0, d_est_m=math.nan)) is None
-    assert coverage_bin(_row(1.0, psi_d_rad=-math.pi / 2, depth_est_m=3.2)) == (54, 6)
+    assert coverage_bin(_row(1.0, psi_n_est_rad=-math.pi / 2, depth_est_m=3.2)) == (54, 6)
+    # The bow turned 10 deg off the net normal (guidance.look_ahead_yaw_deg): the cell is the
+    # net normal's (270 deg), not the heading reference's (280 deg).
+    turned = -math.pi / 2 + math.radians(10.0)
+    offset = _row(1.0, psi_n_est_rad=-math.pi / 2, psi_d_rad=turned, depth_est_m=3.2)
+    assert coverage_bin(offset) == (54, 6)
     assert clean_row(None) is None and clean_row({"a": math.inf, "b": "x"}) == {"a": None, "b": "x"}
 
 

@@ -348,3 +348,68 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     assert table.num_rows == 31 and table.column("t_s")[-1].as_py() == pytest.approx(3.0)
     bad = CliRunner().invoke(app, ["--bind", "0.0.0.0", "--rate", "10", "--duration-s", "1"])
     assert bad.exit_code == 2 and "loopback" in bad.output
+
+
+def test_killing_the_brain_lets_the_failsafe_stop_the_thrusters(server, tmp_path):
+    """``netpen live`` in its own process flies the served vehicle, then is SIGKILLed (no
+    Ctrl-C, no neutral command, no disarm): ArduSub's pilot-input failsafe must stop the
+    thrusters, and the live log written up to the kill must read back."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from netpen.sim.log import FLUSH_INTERVAL_S, read_log
+
+    ports = server.endpoints
+    out = tmp_path / "live"
+    cmd = [sys.executable, "-m", "netpen.cli", "live", "--rate", str(RATE), "--duration-s", "600",
+           "--dvl", f"waterlinked+tcp://127.0.0.1:{ports['a50'].port}",
+           "--vehicle", f"mavlink+udpout://127.0.0.1:{ports['mavlink'].port}", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0  # the brain's start-up, then 12 s of flight at rate 4
+        armed_since = None
+        while time.monotonic() < deadline and proc.poll() is None:
+            if server.vehicle.armed and server.vehicle.stats.manual_control_accepted > 0:
+                armed_since = armed_since if armed_since is not None else server.sim_time_s()
+                if server.sim_time_s() - armed_since >= 12.0:
+                    break
+            time.sleep(0.02)
+        assert armed_since is not None and proc.poll() is None, "netpen live never flew the vehicle"
+        failsafes = server.vehicle.stats.pilot_failsafes
+        t_kill = server.sim_time_s()  # read before the kill: the latency below is an upper bound
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(5.0)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert server.wait_until(t_kill + 5.0, 5.0)
+    table = server.truth_table()
+    t = table.column("t_s").to_numpy()
+    armed = table.column("armed").to_numpy() > 0
+    n_thr = sum(name.startswith("cmd_") for name in table.column_names)
+    cmd_abs = np.abs(np.column_stack([table.column(f"cmd_{i}").to_numpy() for i in range(1, n_thr + 1)]))
+    thrust = np.abs(np.column_stack([table.column(f"thrust_{i}_n").to_numpy() for i in range(1, n_thr + 1)]))
+    flying = (t >= armed_since) & (t <= t_kill)
+    assert cmd_abs[flying].max() > 0.05  # the brain was commanding thrust
+    after = t > t_kill
+    stopped = after & ~armed & (cmd_abs.max(axis=1) == 0.0)
+    t_stop = t[stopped][0]
+    assert not stopped[after & (t > t_stop)].size or stopped[after & (t >= t_stop)].all()  # and stays stopped
+    tau_s = server.world.vehicle.thrusters.time_constant_s
+    quiet = after & (t >= t_stop) & (thrust.max(axis=1) < 0.01 * thrust[flying].max())
+    t_quiet = t[quiet][0]
+    period_s = 1.0 / SCENARIO.sim.control_hz  # the simulated ArduSub checks its failsafes once a period
+    timeout_s = server.vehicle.pilot_timeout_s
+    assert timeout_s == 3.0  # ArduSub's FS_PILOT_TIMEOUT default
+    print(f"brain killed: thrusters commanded to neutral and disarmed {t_stop - t_kill:.2f} s later, "
+          f"thrust below 1 % of its peak {t_quiet - t_kill:.2f} s later")  # fmt: skip
+    assert server.vehicle.stats.pilot_failsafes == failsafes + 1 and not server.vehicle.armed
+    assert timeout_s - period_s <= t_stop - t_kill <= timeout_s + period_s  # the pilot-input failsafe
+    assert t_quiet - t_stop <= 5.0 * tau_s + period_s  # then the thrusters' own lag
+    # What the brain logged before the kill is on disk (log.arrows: the run never closed it),
+    # all but the rows of the last flush interval (RunLog's, real time).
+    flight_ticks = 12.0 * SCENARIO.sim.control_hz
+    unflushed = FLUSH_INTERVAL_S * RATE * SCENARIO.sim.control_hz
+    assert read_log(out).num_rows >= flight_ticks - unflushed

@@ -94,9 +94,10 @@ def first_finite(row: dict[str, Any], keys: tuple[str, ...]) -> float | None:
 def coverage_bin(row: dict[str, Any]) -> tuple[int, int] | None:
     """The coverage-map cell a tick sweeps: (net-normal heading bin, depth bin), or None.
 
-    While following the net (phase in :data:`FOLLOW_PHASES`, an estimate in hand) the bow is
-    on the net normal, so the heading reference ``psi_d_rad`` is the net-normal heading the
-    DVL is looking along; the depth is the measured one when the log has it, else the depth
+    While following the net (phase in :data:`FOLLOW_PHASES`, an estimate in hand) the brain's
+    ``psi_n_est_rad`` is the heading of the net normal it follows (``psi_d_rad`` less any
+    deliberate heading offset, ``guidance.look_ahead_yaw_deg``): the patch of net abreast;
+    the depth is the measured one when the log has it, else the depth
     reference. Telemetry only: no truth.
 
     Parameters
@@ -111,7 +112,7 @@ def coverage_bin(row: dict[str, Any]) -> tuple[int, int] | None:
     """
     if row.get("phase") not in FOLLOW_PHASES or not _finite(row.get("d_est_m")):
         return None
-    psi = row.get("psi_d_rad")
+    psi = row.get("psi_n_est_rad")
     depth = first_finite(row, DEPTH_KEYS)
     depth = depth if depth is not None else row.get("depth_d_m")
     if not (_finite(psi) and _finite(depth)):

@@ -374,9 +374,12 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
     axes[0].plot(t, _unwrap_deg(cols["psi_true_rad"]), ":", color=c2, lw=1.0, label=r"$\psi^*$ (true normal)")
     axes[0].set(ylabel="heading [deg, unwrapped]", title="Heading")
     err = _wrap_deg(np.asarray(cols["yaw_rad"]) - np.asarray(cols["psi_true_rad"]))
-    err_d = _wrap_deg(np.asarray(cols["psi_d_rad"]) - np.asarray(cols["psi_true_rad"]))
+    # the DVL's estimate of the net normal against the true one: psi_n_est is psi_d less a
+    # deliberate heading offset (guidance.look_ahead_yaw_deg), which is no estimation error
+    normal = np.asarray(cols.get("psi_n_est_rad", cols["psi_d_rad"]))
+    err_d = _wrap_deg(normal - np.asarray(cols["psi_true_rad"]))
     axes[1].plot(t, err, color=c0, lw=0.9, label=r"$\psi - \psi^*$")
-    axes[1].plot(t, err_d, "--", color=c1, lw=0.9, label=r"$\psi_d - \psi^*$")
+    axes[1].plot(t, err_d, "--", color=c1, lw=0.9, label=r"$\hat\psi_n - \psi^*$ (estimated normal)")
     axes[1].axhline(0, color="k", lw=0.6)
     axes[1].set(ylabel="heading error [deg]")
     _set_tracking_ylim(axes[1], cols, [err, err_d], mask, "deg")

@@ -69,6 +69,9 @@ def log_columns(n_thrusters: int) -> tuple[str, ...]:
     )  # fmt: skip
 
 
+FLUSH_INTERVAL_S = 0.5  # the longest real time a streamed log holds rows back (what a kill can lose)
+
+
 class RunLog:
     """Collects one row per control tick; streams to disk when given a folder.
 
@@ -87,7 +90,9 @@ class RunLog:
         Longest wall-clock time between writes while rows arrive, s.
     """
 
-    def __init__(self, out_dir: Path | None, batch_rows: int = 50, flush_interval_s: float = 0.5):
+    def __init__(
+        self, out_dir: Path | None, batch_rows: int = 50, flush_interval_s: float = FLUSH_INTERVAL_S
+    ):
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.batch_rows = batch_rows
         self.flush_interval_s = flush_interval_s

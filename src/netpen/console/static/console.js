@@ -116,10 +116,11 @@ function beamHits(row) {
 }
 
 function netNormalB(row, hits) {
-  // Angle of the net normal in {b} (0: straight ahead). With a heading in the log and a heading
-  // reference on the net normal, psi_d - psi; otherwise the line through the beam hits.
+  // Angle of the net normal in {b} (0: straight ahead). With a heading in the log, the net
+  // normal the brain follows (psi_n_est: psi_d less any deliberate heading offset) less the
+  // heading; otherwise the line through the beam hits.
   const psi = first(row, HEADING_KEYS);
-  if (psi !== null && finite(row.psi_d_rad)) return wrapPi(row.psi_d_rad - psi);
+  if (psi !== null && finite(row.psi_n_est_rad)) return wrapPi(row.psi_n_est_rad - psi);
   if (hits.length >= 2) {
     const mx = hits.reduce((a, h) => a + h[0], 0) / hits.length, my = hits.reduce((a, h) => a + h[1], 0) / hits.length;
     let sxx = 0, syy = 0, sxy = 0;
@@ -188,7 +189,7 @@ function drawCoverage(row) {
     const [i, j] = k.split(",").map(Number);
     g.fillRect(L + i * cw, T + j * ch, Math.max(cw - 0.5, 1), Math.max(ch - 0.5, 1));
   }
-  const psi = row && finite(row.psi_d_rad) ? ((row.psi_d_rad * DEG) % 360 + 360) % 360 : null;
+  const psi = row && finite(row.psi_n_est_rad) ? ((row.psi_n_est_rad * DEG) % 360 + 360) % 360 : null;
   const depth = row ? first(row, DEPTH_KEYS) ?? row.depth_d_m : null;
   if (psi !== null && finite(depth)) {
     g.strokeStyle = "#ffb13f"; g.lineWidth = 2;
