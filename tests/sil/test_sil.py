@@ -32,6 +32,7 @@ from netpen.vehicle_config import load_vehicle_config
 
 RATE = 4.0
 SCENARIO = default_scenario()
+DVL_OFF_AT_S, DVL_ON_AT_S, KILL_AT_S = 10.0, 12.0, 22.0  # after arming, simulated (the brain-kill test)
 DVL_PERIOD_S = 1.0 / SCENARIO.dvl.rate_hz
 
 
@@ -350,10 +351,12 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     assert bad.exit_code == 2 and "loopback" in bad.output
 
 
-def test_killing_the_brain_lets_the_failsafe_stop_the_thrusters(server, tmp_path):
-    """``netpen live`` in its own process flies the served vehicle, then is SIGKILLed (no
-    Ctrl-C, no neutral command, no disarm): ArduSub's pilot-input failsafe must stop the
-    thrusters, and the live log written up to the kill must read back."""
+def test_killing_the_dvl_then_the_brain(server, tmp_path):
+    """``netpen live`` in its own process flies the served vehicle. The DVL dies for 2 s
+    (its TCP server closes: the connection drops, reconnects are refused) and comes back:
+    the brain holds within 1 s of its last report, says so, and resumes. Then the brain is
+    SIGKILLed (no Ctrl-C, no neutral command, no disarm): ArduSub's pilot-input failsafe must
+    stop the thrusters, and the live log written up to the kill must read back."""
     import os
     import signal
     import subprocess
@@ -368,15 +371,18 @@ def test_killing_the_brain_lets_the_failsafe_stop_the_thrusters(server, tmp_path
            "--vehicle", f"mavlink+udpout://127.0.0.1:{ports['mavlink'].port}", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        deadline = time.monotonic() + 60.0  # the brain's start-up, then 12 s of flight at rate 4
+        deadline = time.monotonic() + 60.0  # the brain's start-up, then the flight at rate 4
         armed_since = None
-        while time.monotonic() < deadline and proc.poll() is None:
-            if server.vehicle.armed and server.vehicle.stats.manual_control_accepted > 0:
-                armed_since = armed_since if armed_since is not None else server.sim_time_s()
-                if server.sim_time_s() - armed_since >= 12.0:
-                    break
-            time.sleep(0.02)
-        assert armed_since is not None and proc.poll() is None, "netpen live never flew the vehicle"
+        for t_event, dvl_on in ((DVL_OFF_AT_S, False), (DVL_ON_AT_S, True), (KILL_AT_S, None)):
+            while time.monotonic() < deadline and proc.poll() is None:
+                if server.vehicle.armed and server.vehicle.stats.manual_control_accepted > 0:
+                    armed_since = armed_since if armed_since is not None else server.sim_time_s()
+                    if server.sim_time_s() - armed_since >= t_event:
+                        break
+                time.sleep(0.005)
+            assert armed_since is not None and proc.poll() is None, "netpen live never flew the vehicle"
+            if dvl_on is not None:
+                server.set_dvl_power(dvl_on)
         failsafes = server.vehicle.stats.pilot_failsafes
         t_kill = server.sim_time_s()  # read before the kill: the latency below is an upper bound
         os.killpg(proc.pid, signal.SIGKILL)
@@ -396,7 +402,7 @@ def test_killing_the_brain_lets_the_failsafe_stop_the_thrusters(server, tmp_path
     after = t > t_kill
     stopped = after & ~armed & (cmd_abs.max(axis=1) == 0.0)
     t_stop = t[stopped][0]
-    assert not stopped[after & (t > t_stop)].size or stopped[after & (t >= t_stop)].all()  # and stays stopped
+    assert t[-1] - t_stop >= 1.0 and stopped[t >= t_stop].all()  # and stays stopped
     tau_s = server.world.vehicle.thrusters.time_constant_s
     quiet = after & (t >= t_stop) & (thrust.max(axis=1) < 0.01 * thrust[flying].max())
     t_quiet = t[quiet][0]
@@ -410,6 +416,24 @@ def test_killing_the_brain_lets_the_failsafe_stop_the_thrusters(server, tmp_path
     assert t_quiet - t_stop <= 5.0 * tau_s + period_s  # then the thrusters' own lag
     # What the brain logged before the kill is on disk (log.arrows: the run never closed it),
     # all but the rows of the last flush interval (RunLog's, real time).
-    flight_ticks = 12.0 * SCENARIO.sim.control_hz
+    flight_ticks = KILL_AT_S * SCENARIO.sim.control_hz
     unflushed = FLUSH_INTERVAL_S * RATE * SCENARIO.sim.control_hz
-    assert read_log(out).num_rows >= flight_ticks - unflushed
+    log = read_log(out)
+    assert log.num_rows >= flight_ticks - unflushed
+    # The DVL's death: hold within 1 s of its last report (live_state, the watchdog's), no
+    # along-net demand while holding, commanding again once it is back, and never an abort.
+    c = {n: np.asarray(log.column(n).to_pylist()) for n in ("t_s", "live_state", "dvl_age_s", "cmd_x_n")}
+    state = c["live_state"]
+    (holds,) = (np.flatnonzero((state[1:] == "hold") & (state[:-1] != "hold")) + 1,)
+    assert holds.size == 1, f"one hold, for the one DVL death: {holds}"
+    first = holds[0]
+    assert c["dvl_age_s"][first] <= 1.0 + 1.0 / SCENARIO.sim.control_hz
+    resumed = np.flatnonzero((state == "run") & (np.arange(state.size) > first))
+    assert resumed.size, "commanding again once the DVL is back"
+    held = slice(first, resumed[0])
+    assert np.all(c["cmd_x_n"][held] == 0.0) and not np.any(state == "abort")
+    back_s = c["t_s"][resumed[0]] - c["t_s"][first]
+    print(f"DVL off for {DVL_ON_AT_S - DVL_OFF_AT_S:.0f} s: hold {c['dvl_age_s'][first]:.2f} s after its "
+          f"last report, commanding again {back_s:.2f} s after the hold began")  # fmt: skip
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert [e["event"] for e in events].count("hold") == 1

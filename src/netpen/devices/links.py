@@ -23,6 +23,10 @@ from typing import IO
 from netpen.devices.framing import RejectCounter
 
 Chunk = tuple[float, bytes]
+# reconnect backoff of a device link, s: the first wait, doubling up to the cap (a few seconds,
+# so a rebooted DVL is picked up quickly)
+BACKOFF_INITIAL_S = 0.1
+BACKOFF_MAX_S = 3.0
 
 
 class TcpClientLink:
@@ -57,8 +61,8 @@ class TcpClientLink:
         self,
         host: str,
         port: int,
-        backoff_initial_s: float = 0.1,
-        backoff_max_s: float = 3.0,
+        backoff_initial_s: float = BACKOFF_INITIAL_S,
+        backoff_max_s: float = BACKOFF_MAX_S,
         connect_timeout_s: float = 1.0,
         max_chunk: int = 65536,
         max_chunks_per_read: int = 64,

@@ -123,7 +123,15 @@ from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
 from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick
 from netpen.devices.framing import RejectCounter
-from netpen.devices.links import Chunk, RawRecorder, SerialLink, TcpClientLink, read_recording
+from netpen.devices.links import (
+    BACKOFF_INITIAL_S,
+    BACKOFF_MAX_S,
+    Chunk,
+    RawRecorder,
+    SerialLink,
+    TcpClientLink,
+    read_recording,
+)
 from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forward
 from netpen.live.operator_link import OperatorLink, Submitted
 from netpen.messages import DvlMessage
@@ -815,9 +823,12 @@ def run_live(
     log = RunLog(out)
     ticks_f = open(out / FILES["ticks"], "w", encoding="ascii")  # noqa: SIM115 - closed in finally
     events_f = open(out / FILES["events"], "w", encoding="ascii")  # noqa: SIM115
-    dvl_link = (
-        SerialLink(dvl.host, dvl.baud) if dvl.transport == "serial" else TcpClientLink(dvl.host, dvl.port)
-    )
+    if dvl.transport == "serial":
+        dvl_link = SerialLink(dvl.host, dvl.baud)
+    else:  # the reconnect backoff on the devices' clock: a rehearsal at --rate 4 recovers as at rate 1
+        dvl_link = TcpClientLink(
+            dvl.host, dvl.port, backoff_initial_s=BACKOFF_INITIAL_S / rate, backoff_max_s=BACKOFF_MAX_S / rate
+        )
     client = _RecordingClient(
         veh.pymavlink(), clock=clock, js_gain=options.js_gain, start=False, on_bytes=on_datagram
     )

@@ -436,6 +436,8 @@ class SilServer:
         self._thread: threading.Thread | None = None
         self._a50: TcpDeviceServer | None = None
         self._nortek: TcpDeviceServer | None = None
+        self._dvl_lock = threading.Lock()  # the DVL servers are swapped while the physics serves them
+        self._dvl_bound: dict[str, EndpointSpec] = {}  # where they listen (or listened, powered off)
         self.vehicle: SimArduSub | None = None
         self._closed = False
         if start:
@@ -468,18 +470,7 @@ class SilServer:
             return
         ep = self.endpoint_specs
         try:
-            if self.serve_a50:
-                self._a50 = TcpDeviceServer(
-                    "a50",
-                    ep["a50"].host,
-                    ep["a50"].port,
-                    on_data=self._a50_input,
-                    on_connect=self._a50_connect,
-                )
-            if self.serve_nortek:
-                self._nortek = TcpDeviceServer(
-                    "dvl1000", ep["nortek"].host, ep["nortek"].port, on_data=self._nortek_input
-                )
+            self._open_dvls(ep)
             s = self.scenario
             self.vehicle = _GuardedSimArduSub(
                 self._vehicle_state,
@@ -513,11 +504,7 @@ class SilServer:
     @property
     def endpoints(self) -> dict[str, EndpointSpec]:
         """The served endpoints with their bound ports (``"a50"``, ``"nortek"``, ``"mavlink"``)."""
-        out: dict[str, EndpointSpec] = {}
-        if self._a50 is not None:
-            out["a50"] = EndpointSpec(self._a50.host, self._a50.port)
-        if self._nortek is not None:
-            out["nortek"] = EndpointSpec(self._nortek.host, self._nortek.port)
+        out: dict[str, EndpointSpec] = dict(self._dvl_bound)
         if self.vehicle is not None and self.vehicle._sock is not None:
             out["mavlink"] = EndpointSpec(self.vehicle.host, self.vehicle.port)
         return out
@@ -646,9 +633,40 @@ class SilServer:
     def _close_devices(self) -> None:
         if self.vehicle is not None:
             self.vehicle.close(0.3)
-        for dev in (self._a50, self._nortek):
-            if dev is not None:
-                dev.close(0.3)
+        self.set_dvl_power(False)
+
+    def _open_dvls(self, ep: dict[str, EndpointSpec]) -> None:
+        """Listen as the served DVLs on ``ep`` (lock held or before the physics starts)."""
+        if self.serve_a50:
+            self._a50 = TcpDeviceServer(
+                "a50", ep["a50"].host, ep["a50"].port, on_data=self._a50_input, on_connect=self._a50_connect
+            )
+            self._dvl_bound["a50"] = EndpointSpec(self._a50.host, self._a50.port)
+        if self.serve_nortek:
+            self._nortek = TcpDeviceServer(
+                "dvl1000", ep["nortek"].host, ep["nortek"].port, on_data=self._nortek_input
+            )
+            self._dvl_bound["nortek"] = EndpointSpec(self._nortek.host, self._nortek.port)
+
+    def set_dvl_power(self, on: bool) -> None:
+        """Switch the served DVLs off, or back on, mid-run: a DVL that dies (or whose cable is
+        pulled) and returns. Off: their TCP servers close (clients see the connection drop, then
+        "connection refused") and no pings go out; on: they listen again on the same ports
+        and ping from the next sensor period. The world, the vehicle and the truth log run on.
+
+        Parameters
+        ----------
+        on : bool
+            Power the DVLs on (a no-op while on) or off (a no-op while off).
+        """
+        with self._dvl_lock:
+            if on and self._a50 is None and self._nortek is None and self._dvl_bound and not self._closed:
+                self._open_dvls(self._dvl_bound)
+            elif not on:
+                for dev in (self._a50, self._nortek):
+                    if dev is not None:
+                        dev.close(0.3)
+                self._a50 = self._nortek = None
 
     def __enter__(self) -> SilServer:
         return self
@@ -755,10 +773,11 @@ class SilServer:
     # ------------------------------------------------------------------ DVL output
 
     def _serve_dvl(self, msg: DvlMessage, t: float, a50_only: bool) -> None:
-        if self._a50 is not None and (a50_only or self._a50_config["acoustic_enabled"]):
-            self._send_a50(msg, t)
-        if self._nortek is not None and not a50_only:
-            self._send_nortek(msg, t)
+        with self._dvl_lock:
+            if self._a50 is not None and (a50_only or self._a50_config["acoustic_enabled"]):
+                self._send_a50(msg, t)
+            if self._nortek is not None and not a50_only:
+                self._send_nortek(msg, t)
 
     def _encode(self, device: str, fn) -> bytes | None:
         try:
