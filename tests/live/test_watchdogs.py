@@ -41,20 +41,29 @@ class _Vehicle:
         return self.gcs.manual_control_encode(1, 300, 0, 500, 0, 0).pack(self.gcs)
 
 
-def _dvl_report(k: int) -> bytes:
-    """An A50 velocity report whose ranges change every ping (a live DVL, not a frozen one)."""
-    ranges = 3.2 + 0.01 * np.sin(0.7 * k + np.arange(4))
-    beams = tuple(wl.Transducer(i, 0.0, float(r), -40.0, -95.0, True) for i, r in enumerate(ranges))
+def _dvl_report(k: int, lock: bool = True) -> bytes:
+    """The A50's velocity report of ping ``k`` (5 Hz): with a lock its ranges change every ping;
+    without one (open water) every field but the time is the same each ping, as the device
+    sends it (distance -1, beams and velocity invalid)."""
+    ranges = 3.2 + 0.01 * np.sin(0.7 * k + np.arange(4)) if lock else -np.ones(4)
+    beams = tuple(wl.Transducer(i, 0.0, float(r), -40.0, -95.0, lock) for i, r in enumerate(ranges))
     report = wl.VelocityReport(
-        0.01, 0.0, 0.0, 0.002, ((1e-6, 0, 0), (0, 1e-6, 0), (0, 0, 1e-6)), 3.0, True, 0,
+        0.01 if lock else 0.0, 0.0, 0.0, 0.002 if lock else 0.0, ((1e-6, 0, 0), (0, 1e-6, 0), (0, 0, 1e-6)),
+        3.0 if lock else -1.0, lock, 0,
         1_700_000_000_000_000 + k * 200_000, 1_700_000_000_000_000 + k * 200_000, 200.0, beams,
     )  # fmt: skip
     return wl.encode_velocity_report(report)
 
 
-def _fly(until_s: float, dvl_on, heartbeat_on=lambda t: True, operator_on=lambda t: False):
-    """Tick the pipeline every 0.1 s to ``until_s``; DVL at 5 Hz and vehicle telemetry at 10 Hz
-    while the predicates say so. The log rows."""
+def _fly(
+    until_s: float,
+    dvl_on,
+    heartbeat_on=lambda t: True,
+    operator_on=lambda t: False,
+    report=lambda k, t: _dvl_report(k),
+):
+    """Tick the pipeline every 0.1 s to ``until_s``; DVL at 5 Hz (``report(k, t)``: ping k's
+    bytes) and vehicle telemetry at 10 Hz while the predicates say so. The log rows."""
     pipe = _Pipeline(default_scenario(), "waterlinked", 0.0, 1.0, OPTIONS)
     vehicle = _Vehicle()
     rows, k_dvl = [], 0
@@ -65,7 +74,7 @@ def _fly(until_s: float, dvl_on, heartbeat_on=lambda t: True, operator_on=lambda
             mav.append((t - 0.005, vehicle.operator_sticks()))
         dvl = []
         if k % 2 == 0 and dvl_on(t):
-            dvl.append((t - 0.02, _dvl_report(k_dvl)))
+            dvl.append((t - 0.02, report(k_dvl, t)))
             k_dvl += 1
         rows.append(pipe.tick(t, dvl, mav))
     return pipe, rows
@@ -93,6 +102,22 @@ def test_dvl_silence_holds_after_one_second_and_surfaces_after_five():
         assert (r["cmd_x_n"], r["cmd_y_n"], r["cmd_z_n"], r["cmd_n_nm"]) == (0.0, 0.0, up_n, 0.0)
     assert pipe.aborted and pipe.counts["hold"] == 1 and pipe.counts["abort"] == 1
     assert [e["event"] for e in pipe.events if e["event"] in ("hold", "abort")] == ["hold", "abort"]
+
+
+def test_a_frozen_dvl_holds_but_one_without_a_lock_does_not():
+    # frozen from 6 s: the device sends its last report again and again, time stamp and all
+    frozen_from_s = 6.0
+    pipe, rows = _fly(10.0, dvl_on=lambda t: True, report=lambda k, t: _dvl_report(min(k, 30)))
+    state, t = _states(rows)
+    hold_s = frozen_from_s + OPTIONS.hold_after_s
+    assert t[state == "hold"][0] == pytest.approx(hold_s, abs=2 * CONTROL_PERIOD_S)
+    assert pipe.dvl_counts["frozen_repeats"] >= 15
+    # no lock from 3 s (open water, or the bow turned away from the net): the same content
+    # every ping, but a live device (its time moves on): the brain keeps commanding
+    pipe, rows = _fly(12.0, dvl_on=lambda t: True, report=lambda k, t: _dvl_report(k, lock=t < 3.0))
+    state, t = _states(rows)
+    assert np.all(state[t > 0.5] == "run") and pipe.counts["hold"] == 0
+    assert np.all(np.isnan([r["range_1_m"] for r in rows if r["t_s"] > 4.0]))  # it had no lock
 
 
 def test_a_lost_heartbeat_stops_commanding_until_it_returns():

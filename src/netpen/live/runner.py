@@ -57,7 +57,8 @@ the vehicle's first heartbeat, and disarms at the end if it armed.
 
 Watchdogs (all on the brain's clock)
 ------------------------------------
-* DVL silent or frozen (reports whose ranges and velocity repeat exactly) for more than
+* DVL silent or frozen (the device's last report again, its ping time and all: a DVL without
+  a lock is alive) for more than
   ``hold_after_s`` (1 s): **hold**: the along-net (X, Y) demand is zeroed, the depth and
   heading demand (Z, N) stay the brain's; state ``hold``.
 * the same for more than ``abort_after_s`` (5 s): **abort** (latched): the runner commands
@@ -442,7 +443,9 @@ class _Pipeline:
         return (t_mono_s - self.t0) * self.rate
 
     # -- bytes in
-    def _dvl_messages(self, t_mono_s: float, data: bytes) -> list[DvlMessage]:
+    def _dvl_messages(self, t_mono_s: float, data: bytes) -> list[tuple[DvlMessage, float]]:
+        """The bottom-track pings in ``data``, each with the device's own ping time (s, its
+        clock): a device that repeats a message repeats that time too, one without a lock does not."""
         t = self.brain_time(t_mono_s)
         out = []
         for item in self.dvl_parser.feed(data):
@@ -452,14 +455,16 @@ class _Pipeline:
                     continue
                 msg = wl.dvl_message_from_velocity(item, self.mounting, t)
                 water = item.type == "velocity_water"
+                device_s = item.time_of_validity * 1e-6
             else:
                 msg = nk.dvl_message_from_bottom_track(item, self.mounting, t)
                 water = item.water_track
+                device_s = item.ping_time_unix_s()
             if water:
                 self._on_water_track(msg)
                 continue
             self.dvl_counts.count("bottom_track")
-            out.append(self._with_water_track(msg))
+            out.append((self._with_water_track(msg), device_s))
         return out
 
     def _on_water_track(self, msg: DvlMessage) -> None:
@@ -518,14 +523,17 @@ class _Pipeline:
                 items.append((m.t_s, 0, j, m))
                 j += 1
         for t_mono, data in dvl_chunks:
-            for m in self._dvl_messages(t_mono, data):
-                items.append((m.t_s, 1, j, m))
+            for m, device_s in self._dvl_messages(t_mono, data):
+                items.append((m.t_s, 1, j, (m, device_s)))
                 j += 1
         items.sort(key=lambda x: x[:3])
         brain = self.brain
         for _, rank, _, m in items:
             if rank == 1:
-                key = (m.slant_range_m, m.velocity_d_mps)
+                # frozen: the device's last message again, its ping time and all (a DVL without a
+                # lock, in open water or turned away from the net, is alive: its time moves on)
+                m, device_s = m
+                key = (np.array([device_s]), m.slant_range_m, m.velocity_d_mps)
                 last = self._last_dvl
                 if last is not None and all(
                     np.array_equal(a, b, equal_nan=True) for a, b in zip(key, last, strict=True)
