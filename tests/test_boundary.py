@@ -176,27 +176,33 @@ def test_the_brain_refuses_anything_else():
 
 
 def test_the_compiled_engines_gnc_tick_reads_no_truth():
-    """In the fused kernel the plant state is ``x`` (with ``P``, ``E`` the plant and the water);
-    the brain's functions get only what the sensor functions stored in ``S`` (the messages).
-    Ideal sensors make truth and measurement equal at sample times, so a leak would not show
-    in the engines' comparison: check the functions instead."""
+    """In the fused kernel the plant state is ``x`` (with ``P``, ``E`` the plant and the water,
+    ``W`` the world's carried state); the brain's functions get only its own records (``F``, the
+    front end's readings, which the sensor functions' readings fill, and its own state arrays).
+    Ideal sensors make truth and measurement equal at sample times, so a leak would not show in
+    the engines' comparison: check every function the brain's side of the kernel reaches."""
     import inspect
 
-    from netpen.brain import estimator
-    from netpen.brain.allocation import allocate_into
-    from netpen.brain.control import control_step
-    from netpen.brain.guidance import governor_step, los_step
+    from netpen.brain import frontend, tick
     from netpen.sim import compiled
+    from tests.test_single_definition import _reached
 
-    brain_side = (compiled._brain_on_dvl, compiled._estimate_from_filter, compiled._references,
-                  compiled._control_tick, control_step, los_step, governor_step, allocate_into,
-                  estimator.nav_predict, estimator.nav_update)  # fmt: skip
-    for fn in brain_side:
-        py = getattr(fn, "py_func", fn)
-        params = set(inspect.signature(py).parameters)
-        # the world's state, plant, water, net and sensor set-up never reach the brain's functions
-        assert not params & {"x", "P", "E", "W", "net_f", "truth", "outline", "sensors"}, (
-            fn.__name__,
-            params,
+    entries = (tick.brain_tick, tick.on_dvl, tick.on_thruster_status, frontend.front_attitude,
+               frontend.front_depth)  # fmt: skip
+    assert {compiled.brain_tick, compiled.on_dvl, compiled.on_thruster_status, compiled.front_attitude,
+            compiled.front_depth} == set(entries)  # fmt: skip
+    brain_side = _reached(entries)
+    assert len(brain_side) > 30  # the tick's glue and every law it calls
+    world_names = {"x", "P", "E", "W", "net_f", "truth", "outline", "sensors", "world"}
+    for fn in entries:  # what the kernel hands the brain: never the world's state, plant, water or net
+        params = set(inspect.signature(fn.py_func if hasattr(fn, "py_func") else fn).parameters)
+        assert not params & world_names, (fn.__name__, params)
+    for py in brain_side:  # and below them nothing can fetch it: brain modules only, no world globals
+        assert py.__module__.startswith("netpen.brain") or py.__module__ in (
+            "netpen.frames",
+            "netpen.dvl_geometry",
         )
-        assert "x[" not in inspect.getsource(py), fn.__name__
+        assert not set(py.__code__.co_names) & world_names - {"x"}, py.__name__
+        if py.__module__ in ("netpen.brain.tick", "netpen.brain.frontend", "netpen.brain.actuation"):
+            assert not set(inspect.signature(py).parameters) & world_names, py.__name__
+            assert "x[" not in inspect.getsource(py), py.__name__

@@ -96,6 +96,7 @@ DOCUMENTED_MODULES = [
     "netpen.brain.net_navigation",
     "netpen.brain.tasks",
     "netpen.brain.actuation",
+    "netpen.brain.tick",
     "netpen.brain.telemetry",
     "netpen.brain.brain",
     "netpen.brain.mission",

@@ -928,11 +928,11 @@ class SimSpec(_Model):
     engine: Literal["python", "compiled"] = "python"
     """"python": the brain and world objects, every feature (the reference); "compiled": one fused
     numba loop, faster, that logs the same trajectory and metrics as the reference
-    (tests/sim/test_compiled_engine.py). It runs net following and the inspection mission with the
-    plane net model, feedforward_rho_m = 0 and compare_net_models off, on a wall, basin or cage
-    net without current deformation or sag, with no navigation DVL, no positioning, no operator
-    schedule and no camera images, faults included; any other scenario is refused when it is
-    loaded, naming the key that stops it (docs/performance.md)."""
+    (tests/sim/test_compiled_engine.py). It runs net following, reference tracking and the
+    inspection mission with the plane net model, feedforward_rho_m = 0 and compare_net_models off,
+    on a wall, basin or cage net without current deformation or sag, with no navigation DVL, no
+    positioning, no operator schedule and no camera images, faults included; any other scenario is
+    refused when it is loaded, naming the key that stops it (docs/performance.md)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1150,7 +1150,10 @@ class Scenario(_Model):
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
-        (s.task in ("net_following", "inspection"), "task: only net_following and inspection"),
+        (
+            s.task in ("net_following", "inspection", "reference_tracking"),
+            "task: only net_following, inspection and reference_tracking",
+        ),
         (s.guidance.net_model == "plane", "guidance.net_model: only plane"),
         (s.guidance.feedforward_rho_m == 0.0, "guidance.feedforward_rho_m: only 0"),
         (not s.guidance.compare_net_models, "guidance.compare_net_models: only false"),

@@ -152,6 +152,35 @@ CASES = {
         "faults.thruster_failed": 2,
         "faults.thruster_failed_from_s": 40.0,
     },
+    # reference tracking in the cage (velocity from the net track): the laws with the references'
+    # rates and accelerations fed forward (PID's M_ii x_dd_d, the heading's psi_dot_d and psi_dd_d)
+    "reference tracking: steps of every DOF, PID": {
+        "task": "reference_tracking",
+        "duration_s": 60.0,
+        **{f"references.{d}.kind": "step" for d in ("heading", "depth", "surge", "sway")},
+        **{f"references.{d}.t0_s": 10.0 for d in ("heading", "depth", "surge", "sway")},
+        "references.heading.offset_deg": 67.5,  # facing the net, as the vehicle starts: the DVL sees it
+        "references.heading.amplitude_deg": 10.0,
+        "references.depth.amplitude_m": 1.0,
+        "references.surge.amplitude_mps": 0.1,
+        "references.sway.amplitude_mps": 0.1,
+        "metrics.settle_s": 0.0,
+    },
+    "reference tracking: sines (the feedforward), a heading pulse train, STA depth and sway": {
+        "task": "reference_tracking",
+        "duration_s": 60.0,
+        "references.heading.kind": "pulse",
+        "references.heading.offset_deg": 67.5,
+        "references.heading.amplitude_deg": 10.0,
+        "references.heading.period_s": 20.0,
+        **{f"references.{d}.kind": "sine" for d in ("depth", "surge")},
+        **{f"references.{d}.omega_radps": 0.3 for d in ("depth", "surge")},
+        "references.depth.amplitude_m": 0.5,
+        "references.surge.amplitude_mps": 0.1,
+        "control.depth": "sta",
+        "control.sway": "sta",
+        "metrics.settle_s": 0.0,
+    },
     "beam stuck at 1.5 m from 40 s, Kalman navigation (its gate)": {
         "duration_s": 100.0,
         "navigation.estimator": "kalman",

@@ -14,18 +14,36 @@ situations override the surge and sway laws:
 - no velocity feedback otherwise: a loop on a stale value would wind up and drive
   the vehicle away, so hold the slow (20 s) average of the horizontal thrust, what
   balanced the current before the loss; backing off adds a push away.
+
+The tick is written once, as the compiled :func:`control_tick` over the parameter record
+:class:`ControlParams` and a state array whose every slot has a name (``C[C_HELD_X]`` is the
+held surge thrust); :class:`ControlStage` owns one such state, the laws' states and the
+allocator, and the compiled engine calls the same function.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from netpen.brain.allocation import Allocation, ThrustAllocator
-from netpen.brain.control import DOFS, DofError, make_controller
-from netpen.brain.guidance import SpeedGovernorParams, ThrustLimitedSpeed
-from netpen.brain.references import References
+from netpen._jit import njit
+from netpen.brain.allocation import Allocation, ThrustAllocator, allocate_into
+from netpen.brain.control import PID, STA_THESIS, ControlLaw, ControlState, control_step, make_controller
+from netpen.brain.guidance import GovernorParams, SpeedGovernorParams, governor_params, governor_step
+from netpen.brain.references import (
+    REF_DEPTH_D,
+    REF_DEPTH_RATE_D,
+    REF_PSI_ACCEL_D,
+    REF_PSI_D,
+    REF_PSI_RATE_D,
+    REF_RELATIVE,
+    REF_U_D,
+    REF_U_DOT_D,
+    REF_V_D,
+    REF_V_DOT_D,
+)
 from netpen.brain.sea import sea_control
 from netpen.frames import wrap_angle
 
@@ -35,8 +53,184 @@ BACK_OFF_PUSH_N = 30.0  # added astern while coasting with a reference astern
 BACK_OFF_SPEED_MPS = -0.2  # the surge reference while the mission backs off from the net
 
 
+class ControlParams(NamedTuple):
+    """What :func:`control_tick` reads: the four laws in :data:`ORDER`, the governor, the escape
+    push and the brain's vehicle damping of surge and sway (the open-water search thrust)."""
+
+    laws: tuple[ControlLaw, ControlLaw, ControlLaw, ControlLaw]
+    governor: GovernorParams
+    escape_force_n: float
+    damping_linear: tuple[float, float]  # D_l of surge, sway (2.24)
+    damping_quadratic: tuple[float, float]  # D_q of surge, sway
+
+
+# -- the control stage's state: one float array, a name for every slot ----------------------------
+(
+    C_HELD_X, C_HELD_Y,  # the slow average of the surge and sway thrust, N (held without velocity)
+    C_FF_ADDED_X, C_FF_ADDED_Y,  # the feedforward in last tick's surge and sway command, N
+    C_FF_X, C_FF_Y,  # this tick's feedforward, N (NaN: the sea laws not in use), for telemetry
+    C_HAVE_APPLIED,  # whether C_APPLIED holds an allocation's delivered force
+    C_HSCALE,  # the allocation's scale of the horizontal demand (< 1: saturated)
+    C_SPEED_SCALE,  # the thrust-limited speed governor's scale on U_d
+    C_FAILED,  # bit i set: thruster i failed (the ESC telemetry's report)
+) = range(10)  # fmt: skip
+C_APPLIED = 10  # [X, Y, Z, N] the last allocation delivered, N and N m [4]
+C_SIZE = 14
+
+
+def control_state() -> np.ndarray:
+    """The state of a control stage that has not run: nothing held, no allocation, full speed.
+
+    Returns
+    -------
+    numpy.ndarray, shape (C_SIZE,)
+        The state; slots named by the ``C_*`` constants.
+    """
+    C = np.zeros(C_SIZE)
+    C[C_FF_X] = C[C_FF_Y] = math.nan
+    C[C_HSCALE] = C[C_SPEED_SCALE] = 1.0
+    return C
+
+
+@njit
+def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r_radps, depth_m,
+                 depth_rate_mps, u_mps, v_mps, stale, escape_rad, sea, sea_p, sea_state, have_current,
+                 current_n_mps, current_e_mps, B_pinv, B, lo, hi, tau, forces, commands,
+                 achieved):  # fmt: skip
+    """One control tick: the demanded [X, Y, Z, N] and its allocation, the governor.
+
+    Laws (8.1)-(8.28) act on the tracking errors (with the references' rates and accelerations
+    fed forward); the escape, open-water search and stale velocity overrides of the module
+    docstring replace surge and sway; the sea laws filter the feedback and add the feedforward.
+
+    Parameters
+    ----------
+    p : ControlParams
+        The laws and the rest of the stage's parameters.
+    C : numpy.ndarray, shape (C_SIZE,)
+        The stage's state, updated in place.
+    laws_state : tuple of ControlState
+        The laws' states, in :data:`ORDER`.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references of this tick (``REF_*`` slots).
+    search : bool
+        The mission searches open water (the open-water override when the velocity is stale).
+    dt_s : float
+        Time step, s.
+    psi_rad, r_radps : float
+        Heading (rad, NED) and yaw rate (rad/s, {b}).
+    depth_m, depth_rate_mps : float
+        Depth and its rate, m and m/s (NED, down positive).
+    u_mps, v_mps : float
+        Surge and sway velocity at the CO, m/s, {b} (through the water for relative references).
+    stale : bool
+        No velocity to act on: the surge and sway laws are overridden.
+    escape_rad : float
+        Escaping: the NED direction to push in, rad; NaN otherwise.
+    sea : bool
+        Apply the sea laws (:mod:`netpen.brain.sea`).
+    sea_p : SeaParams
+        The sea laws' parameters.
+    sea_state : SeaState
+        Their state.
+    have_current : bool
+        Whether the water current estimate has a value.
+    current_n_mps, current_e_mps : float
+        The averaged water current, m/s, {n}.
+    B_pinv, B : numpy.ndarray
+        The allocation's pseudo-inverse (n_thr, 4) and configuration matrix (4, n_thr).
+    lo, hi : numpy.ndarray
+        The thrust limits, N (negative reverse, positive forward).
+    tau : numpy.ndarray, shape (4,)
+        Written: the demanded [X, Y, Z, N], N and N m, {b}.
+    forces, commands : numpy.ndarray, shape (n_thr,)
+        Written: thruster forces (N) and normalized commands.
+    achieved : numpy.ndarray, shape (4,)
+        Written: the [X, Y, Z, N] the allocation delivers.
+
+    Returns
+    -------
+    laws_state : tuple of ControlState
+        The laws' new states.
+    sea_state : SeaState
+        The sea laws' new state.
+    """
+    fx, fy = 0.0, 0.0
+    u_d, v_d, relative = refs[REF_U_D], refs[REF_V_D], refs[REF_RELATIVE] > 0.5
+    if sea:  # the wave-filtered feedback and the current feedforward
+        u_mps, v_mps, fx, fy, sea_state = sea_control(
+            sea_p, sea_state, dt_s, u_mps, v_mps, u_d, v_d, relative, psi_rad, have_current, current_n_mps,
+            current_e_mps,
+        )  # fmt: skip
+        C[C_FF_X], C[C_FF_Y] = fx, fy
+    laws = p.laws  # and the states, and C_APPLIED + i: in ORDER, surge, sway, depth, heading
+    s0, s1, s2, s3 = laws_state
+    have_applied = C[C_HAVE_APPLIED] > 0
+    escaping = not math.isnan(escape_rad)
+    if escaping:  # the whole horizontal force away from the net, in {n}, while the bow turns
+        away_b = escape_rad - psi_rad
+        tau[0], tau[1] = p.escape_force_n * math.cos(away_b), p.escape_force_n * math.sin(away_b)
+    elif stale and search:  # open water: the thrust the damping model says (2.24)
+        tau[0] = p.damping_linear[0] * u_d + p.damping_quadratic[0] * u_d * abs(u_d)
+        tau[1] = p.damping_linear[1] * v_d + p.damping_quadratic[1] * v_d * abs(v_d)
+    elif stale:  # no velocity: hold the slow average thrust; backing off adds a push away
+        tau[0] = C[C_HELD_X] + (-BACK_OFF_PUSH_N if u_d < 0 else 0.0)
+        tau[1] = C[C_HELD_Y]
+    else:  # the laws' anti-windup sees their own share of what was delivered
+        f0, s0 = control_step(laws[0], s0, u_mps - u_d, 0.0, refs[REF_U_DOT_D], dt_s,
+                              C[C_APPLIED] - C[C_FF_ADDED_X], have_applied)  # fmt: skip
+        f1, s1 = control_step(laws[1], s1, v_mps - v_d, 0.0, refs[REF_V_DOT_D], dt_s,
+                              C[C_APPLIED + 1] - C[C_FF_ADDED_Y], have_applied)  # fmt: skip
+        tau[0], tau[1] = fx + f0, fy + f1
+    law_branch = not escaping and not stale
+    C[C_FF_ADDED_X], C[C_FF_ADDED_Y] = (fx, fy) if law_branch else (0.0, 0.0)
+    if not stale:  # the held average: what balanced the current, not the wave-frequency part
+        C[C_HELD_X] += (dt_s / HELD_AVERAGE_S) * (tau[0] - C[C_HELD_X])
+        C[C_HELD_Y] += (dt_s / HELD_AVERAGE_S) * (tau[1] - C[C_HELD_Y])
+    tau[2], s2 = control_step(laws[2], s2, depth_m - refs[REF_DEPTH_D],
+                              depth_rate_mps - refs[REF_DEPTH_RATE_D], 0.0, dt_s, C[C_APPLIED + 2],
+                              have_applied)  # fmt: skip
+    tau[3], s3 = control_step(laws[3], s3, wrap_angle(psi_rad - refs[REF_PSI_D]),
+                              r_radps - refs[REF_PSI_RATE_D], refs[REF_PSI_ACCEL_D], dt_s, C[C_APPLIED + 3],
+                              have_applied)  # fmt: skip
+    first = sea and sea_p.surge_priority  # distance keeping first (issue 13)
+    share = sea_p.sway_share if first else 1.0
+    h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, forces, commands, achieved)
+    C[C_HSCALE], C[C_HAVE_APPLIED] = h_scale, 1.0
+    for i in range(4):
+        C[C_APPLIED + i] = achieved[i]
+    surge_only = first and sea_p.governor_surge_only  # the governor reads the distance axis only
+    C[C_SPEED_SCALE] = governor_step(p.governor, C[C_SPEED_SCALE], s_x if surge_only else h_scale, dt_s)
+    return (s0, s1, s2, s3), sea_state
+
+
+@njit
+def sliding_telemetry(laws, laws_state, out, s_slots, alpha_slots) -> None:
+    """s of the sliding laws and alpha of the super-twisting ones (NaN for the others).
+
+    Parameters
+    ----------
+    laws : tuple of ControlLaw
+        The laws, in :data:`ORDER`.
+    laws_state : tuple of ControlState
+        Their states.
+    out : numpy.ndarray
+        Written: ``out[s_slots[i]]`` is s of law i for SMC and STA laws, ``out[alpha_slots[i]]``
+        alpha for STA laws, else NaN.
+    s_slots, alpha_slots : tuple of int
+        Where, in :data:`ORDER`.
+    """
+    s0, s1, s2, s3 = laws_state
+    states = (s0, s1, s2, s3)
+    for i in range(4):
+        out[s_slots[i]] = states[i].s if laws[i].law != PID else math.nan
+        out[alpha_slots[i]] = states[i].alpha if laws[i].law >= STA_THESIS else math.nan
+
+
 class ControlStage:
-    """The four controllers, the allocation (with failed thrusters) and the speed governor.
+    """The four controllers, the allocation (with failed thrusters) and the speed governor: the
+    owner of :func:`control_tick`'s parameters (``params``), its state (``C``) and the laws' states
+    (the brain's tick, :func:`netpen.brain.tick.tick_end`, runs it).
 
     Parameters
     ----------
@@ -61,7 +255,13 @@ class ControlStage:
         self.reverse_authority_n = self._axis_authority(-1.0)
         # escape push: three quarters of the forward surge force, leaving the rest for turning
         self.escape_force_n = 0.75 * float(self.authority_n[0])
-        self.governor = ThrustLimitedSpeed(governor)
+        D_l, D_q = vehicle.D_linear, vehicle.D_quadratic
+        self.params = ControlParams(
+            tuple(self.controllers[d].law for d in ORDER), governor_params(governor), self.escape_force_n,
+            (float(D_l[0]), float(D_l[1])), (float(D_q[0]), float(D_q[1])),
+        )  # fmt: skip
+        # scratch for control_tick's allocation: thruster forces (N) and the delivered [X, Y, Z, N]
+        self.forces, self.achieved = np.empty(vehicle.thrusters.count), np.empty(4)
         self.reset()
 
     def _axis_authority(self, sign: float) -> np.ndarray:
@@ -71,16 +271,32 @@ class ControlStage:
         )
 
     def reset(self) -> None:
-        """Restore the allocation without failures, the governor, the laws and the held thrust."""
+        """Restore the allocation without failures, full speed, the laws and the held thrust."""
         self.allocator = ThrustAllocator(self.vehicle.thrusters)
-        self.governor.reset()
         for c in self.controllers.values():
             c.reset()
-        self.held_horizontal = np.zeros(2)
-        self.ff_added = np.zeros(2)  # the feedforward in last tick's surge and sway command, N
-        self.feedforward = np.full(2, np.nan)  # this tick's (NaN: the sea laws are not in use)
-        self.tau_achieved: np.ndarray | None = None
-        self.horizontal_scale = 1.0
+        self.C = control_state()
+
+    # the state by name
+    held_horizontal = property(lambda self: self.C[C_HELD_X : C_HELD_Y + 1].copy(),
+                               doc="the held (slow average) surge and sway thrust, N")  # fmt: skip
+    feedforward = property(lambda self: self.C[C_FF_X : C_FF_Y + 1].copy(),
+                           doc="this tick's surge and sway feedforward, N (NaN: no sea laws)")  # fmt: skip
+    horizontal_scale = property(lambda self: float(self.C[C_HSCALE]),
+                                doc="the allocation's scale of the horizontal demand")  # fmt: skip
+    speed_scale = property(lambda self: float(self.C[C_SPEED_SCALE]),
+                           doc="the thrust-limited speed governor's scale on U_d")  # fmt: skip
+
+    @property
+    def laws_state(self) -> tuple[ControlState, ControlState, ControlState, ControlState]:
+        """The laws' states, in :data:`ORDER`."""
+        c = self.controllers
+        return (c["surge"].state, c["sway"].state, c["depth"].state, c["heading"].state)
+
+    @laws_state.setter
+    def laws_state(self, states) -> None:
+        for dof, st in zip(ORDER, states, strict=True):
+            self.controllers[dof].state = st
 
     def set_failed_thrusters(self, failed: tuple[int, ...]) -> bool:
         """Re-allocate without the failed thrusters.
@@ -99,116 +315,6 @@ class ControlStage:
             return False
         self.allocator = ThrustAllocator(self.vehicle.thrusters, failed=failed)
         return True
-
-    def step(
-        self,
-        refs: References,
-        phase: str,
-        dt_s: float,
-        psi: float,
-        r_radps: float,
-        depth_m: float,
-        depth_rate_mps: float,
-        u_mps: float,
-        v_mps: float,
-        velocity_stale: bool,
-        escape_away_rad: float | None,
-        sea=None,
-        current_n_mps: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, Allocation]:
-        """The demanded generalized force [X, Y, Z, N] and its allocation, for one tick.
-
-        Laws (8.1)-(8.28) act on the tracking errors; the escape, open-water search and stale
-        velocity overrides of the module docstring replace surge and sway.
-
-        Parameters
-        ----------
-        refs : References
-            The references of this tick.
-        phase : str
-            Mission phase ("search" selects the open-water override when the velocity is stale).
-        dt_s : float
-            Time step, s.
-        psi : float
-            Heading, rad, NED.
-        r_radps : float
-            Yaw rate r, rad/s, body frame.
-        depth_m : float
-            Depth, m (NED, down positive).
-        depth_rate_mps : float
-            Depth rate, m/s (down positive).
-        u_mps, v_mps : float
-            Surge and sway velocity at the CO, m/s, body frame (through the water for relative
-            references).
-        velocity_stale : bool
-            No velocity to act on: the surge and sway laws are overridden.
-        escape_away_rad : float or None
-            Escaping: the NED direction to push in, rad; None otherwise.
-        sea : SeaStage or None, optional
-            The sea laws (:mod:`netpen.brain.sea`): the wave filter on the surge and sway
-            feedback and the current feedforward added to their laws; None: neither.
-        current_n_mps : numpy.ndarray or None, optional
-            The averaged water current (north, east), m/s, {n}; None before the first sample.
-
-        Returns
-        -------
-        tau : numpy.ndarray, shape (4,)
-            Demanded [X, Y, Z, N], N and N m, body frame.
-        alloc : Allocation
-            The thruster commands and the force they deliver.
-        """
-        ff = (0.0, 0.0)
-        if sea is not None:
-            have = current_n_mps is not None
-            cn, ce = (float(current_n_mps[0]), float(current_n_mps[1])) if have else (0.0, 0.0)
-            u_mps, v_mps, fx, fy, sea.state = sea_control(
-                sea.params, sea.state, dt_s, u_mps, v_mps, refs.u_d_mps, refs.v_d_mps, refs.relative_velocity,
-                psi, have, cn, ce,
-            )  # fmt: skip
-            ff = (fx, fy)
-            self.feedforward = np.array(ff)
-        errors = {
-            "surge": DofError(u_mps - refs.u_d_mps, 0.0, refs.u_dot_d_mps2),
-            "sway": DofError(v_mps - refs.v_d_mps, 0.0, refs.v_dot_d_mps2),
-            "depth": DofError(depth_m - refs.depth_d_m, depth_rate_mps - refs.depth_rate_d_mps),
-            "heading": DofError(
-                wrap_angle(psi - refs.psi_d_rad), r_radps - refs.psi_rate_d_radps, refs.psi_accel_d_radps2
-            ),
-        }
-        applied = self.tau_achieved
-        tau = np.zeros(4)
-        added = np.zeros(2)
-        for i, dof in enumerate(ORDER):
-            horizontal = dof in ("surge", "sway")
-            if escape_away_rad is not None and horizontal:
-                away_b = escape_away_rad - psi
-                tau[i] = self.escape_force_n * (math.cos(away_b) if i == 0 else math.sin(away_b))
-            elif velocity_stale and phase == "search" and horizontal:
-                speed = refs.u_d_mps if i == 0 else refs.v_d_mps
-                D_l, D_q = self.vehicle.D_linear, self.vehicle.D_quadratic
-                tau[i] = D_l[i] * speed + D_q[i] * speed * abs(speed)
-            elif velocity_stale and horizontal:
-                push = -BACK_OFF_PUSH_N if (i == 0 and refs.u_d_mps < 0) else 0.0
-                tau[i] = self.held_horizontal[i] + push
-            else:
-                ff_i = ff[i] if horizontal else 0.0
-                last_ff = self.ff_added[i] if horizontal else 0.0
-                tau[i] = ff_i + self.controllers[dof].step(  # the law's anti-windup sees its own share
-                    errors[dof], dt_s, applied=None if applied is None else float(applied[i]) - last_ff
-                )
-                if horizontal:
-                    added[i] = ff_i
-        self.ff_added = added
-        if not velocity_stale:
-            self.held_horizontal += (dt_s / HELD_AVERAGE_S) * (tau[:2] - self.held_horizontal)
-        first = sea is not None and sea.params.surge_priority  # distance keeping first (issue 13)
-        share = sea.params.sway_share if first else 1.0
-        alloc = self.allocator.allocate(tau, yaw_first=escape_away_rad is not None, sway_share=share)
-        self.tau_achieved = alloc.tau_achieved
-        self.horizontal_scale = alloc.horizontal_scale
-        surge_only = first and sea.params.governor_surge_only  # the governor reads the distance axis only
-        self.governor.update(alloc.surge_scale if surge_only else alloc.horizontal_scale, dt_s)
-        return tau, alloc
 
     def direct(self, fractions: np.ndarray) -> tuple[np.ndarray, Allocation]:
         """Manual control: [X, Y, Z, N] as fractions of :attr:`authority_n`, allocated directly.
@@ -232,8 +338,8 @@ class ControlStage:
         for c in self.controllers.values():
             c.reset()
         alloc = self.allocator.allocate(tau)
-        self.tau_achieved = None  # no anti-windup history across the hand-over
-        self.horizontal_scale = alloc.horizontal_scale
+        self.C[C_HAVE_APPLIED] = 0.0  # no anti-windup history across the hand-over
+        self.C[C_HSCALE] = alloc.horizontal_scale
         return tau, alloc
 
     def sliding_telemetry(self) -> dict[str, float]:
@@ -244,13 +350,12 @@ class ControlStage:
         dict of str to float
             ``s_<dof>`` for SMC and STA laws, ``alpha_<dof>`` for STA laws.
         """
-        from netpen.brain.control import SmcController, StaController
-
+        values = np.empty(8)  # s, then alpha, in ORDER
+        sliding_telemetry(self.params.laws, self.laws_state, values, (0, 1, 2, 3), (4, 5, 6, 7))
         out = {}
-        for dof in DOFS:
-            ctrl = self.controllers[dof]
-            if isinstance(ctrl, SmcController | StaController):
-                out[f"s_{dof}"] = ctrl.s
-            if isinstance(ctrl, StaController):
-                out[f"alpha_{dof}"] = ctrl.alpha
+        for i, dof in enumerate(ORDER):
+            if not math.isnan(values[i]):
+                out[f"s_{dof}"] = float(values[i])
+            if not math.isnan(values[4 + i]):
+                out[f"alpha_{dof}"] = float(values[4 + i])
         return out

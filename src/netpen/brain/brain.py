@@ -13,7 +13,10 @@ Each job has its module:
 - :mod:`netpen.brain.mission`: the inspection's supervisor (glued in here);
 - :mod:`netpen.brain.actuation`: control with its overrides, allocation, the governor;
 - :mod:`netpen.brain.telemetry`: what it reports;
-- :mod:`netpen.brain.operator`: what an operator may command (:meth:`Brain.command`).
+- :mod:`netpen.brain.operator`: what an operator may command (:meth:`Brain.command`);
+- :mod:`netpen.brain.tick`: the glue between them (what a DVL message does, the order of a
+  tick, which references a mission mode asks for), as compiled functions over the parts'
+  named records, which the compiled engine calls too.
 """
 
 from __future__ import annotations
@@ -24,30 +27,72 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netpen.brain.actuation import BACK_OFF_SPEED_MPS, ControlStage
+from netpen.brain.actuation import C_FAILED, C_HSCALE, ControlStage
+from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.control import DOFS
-from netpen.brain.current_estimate import REPORT_CHANGED, REPORT_FIRST, WaterCurrentEstimate
-from netpen.brain.estimator import EstimatorParams
-from netpen.brain.frontend import SensorFrontEnd
+from netpen.brain.current_estimate import WaterCurrentEstimate
+from netpen.brain.estimator import NAV_STATUS, EstimatorParams
+from netpen.brain.frontend import (
+    F_DEPTH,
+    F_HAVE_ATT,
+    F_PITCH,
+    F_ROLL,
+    F_YAW,
+    SensorFrontEnd,
+    front_velocity_stale,
+)
 from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams
 from netpen.brain.mission import (
+    MODE_FOLLOW,
     CameraConfig,
     EventCode,
     MissionEvent,
     MissionParams,
+    MissionState,
     MissionSupervisor,
+    compiled_params,
     describe,
+    mission_plan,
 )
 from netpen.brain.mission_timing import MissionTimer
 from netpen.brain.net_navigation import NetNavigation
 from netpen.brain.operator import ASCENT_RATE_MPS, MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand
 from netpen.brain.paths import Path
-from netpen.brain.references import References, ReferenceSchedule
-from netpen.brain.sea import SeaParams, SeaStage, sea_tick
-from netpen.brain.tasks import NetFollowingReferences, PathReferences
+from netpen.brain.references import (
+    REF_DEPTH_D,
+    REF_SIZE,
+    References,
+    ReferenceSchedule,
+    hold_references,
+    schedule_references,
+)
+from netpen.brain.sea import SeaParams, SeaStage
+from netpen.brain.tasks import PLANE, NetFollowingReferences, PathReferences
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS, BrainOutput
+from netpen.brain.tick import (
+    B_ESCAPE,
+    B_HAVE_REFS,
+    B_HOVER,
+    B_LAST_REFS,
+    PHASE_NAMES,
+    BrainSetup,
+    TickRecords,
+    guidance_distance,
+    inspection_notes,
+    inspection_step,
+    mission_references,
+    net_references,
+    on_dvl,
+    on_thruster_status,
+    reaction_offset_m,
+    remember_references,
+    telemetry_row,
+    tick_end,
+    tick_start,
+    tick_state,
+    velocity_error,
+)
 from netpen.dvl_geometry import DvlGeometry
-from netpen.frames import wrap_angle
 from netpen.messages import (
     AttitudeMessage,
     DepthMessage,
@@ -62,6 +107,8 @@ from netpen.messages import (
     VelocityMessage,
 )
 from netpen.vehicle_config import VehicleConfig
+
+NO_WATER = np.full(3, np.nan)  # a DVL message without water track
 
 TASKS = ("net_following", "path_following", "reference_tracking", "inspection")
 
@@ -170,8 +217,11 @@ class Brain:
         needs_planes = g.feedforward_rho_m > 0 or config.net_model == "curved" or config.compare_net_models
         self.front = SensorFrontEnd(config.dvl.p_dvl_b_m)
         self.navigation = NetNavigation(
-            config.dvl, g.direction, needs_planes, config.net_timeout_s, config.estimator
-        )
+            config.dvl, g.direction, needs_planes, config.net_timeout_s, config.estimator,
+            raw_fit=config.net_model == "map",
+        )  # fmt: skip
+        # the python-only net models read the raw fit's planes or hits (the plane needs neither)
+        self._net_models = needs_planes or config.net_model == "map"
         self.current = WaterCurrentEstimate()
         self.net_following = NetFollowingReferences(
             g, config.net_model, config.along_track_gain_m, config.map_memory_s, config.compare_net_models,
@@ -184,6 +234,10 @@ class Brain:
         )
         self.control = ControlStage(config.vehicle, config.controllers, config.speed_governor)
         self.sea = SeaStage(self._sea_params(config))
+        self._refs = np.zeros(REF_SIZE)  # this tick's references (the REF_* slots)
+        # reference tracking's signals as rows (schedule_references)
+        self._schedule = config.references.record if config.references is not None else np.zeros((4, 6))
+        self._tel = np.zeros(len(TELEMETRY_KEYS))  # this tick's telemetry row
         self.reset()
 
     def _sea_params(self, cfg: BrainConfig) -> SeaParams:
@@ -200,7 +254,7 @@ class Brain:
             starboard=cfg.guidance.direction == "starboard",
         )  # fmt: skip
 
-    # the parts the compiled engine reads its records from
+    # the parts, by what they are
     @property
     def controllers(self):
         """The four DOF controllers, by DOF name."""
@@ -212,11 +266,6 @@ class Brain:
         return self.control.allocator
 
     @property
-    def governor(self):
-        """The thrust-limited speed governor."""
-        return self.control.governor
-
-    @property
     def guidance(self):
         """The net-following guidance law."""
         return self.net_following.guidance
@@ -225,6 +274,51 @@ class Brain:
     def nav(self):
         """The Kalman filter, or None with the thesis's raw fit."""
         return self.navigation.kalman
+
+    def setup(self) -> BrainSetup:
+        """The brain's parameters as :func:`~netpen.brain.tick.brain_tick` reads them (the compiled
+        engine's), from its own objects.
+
+        Returns
+        -------
+        BrainSetup
+            The navigation, guidance, control, sea, current and mission records, the control
+            period and the allocations (healthy, and without each single thruster).
+        """
+        cfg, g = self.config, self.config.guidance
+        sup = self.mission
+        mission = sup.kernel_params if sup is not None else compiled_params(MissionParams())
+        plan = (
+            sup.plan
+            if sup is not None
+            else mission_plan(MissionParams(), CameraConfig(), g.distance_m, g.direction)
+        )
+        thrusters = cfg.vehicle.thrusters
+        a = ThrustAllocator(thrusters)
+        return BrainSetup(
+            self.navigation.params, self.net_following.record, self.guidance.los.record, self.control.params,
+            self.sea.params, self.current.params, sup is not None, cfg.task == "reference_tracking",
+            self._schedule, mission, plan, self.dt_s,
+            (a.B_pinv, a.B, a.lo, a.hi),
+            np.stack([ThrustAllocator(thrusters, failed=(i,)).B_pinv for i in range(thrusters.count)]),
+        )  # fmt: skip
+
+    def records(self) -> TickRecords:
+        """Copies of the brain's records as they are now (the compiled engine runs on them).
+
+        Returns
+        -------
+        TickRecords
+            The readings, raw fit, filter, tick and control state arrays and the laws', LOS,
+            mission, current and sea states.
+        """
+        nav = self.navigation
+        return TickRecords(
+            self.front.F.copy(), nav.R.copy(), nav.N.copy(), self.B.copy(), self.control.C.copy(),
+            self.control.laws_state, self.guidance.los.state,
+            self.mission.record if self.mission is not None else MissionState(), self.current.state,
+            self.sea.state,
+        )  # fmt: skip
 
     def reset(self) -> None:
         """Return every part to its initial state (a new mission supervisor for inspections)."""
@@ -240,16 +334,12 @@ class Brain:
         self.navigation.reset()
         self.current.reset()
         self.sea.reset()
-        self._sea_distance = math.nan  # the distance guidance reads (wave-filtered, minus the margin)
         self.net_following.reset()
         if self.path_following is not None:
             self.path_following.reset()
         self.control.reset()
-        self._notes: list[tuple] = []  # (t, code or text, *args) for the mission's log
+        self.B = tick_state()  # hover heading, last references, escape, queued notes (netpen.brain.tick)
         self._events_reported = 0
-        self._escape_away_rad: float | None = None
-        self._hover_heading: float | None = None
-        self._last_refs: References | None = None
         self.operator_mode = "auto"  # netpen.brain.operator.MODES
         self._operator_queue: list[OperatorCommand] = []
         self._operator_events: list[MissionEvent] = []
@@ -265,10 +355,11 @@ class Brain:
         the inspection payload (:data:`netpen.messages.FindingMessage`).
 
         Attitude, depth, navigation velocity and position go to the front end, DVL pings to
-        navigation (and the velocity, water track and current estimate), thruster status to the
-        allocation (failures are noted for the mission). The payload's finding alerts and
-        verdicts are queued for the mission and applied at the next tick, like operator commands
-        (ignored unless the task is an inspection).
+        navigation (and the velocity, water track and current estimate,
+        :func:`~netpen.brain.tick.on_dvl`), thruster status to the allocation (failures are noted
+        for the mission, :func:`~netpen.brain.tick.on_thruster_status`). The payload's finding
+        alerts and verdicts are queued for the mission and applied at the next tick, like operator
+        commands (ignored unless the task is an inspection).
 
         Parameters
         ----------
@@ -292,13 +383,9 @@ class Brain:
             self.front.on_position(msg)
         elif isinstance(msg, ThrusterStatusMessage):
             failed = tuple(int(i) for i in np.flatnonzero(~np.asarray(msg.ok, bool)))
-            if self.control.set_failed_thrusters(failed):
-                mask = float(sum(1 << i for i in failed))
-                self._notes.append(
-                    (msg.t_s, EventCode.THRUSTERS_REPORT_FAILURE, mask)
-                    if failed
-                    else (msg.t_s, EventCode.THRUSTERS_HEALTHY)
-                )
+            mask = float(sum(1 << i for i in failed))
+            if on_thruster_status(self.B, self.control.C, float(msg.t_s), mask, self.mission is not None):
+                self.control.set_failed_thrusters(failed)
         elif isinstance(msg, FindingAlert | FindingVerdict):
             if self.mission is not None:
                 self._findings.append(msg)
@@ -306,30 +393,22 @@ class Brain:
             raise TypeError(f"unknown message type {type(msg).__name__}")
 
     def _on_dvl(self, msg: DvlMessage) -> None:
-        attitude = self.front.attitude
-        if attitude is None:
-            return  # cannot place the hits in {n} without attitude
-        msg, had_nan = NetNavigation.sanitised(msg)
-        if had_nan:
-            self._notes.append((msg.t_s, EventCode.DVL_NAN_RANGES))
-        raw = self.navigation.update(msg, attitude)
-        lever = self.front.lever_velocity_b()
-        velocity = self.navigation.velocity_dvl_b(msg)
-        if velocity is not None:
-            self.front.on_net_track(msg.t_s, velocity, lever)
+        F, nav = self.front.F, self.navigation
+        ranges = np.ascontiguousarray(msg.slant_range_m, dtype=float)
+        valid = np.array(msg.beam_valid, dtype=np.bool_)  # a copy: sanitised in place
         water = msg.water_velocity_d_mps
-        if water is not None and np.all(np.isfinite(water)):
-            self.front.on_water_track(water, lever)
-            if velocity is not None:
-                self.current.update(
-                    msg.t_s, self.front.velocity_b, self.front.water_velocity_b, attitude.yaw_rad
-                )
-                if self.sea.active:
-                    self.sea.sample(
-                        msg.t_s, self.front.velocity_b, self.front.water_velocity_b, attitude.yaw_rad,
-                        self.current.current_n_mps,
-                    )  # fmt: skip
-        self.net_following.on_ping(raw, msg.beam_valid, self.config.dvl.p_dvl_b_m, attitude)
+        water = NO_WATER if water is None else np.ascontiguousarray(water, dtype=float)
+        fitted, self.current.state, self.sea.state = on_dvl(
+            self.B, F, nav.R, nav.N, nav.params, self.current.params, self.sea.params, float(msg.t_s), ranges,
+            valid, np.ascontiguousarray(msg.velocity_d_mps, dtype=float), bool(msg.velocity_valid), water,
+            float(msg.figure_of_merit_mps), self.current.state, self.sea.state, self.mission is not None,
+        )  # fmt: skip
+        if not self._net_models or F[F_HAVE_ATT] == 0:
+            return
+        # the python-only net models: the raw fit's future and past planes, the hit map
+        roll, pitch, yaw = float(F[F_ROLL]), float(F[F_PITCH]), float(F[F_YAW])
+        nav.plane.after_fit(fitted, ranges, valid, roll, pitch, yaw)
+        self.net_following.on_ping(nav.plane.estimate, valid, self.config.dvl.p_dvl_b_m, self.front.attitude)
 
     # -- operator -------------------------------------------------------------------------
     def command(self, cmd: OperatorCommand) -> None:
@@ -350,9 +429,10 @@ class Brain:
 
     def _enter(self, t_s: float, mode: str, code: EventCode) -> None:
         if mode in ("hold", "abort"):
-            att, refs = self.front.attitude, self._last_refs
-            depth = refs.depth_d_m if refs is not None and mode == "hold" else self.front.depth.depth_m
-            self._hold = (att.yaw_rad, depth)
+            F, B = self.front.F, self.B
+            held = B[B_HAVE_REFS] > 0 and mode == "hold"
+            depth = B[B_LAST_REFS + REF_DEPTH_D] if held else F[F_DEPTH]
+            self._hold = (float(F[F_YAW]), float(depth))
             self._hold_t_s = t_s
         self.operator_mode = mode
         self._operator_note(t_s, f"operator_{mode}" if mode != "auto" else self._last_phase, code)
@@ -439,134 +519,58 @@ class Brain:
         return References(heading, 0.0, 0.0, ramp, depth_rate_d_mps=-ASCENT_RATE_MPS)
 
     # -- references -----------------------------------------------------------------------
-    def _velocity_error(self) -> tuple[float, float]:
-        """The velocity error against the last references (the speed supervisor's input)."""
-        if self._last_refs is None:
-            return 0.0, 0.0
-        u, v = self.front.feedback_velocity(self._last_refs.relative_velocity)
-        return u - self._last_refs.u_d_mps, v - self._last_refs.v_d_mps
+    def _model_inputs(self, t_s: float, offset_m: float, diagnostics: dict):
+        """What the python-only net models answer (:meth:`NetFollowingReferences.model_inputs`)."""
+        est = self.navigation.estimate(t_s) if self._net_models else None
+        if est is None:
+            return PLANE
+        distance = guidance_distance(self.B, self.sea.active, est.distance_m, offset_m)
+        return self.net_following.model_inputs(est, distance, diagnostics)
 
-    def _net_references(
-        self, t_s: float, psi: float, extra: dict, along_scale: float = 1.0, distance_offset_m: float = 0.0
-    ):
-        est = self.navigation.estimate(t_s)
-        if est is not None and self.sea.active:  # the wave-filtered distance, against d_d + margin
-            est = dataclasses.replace(est, distance_m=self._sea_distance)
-        if est is not None and distance_offset_m != 0.0:
-            # a reaction's distance reference: the crosstrack d - d_ref = (d + offset) - d_d, so the
-            # guidance keeps its d_d (and its state) while the vehicle closes in
-            est = dataclasses.replace(est, distance_m=est.distance_m + distance_offset_m)
-        out = self.net_following.step(
-            t_s,
-            psi,
-            est,
-            self._hover_heading,
-            self.control.governor.scale
-            * along_scale
-            * (self.sea.state.speed_factor if self.sea.active else 1.0),
-            self._velocity_error(),
-            extra,
-        )
-        if est is not None and self.sea.active:
-            extra["d_est_m"] = self.navigation.estimate(t_s).distance_m
-        return out
-
-    def _sea_tick(self, t_s: float) -> None:
-        """The sea laws' guidance side (:func:`~netpen.brain.sea.sea_tick`): the distance guidance
-        reads and the margin."""
-        est = self.navigation.estimate(t_s)
-        cur = self.current.current_n_mps
-        have = cur is not None
-        self._sea_distance, self.sea.state = sea_tick(
-            self.sea.params, self.sea.state, self.dt_s, est is not None,
-            est.distance_m if est is not None else math.nan,
-            est.net_heading_rad if est is not None else math.nan,
-            have, float(cur[0]) if have else 0.0, float(cur[1]) if have else 0.0,
+    def _net_references(self, t_s: float, refs: np.ndarray, extra: dict) -> tuple[str, float]:
+        nav, nf, los, sea = self.navigation, self.net_following, self.guidance.los, self.sea
+        diagnostics: dict = {}
+        model = self._model_inputs(t_s, 0.0, diagnostics)
+        phase, distance, los.state = net_references(
+            self.B, self.front.F, nav.R, nav.N, nav.params, nf.record, los.record, los.state, sea.active,
+            sea.state.speed_factor, self.control.speed_scale, t_s, 1.0, 0.0, model, refs,
         )  # fmt: skip
+        if not math.isnan(distance):  # the diagnostics of a phase that follows the net
+            extra.update(diagnostics)
+        return PHASE_NAMES[phase], distance
 
-    def _inspection_references(self, t_s: float, psi: float, depth_m: float, extra: dict):
-        nav, mission = self.navigation, self.mission
-        est = nav.estimate(t_s)
-        status = nav.status(t_s)
-        seen = est is not None and status in ("ok", "coasting")
-        for beam in nav.failed_beams():
-            mission.note(t_s, EventCode.DVL_BEAM_REJECTED, float(beam))
-        for t_note, reason, *args in self._notes:
-            mission.note(t_note, reason, *args)
-        self._notes.clear()
-        kind, speed, toward, was = self.current.report()
-        if kind == REPORT_FIRST:
-            mission.note(t_s, EventCode.CURRENT, speed, toward)
-        elif kind == REPORT_CHANGED:
-            mission.note(t_s, EventCode.CURRENT_CHANGED, speed, toward, was)
-        failed = self.control.allocator.failed
-        if failed and mission.params.abort_on_thruster_failure:
-            mask = float(sum(1 << i for i in failed))
-            if est is not None:
-                mission.escape(t_s, est.net_heading_rad, EventCode.ESCAPE_THRUSTERS_FAILED, mask)
-            else:
-                mission.abort(t_s, EventCode.THRUSTERS_FAILED, mask)
-        if not self.front.velocity_fresh(t_s) and mission.state.phase in ("follow", "step_depth"):
-            mission.note(t_s, EventCode.VELOCITY_LOST)
+    def _inspection_references(self, t_s: float, refs: np.ndarray, extra: dict) -> tuple[str, float, float]:
+        nav, mission, nf, los = self.navigation, self.mission, self.net_following, self.guidance.los
+        B, F, C, sea = self.B, self.front.F, self.control.C, self.sea
+        mission.record, self.current.state, n = inspection_notes(
+            B, F, nav.R, nav.N, nav.params, self.current.params,
+            mission.kernel_params.abort_on_thruster_failure, C[C_FAILED], t_s, mission.record,
+            self.current.state, mission.buffer, 0,
+        )  # fmt: skip
+        mission.keep(n)
         self._apply_findings(t_s)
-        along = None
-        if seen and self.front.velocity_fresh(t_s):
-            # velocity over ground along the net's tangent (the normal turned 90 deg to starboard)
-            u, v = self.front.velocity_b[:2]
-            rel = est.net_heading_rad - psi
-            along = float(-math.sin(rel) * u + math.cos(rel) * v)
+        depth_m = float(F[F_DEPTH])
         if self.timing is not None:
             self.timing.before(t_s, depth_m)
         n_events = len(mission.events)
-        cmd = mission.step(
-            t_s,
-            depth_m,
-            psi,
-            status,
-            est.distance_m if seen else None,
-            est.net_heading_rad if seen else None,
-            self.control.horizontal_scale,
-            None if seen else nav.closest_return_m,
-            along,
-            self._wave_excursion_m(),
-        )
+        mission.record, cmd, n = inspection_step(
+            mission.kernel_params, mission.plan, F, nav.R, nav.N, nav.params, sea.params, sea.state,
+            C[C_HSCALE], t_s, mission.record, mission.buffer, 0,
+        )  # fmt: skip
+        mission.keep(n)
         if self.timing is not None:
             self.timing.after(t_s, depth_m, mission.events[n_events:])
-        extra["mission_band"] = float(mission.state.band + 1)
-        if cmd.mode == "follow" and seen:
-            # a reaction's distance (on top of the sea laws' margin, which stays in force)
-            offset = 0.0 if cmd.distance_d_m is None else self.config.guidance.distance_m - cmd.distance_d_m
-            _, refs = self._net_references(
-                t_s, psi, extra, along_scale=cmd.speed_scale, distance_offset_m=offset
-            )
-            return cmd.phase, References(
-                refs.psi_d_rad,
-                refs.u_d_mps,
-                refs.v_d_mps,
-                cmd.depth_d_m,
-                refs.y_e_m,
-                relative_velocity=refs.relative_velocity,
-            )
-        if cmd.mode == "search":
-            return cmd.phase, References(cmd.heading_d_rad, cmd.surge_d_mps, 0.0, cmd.depth_d_m)
-        if cmd.mode == "escape":
-            self._escape_away_rad = cmd.heading_d_rad
-            return cmd.phase, References(cmd.heading_d_rad, 0.0, 0.0, cmd.depth_d_m)
-        if cmd.mode == "back_off" and est is not None:
-            return cmd.phase, References(est.net_heading_rad, BACK_OFF_SPEED_MPS, 0.0, cmd.depth_d_m)
-        heading = est.net_heading_rad if est is not None else self._hover_heading
-        return cmd.phase, References(heading, 0.0, 0.0, cmd.depth_d_m)
-
-    def _wave_excursion_m(self) -> float:
-        """Standard deviation of the wave-induced horizontal displacement, m: the wave velocity's
-        (sqrt m0) over the wave filter's frequency; 0 without the wave filter or a spectrum yet."""
-        if not (self.sea.active and self.sea.params.wave_filter):
-            return 0.0
-        period = self.sea.wave_period_s
-        m0 = self.sea.state.spectrum.m0
-        if not (math.isfinite(period) and period > 0 and m0 > 0):
-            return 0.0
-        return math.sqrt(m0) * period / (2.0 * math.pi)
+        diagnostics: dict = {}
+        model = PLANE
+        if cmd.mode == MODE_FOLLOW:
+            model = self._model_inputs(t_s, reaction_offset_m(cmd, nf.record), diagnostics)
+        phase, distance, los.state = mission_references(
+            cmd, B, F, nav.R, nav.N, nav.params, nf.record, los.record, los.state, sea.active,
+            sea.state.speed_factor, self.control.speed_scale, t_s, model, refs,
+        )  # fmt: skip
+        if not math.isnan(distance):
+            extra.update(diagnostics)
+        return PHASE_NAMES[phase], distance, float(mission.record.band + 1)
 
     def _apply_findings(self, t_s: float) -> None:
         """The payload's alerts and verdicts queued since the last tick, to the mission."""
@@ -590,6 +594,10 @@ class Brain:
     def step(self, t_s: float) -> BrainOutput:
         """One control tick at time ``t_s`` (s on the vehicle's clock).
 
+        The order is :func:`~netpen.brain.tick.brain_tick`'s: the tick's start, the references
+        of the task, control and allocation, the telemetry; with the operator's commands after
+        the start and the python-only tasks and net models in their places.
+
         Parameters
         ----------
         t_s : float
@@ -603,52 +611,53 @@ class Brain:
             attitude and depth arrive: zero thrust and phase "init".
         """
         cfg = self.config
-        n_thr = cfg.vehicle.thrusters.count
-        front = self.front
+        front, F, nav, B = self.front, self.front.F, self.navigation, self.B
         if not front.ready:
-            return BrainOutput(ThrusterCommand(t_s, np.zeros(n_thr)), {"phase": "init"})
-        att, depth = front.attitude, front.depth
-        psi = att.yaw_rad
-        if self._hover_heading is None:
-            self._hover_heading = psi
-        if front.velocity_fresh(t_s):
+            return BrainOutput(ThrusterCommand(t_s, np.zeros(cfg.vehicle.thrusters.count)), {"phase": "init"})
+        t_s = float(t_s)
+        psi = float(F[F_YAW])
+        if self.net_following.net_model == "map" and front.velocity_fresh(t_s):
             self.net_following.propagate(front.velocity_b, psi)
-        self.navigation.predict(t_s, psi)
-        if self.sea.active:
-            self._sea_tick(t_s)
+        self.sea.state = tick_start(
+            B,
+            F,
+            nav.R,
+            nav.N,
+            nav.params,
+            self.sea.params,
+            self.dt_s,
+            t_s,
+            self.current.state,
+            self.sea.state,
+        )
         extra: dict[str, float] = {}
         self._apply_operator(t_s)
         cfg = self.config
         if self.operator_mode != "auto":
-            return self._operator_step(t_s, att, depth.depth_m, extra)
+            return self._operator_step(t_s, extra)
+        refs = self._refs
+        distance, band = math.nan, math.nan
         if cfg.task == "inspection":
-            phase, refs = self._inspection_references(t_s, psi, depth.depth_m, extra)
+            phase, distance, band = self._inspection_references(t_s, refs, extra)
         elif cfg.task == "reference_tracking":
-            phase, refs = "track", cfg.references.at(t_s)
+            phase = "track"
+            schedule_references(self._schedule, t_s, refs)
         elif cfg.task == "path_following":
-            phase, refs = self.path_following.step(
-                psi,
-                front.position,
-                self.net_following.hover(self._hover_heading),
-                self.control.governor.scale,
-                self._velocity_error(),
-                extra,
-            )
+            phase, path_refs = self.path_following.step(
+                psi, front.position, self.net_following.hover(float(B[B_HOVER])), self.control.speed_scale,
+                velocity_error(B, F), extra,
+            )  # fmt: skip
+            path_refs.write(refs)
         else:
-            phase, refs = self._net_references(t_s, psi, extra)
-        self._last_refs = refs
-        u, v = front.feedback_velocity(refs.relative_velocity)
-        stale = front.velocity_stale(t_s, refs.relative_velocity)
-        tau, alloc = self.control.step(
-            refs, phase, self.dt_s, psi, att.r_radps, depth.depth_m, front.depth_rate(t_s), u, v, stale,
-            self._escape_away_rad, self.sea if self.sea.active else None, self.current.current_n_mps,
-        )  # fmt: skip
-        telemetry = self._telemetry(t_s, phase, refs, tau, alloc.horizontal_scale, stale, extra)
+            phase, distance = self._net_references(t_s, refs, extra)
+        commands, telemetry = self._tick_end(
+            t_s, phase, refs, phase == "search", B[B_ESCAPE], self.sea.active, distance, band, extra
+        )
         events, done = self._events(), False
         if self.mission is not None:
             done = self.mission.state.phase in ("done", "aborted")
         self._last_phase = phase
-        return BrainOutput(ThrusterCommand(t_s, alloc.commands), telemetry, events, done)
+        return BrainOutput(ThrusterCommand(t_s, commands), telemetry, events, done)
 
     def _events(self) -> tuple:
         events = tuple(self._operator_events)
@@ -658,93 +667,59 @@ class Brain:
             self._events_reported = len(self.mission.events)
         return events
 
-    def _operator_step(self, t_s: float, att, depth_m: float, extra: dict) -> BrainOutput:
+    def _operator_step(self, t_s: float, extra: dict) -> BrainOutput:
         """A tick the operator drives: manual thrust, hold or the surfacing of an abort."""
-        front, mode = self.front, self.operator_mode
+        F, mode = self.front.F, self.operator_mode
         phase = f"operator_{mode}"
-        refs = (
-            self._operator_references(t_s) if mode != "manual" else References(att.yaw_rad, 0.0, 0.0, depth_m)
-        )
-        u, v = front.feedback_velocity(False)
-        stale = front.velocity_stale(t_s, False)
-        if mode == "manual":
+        refs = self._refs
+        if mode != "manual":
+            self._operator_references(t_s).write(refs)
+            nan = math.nan
+            commands, telemetry = self._tick_end(t_s, phase, refs, False, nan, False, nan, nan, extra)
+        else:  # the sticks, allocated directly; the laws do not run
+            hold_references(refs, F[F_YAW], 0.0, F[F_DEPTH])
+            remember_references(self.B, refs)
             tau, alloc = self.control.direct(self._manual[1])
-        else:
-            tau, alloc = self.control.step(
-                refs,
-                phase,
-                self.dt_s,
-                att.yaw_rad,
-                att.r_radps,
-                depth_m,
-                front.depth_rate(t_s),
-                u,
-                v,
-                stale,
-                None,
-            )
-        self._last_refs = refs
-        telemetry = self._telemetry(t_s, phase, refs, tau, alloc.horizontal_scale, stale, extra)
-        done = mode == "abort" and depth_m <= SURFACE_DEPTH_M
+            commands = alloc.commands
+            nav, control = self.navigation, self.control
+            telemetry_row(
+                self._tel, t_s, F, nav.R, nav.N, control.C, nav.params, self.net_following.record.distance_m,
+                self.net_following.record.yaw_bias_rad, refs, math.nan, tau, self.guidance.los.gamma,
+                self.guidance.los.y_int, bool(front_velocity_stale(F, t_s, False)), math.nan,
+                control.params.laws, control.laws_state, self.sea.params, self.sea.state,
+            )  # fmt: skip
+            telemetry = self._telemetry(nav.status(t_s), phase, extra)
+        done = mode == "abort" and F[F_DEPTH] <= SURFACE_DEPTH_M
         if done and self._last_phase != phase + "_done":
             self._operator_note(t_s, "aborted", EventCode.AT_SURFACE)
             phase = telemetry["phase"] = phase + "_done"
         self._last_phase = phase
-        return BrainOutput(ThrusterCommand(t_s, alloc.commands), telemetry, self._events(), done)
+        return BrainOutput(ThrusterCommand(t_s, commands), telemetry, self._events(), bool(done))
 
-    def _sea_telemetry(self) -> dict[str, float]:
-        """The sea laws' telemetry, each NaN while its law is off."""
-        p, ff = self.sea.params, self.control.feedforward
-        return {
-            "tau_ff_x_n": float(ff[0]) if p.current_feedforward else math.nan,
-            "tau_ff_y_n": float(ff[1]) if p.current_feedforward else math.nan,
-            "d_margin_m": self.sea.margin_m if p.adaptive_distance else math.nan,
-            "wave_period_s": self.sea.wave_period_s if p.wave_filter else math.nan,
-        }
-
-    def _telemetry(self, t_s, phase, refs, tau, horizontal_scale, stale, extra) -> dict[str, float | str]:
-        cfg, front, nav = self.config, self.front, self.navigation
-        est = nav.estimate(t_s)
-        d_est = extra.pop("d_est_m", est.distance_m if est is not None else math.nan)
-        wv = front.water_velocity_b
-        path = self.path_following
+    def _tick_end(self, t_s, phase, refs, search, escape_rad, apply_sea, distance, band, extra):
+        """The end of a tick (:func:`~netpen.brain.tick.tick_end`): control, allocation and the
+        telemetry. Returns the thruster commands and the telemetry."""
+        cfg, nav, path, control = self.config, self.navigation, self.path_following, self.control
         los = path.los if cfg.task == "path_following" and path is not None else self.guidance.los
-        tel = {k: math.nan for k in TELEMETRY_KEYS}
-        tel.update(
-            {
-                "d_est_m": d_est,
-                "ye_est_m": d_est - cfg.guidance.distance_m,
-                "psi_d_rad": refs.psi_d_rad,
-                "psi_n_est_rad": wrap_angle(refs.psi_d_rad - self.guidance.yaw_bias_rad),
-                "u_d_mps": refs.u_d_mps,
-                "v_d_mps": refs.v_d_mps,
-                "depth_d_m": refs.depth_d_m,
-                "u_est_mps": float(front.velocity_b[0]),
-                "v_est_mps": float(front.velocity_b[1]),
-                "ur_est_mps": float(wv[0]) if wv is not None else math.nan,
-                "vr_est_mps": float(wv[1]) if wv is not None else math.nan,
-                "beams_used": est.beams_used if est is not None else 0,
-                "estimate_age_s": t_s - est.t_fit_s if est is not None else math.nan,
-                "tau_cmd_x_n": tau[0],
-                "tau_cmd_y_n": tau[1],
-                "tau_cmd_z_n": tau[2],
-                "tau_cmd_n_nm": tau[3],
-                "horizontal_scale": horizontal_scale,
-                "speed_scale": self.control.governor.scale,
-                "supervisor_gamma": los.gamma,
-                "y_int_m": los.y_int,
-                **self._sea_telemetry(),
-                **extra,
-            }
-        )
-        tel.update(self.control.sliding_telemetry())
-        tel["velocity_stale"] = float(stale)
-        tel["d_fit_m"] = nav.fit_distance_m
-        if nav.kalman is not None:
-            t_fit = nav.kalman.t_fit_s
-            tel["nav_time_since_fit_s"] = t_s - t_fit if math.isfinite(t_fit) else math.nan
-            tel["nav_rejected_beams"] = float(nav.kalman.rejected_beams)
-        tel["nav_status"] = nav.status(t_s)
+        current, a, following = self.current.state, control.allocator, self.net_following.record
+        have_current = not math.isnan(current.north_mps)
+        cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
+        tau, commands = np.empty(4), np.empty(a.B_pinv.shape[0])
+        control.laws_state, self.sea.state, nav_status = tick_end(
+            control.params, nav.params, self.sea.params, control.C, self.front.F, nav.R, nav.N, self.B,
+            control.laws_state, self.sea.state, refs, bool(search), t_s, self.dt_s, float(escape_rad),
+            bool(apply_sea), have_current, cn, ce, a.B_pinv, a.B, a.lo, a.hi, tau, control.forces, commands,
+            control.achieved, self._tel, following.distance_m, following.yaw_bias_rad, float(distance),
+            los.gamma, los.y_int, float(band),
+        )  # fmt: skip
+        return commands, self._telemetry(NAV_STATUS[nav_status], phase, extra)
+
+    def _telemetry(self, nav_status: str, phase: str, extra: dict) -> dict[str, float | str]:
+        """The tick's telemetry row as a dictionary, with the python brain's own keys (``extra``),
+        the phase and the navigation status."""
+        tel: dict[str, float | str] = dict(zip(TELEMETRY_KEYS, self._tel.tolist(), strict=True))
+        tel.update(extra)
+        tel["nav_status"] = nav_status
         tel["phase"] = phase
         return tel
 

@@ -264,7 +264,7 @@ def nav_update(N, t, ranges, valid_in, velocity_valid, velocity, fom, roll, pitc
         Beam directions scaled to unit boresight component (6.1), {d}.
     cos_gamma : float
         cos of the beam tilt gamma from the boresight.
-    p_dvl : numpy.ndarray, shape (3,)
+    p_dvl : tuple of float
         Position of the DVL in {b}, m.
     """
     if _is_repeat(N, t, ranges, prm):
@@ -399,7 +399,7 @@ class NetStateEstimator:
         self.params = params if params is not None else EstimatorParams()
         self._beams = (geometry.unit_beams_d(), geometry.beam_vectors_d())
         self._cos_gamma = math.cos(geometry.beam_angle_rad)
-        self._p_dvl = np.asarray(geometry.p_dvl_b_m, float)
+        self._p_dvl = tuple(float(c) for c in geometry.p_dvl_b_m)  # as the compiled engine passes it
         self.reset()
 
     def reset(self) -> None:

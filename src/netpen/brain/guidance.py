@@ -284,6 +284,22 @@ def governor_step(p: GovernorParams, scale: float, horizontal_scale: float, dt_s
     return min(1.0, max(0.0, scale))
 
 
+def governor_params(p: SpeedGovernorParams) -> GovernorParams:
+    """The compiled governor's record for ``p``.
+
+    Parameters
+    ----------
+    p : SpeedGovernorParams
+        The governor's parameters.
+
+    Returns
+    -------
+    GovernorParams
+        The record :func:`governor_step` reads.
+    """
+    return GovernorParams(bool(p.enabled), float(p.slowdown_time_s), float(p.recovery_time_s))
+
+
 class ThrustLimitedSpeed:
     """Yields along-path speed to distance keeping when the thrusters run out.
 
@@ -303,7 +319,7 @@ class ThrustLimitedSpeed:
 
     def __init__(self, params: SpeedGovernorParams):
         self.params = params
-        self.record = GovernorParams(params.enabled, params.slowdown_time_s, params.recovery_time_s)
+        self.record = governor_params(params)
         self.reset()
 
     def reset(self) -> None:

@@ -1445,6 +1445,8 @@ class MissionSupervisor:
         self.events: list[MissionEvent] = []
         self._noted: set[str] = set()  # every note's text is recorded once, whatever its code
         self._buffer = np.zeros(MAX_EVENTS_PER_TICK, EVENT_DTYPE)
+        # for the brain's compiled glue (netpen.brain.tick), which writes several notes at once
+        self.buffer = np.zeros(4 * MAX_EVENTS_PER_TICK, EVENT_DTYPE)
 
     @property
     def state(self) -> MissionStateView:
@@ -1454,6 +1456,18 @@ class MissionSupervisor:
     def _keep(self, n: int, text: str | None = None) -> None:
         """Append the buffer's first ``n`` events to the log (``text`` for free text)."""
         self.events.extend(events_from_rows(self._buffer[:n], self._noted, text))
+
+    def keep(self, n: int) -> None:
+        """Append the first ``n`` events the brain's compiled glue wrote into :attr:`buffer` to the
+        log (every note's text once).
+
+        Parameters
+        ----------
+        n : int
+            How many rows of :attr:`buffer` were written.
+        """
+        if n:
+            self.events.extend(events_from_rows(self.buffer[:n], self._noted))
 
     @staticmethod
     def _code_and_text(reason: str | int, args: Sequence[float], suffix: str = "") -> tuple[int, str]:

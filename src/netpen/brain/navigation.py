@@ -3,6 +3,11 @@
 The plane f = -x + b y + c z + d = 0 in {d} is fitted by least squares to the
 valid beam hits (6.2)-(6.3); three beams give the exact plane, fewer give no
 new estimate and the estimator holds its last one (and says so).
+
+The held estimate is one float array whose every slot has a name (``R[FIT_D]`` is
+the distance), updated by the compiled :func:`plane_fit_update` (the compiled
+engine calls it too); :class:`NetPlaneEstimator` owns one such array and adds the
+future and past planes of (6.12)-(6.13) on the python side.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from netpen._jit import njit
-from netpen.dvl_geometry import DvlGeometry
+from netpen.dvl_geometry import DvlGeometry, beam_points_d
 from netpen.frames import rotation_from_euler
 from netpen.messages import DvlMessage
 
@@ -227,8 +232,75 @@ class NetEstimate:
     points_d: np.ndarray | None = None  # (k, 3) the valid hits of this ping in {d}
 
 
+# -- the held estimate: one float array, a name for every slot ------------------------------------
+# whether there is one, the time of its fit (s), the distance CO -> net (m), the net-normal
+# heading toward the net (rad, NED), the beams of the last ping, whether that ping made the fit
+FIT_HAVE, FIT_T, FIT_D, FIT_PSI, FIT_BEAMS, FIT_FRESH = range(6)
+FIT_SIZE = 6
+
+
+def fit_state() -> np.ndarray:
+    """A held estimate of a fit that has seen no ping.
+
+    Returns
+    -------
+    numpy.ndarray, shape (FIT_SIZE,)
+        The record; slots named by the ``FIT_*`` constants.
+    """
+    R = np.zeros(FIT_SIZE)
+    R[FIT_T] = R[FIT_D] = R[FIT_PSI] = math.nan
+    return R
+
+
+@njit
+def plane_fit_update(R, t_s, ranges_m, valid, roll_rad, pitch_rad, yaw_rad, beam_vectors_d, cos_beam_angle,
+                     p_dvl_b_m) -> bool:  # fmt: skip
+    """Fit one ping (6.1)-(6.6), (6.11), or hold the last fit: the thesis's single-ping estimate.
+
+    Fewer than three valid beams give no new fit: the held estimate keeps its fit and takes the
+    beam count of this ping, not fresh.
+
+    Parameters
+    ----------
+    R : numpy.ndarray, shape (FIT_SIZE,)
+        The held estimate, written in place.
+    t_s : float
+        Time of the ping, s.
+    ranges_m : numpy.ndarray, shape (4,)
+        Slant ranges, m.
+    valid : numpy.ndarray of bool, shape (4,)
+        Beam validity.
+    roll_rad, pitch_rad, yaw_rad : float
+        Vehicle attitude at the ping, rad ({d} is aligned with {b}).
+    beam_vectors_d : numpy.ndarray, shape (4, 3)
+        Beam directions with unit boresight component, {d}.
+    cos_beam_angle : float
+        cos of the beam tilt from the boresight.
+    p_dvl_b_m : tuple of float
+        Position of the DVL relative to the CO, m, {b}.
+
+    Returns
+    -------
+    bool
+        Whether this ping made a new fit.
+    """
+    n_valid = 0
+    for j in range(4):
+        n_valid += valid[j]
+    if n_valid < 3:
+        if R[FIT_HAVE] > 0:
+            R[FIT_BEAMS], R[FIT_FRESH] = n_valid, 0.0
+        return False
+    b, c, d = fit_plane_coefficients(beam_points_d(ranges_m, beam_vectors_d, cos_beam_angle), valid)
+    R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)  # {d} aligned with {b}
+    R[FIT_HAVE], R[FIT_T], R[FIT_D] = 1.0, t_s, plane_distance_m(b, c, d, p_dvl_b_m)
+    R[FIT_PSI], R[FIT_BEAMS], R[FIT_FRESH] = plane_net_heading_rad(b, c, R_nd), n_valid, 1.0
+    return True
+
+
 class NetPlaneEstimator:
-    """Turns DVL pings into a held net estimate (distance, net-normal heading), chapter 6.
+    """Turns DVL pings into a held net estimate (distance, net-normal heading), chapter 6: the owner
+    of one held estimate (``R``, the ``FIT_*`` slots of :func:`plane_fit_update`).
 
     Parameters
     ----------
@@ -244,12 +316,16 @@ class NetPlaneEstimator:
         self.geometry = geometry
         self.direction = direction
         self.future_and_past = future_and_past  # the extra fits of (6.12)-(6.13)
+        self.beam_vectors_d = geometry.beam_vectors_d()
+        self.cos_beam_angle = math.cos(geometry.beam_angle_rad)
+        self.p_dvl_b_m = tuple(float(c) for c in geometry.p_dvl_b_m)
         self.reset()
 
     def reset(self) -> None:
         """Forget the held estimate and the count of pings without a fit."""
-        self.estimate: NetEstimate | None = None
+        self.R = fit_state()
         self.pings_without_fit = 0
+        self._fresh_extras: dict = {}
 
     def update(self, msg: DvlMessage, roll_rad: float, pitch_rad: float, yaw_rad: float):
         """Fit the ping; returns the new estimate, or the held one (``fresh=False``).
@@ -270,38 +346,62 @@ class NetPlaneEstimator:
             Distance (m), net-normal heading (rad, NED), beams used, optional future/past plane
             headings and distances, and the hit points (m, {d}); None before the first fit.
         """
-        valid = np.asarray(msg.beam_valid, bool)
-        if valid.sum() < 3:
-            self.pings_without_fit += 1
-            if self.estimate is not None:
-                self.estimate = NetEstimate(
-                    self.estimate.t_fit_s,
-                    self.estimate.distance_m,
-                    self.estimate.net_heading_rad,
-                    int(valid.sum()),
-                    fresh=False,
-                )
-            return self.estimate
-        all_points = self.geometry.points_from_slant_ranges(np.asarray(msg.slant_range_m))
-        points_d = all_points[valid]
-        fit = fit_plane(points_d)
-        R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)  # {d} aligned with {b}
-        p_dvl = self.geometry.p_dvl_b_m
-        ahead = leading_beams(self.direction)
-        behind = tuple(j for j in range(4) if j not in ahead)
-        future = averaged_fit(all_points, valid, ahead) if self.future_and_past else None
-        past = averaged_fit(all_points, valid, behind) if self.future_and_past else None
-        self.pings_without_fit = 0
-        self.estimate = NetEstimate(
-            t_fit_s=msg.t_s,
-            distance_m=distance_from_plane(fit, p_dvl),
-            net_heading_rad=net_heading_from_plane(fit, R_nd),
-            beams_used=int(valid.sum()),
-            fresh=True,
-            future_heading_rad=net_heading_from_plane(future, R_nd) if future else None,
-            past_heading_rad=net_heading_from_plane(past, R_nd) if past else None,
-            future_distance_m=distance_from_plane(future, p_dvl) if future else None,
-            past_distance_m=distance_from_plane(past, p_dvl) if past else None,
-            points_d=points_d,
-        )
+        ranges = np.asarray(msg.slant_range_m, float)
+        valid = np.asarray(msg.beam_valid, np.bool_)
+        fitted = plane_fit_update(
+            self.R, float(msg.t_s), ranges, valid, float(roll_rad), float(pitch_rad), float(yaw_rad),
+            self.beam_vectors_d, self.cos_beam_angle, self.p_dvl_b_m,
+        )  # fmt: skip
+        self.after_fit(fitted, ranges, valid, roll_rad, pitch_rad, yaw_rad)
         return self.estimate
+
+    def after_fit(self, fitted: bool, ranges_m: np.ndarray, valid: np.ndarray, roll_rad: float,
+                  pitch_rad: float, yaw_rad: float) -> None:  # fmt: skip
+        """After :func:`plane_fit_update`: the hit points and (with ``future_and_past``) the future
+        and past planes (6.12)-(6.13) of a ping that made a fit.
+
+        Parameters
+        ----------
+        fitted : bool
+            Whether the ping made a new fit.
+        ranges_m : numpy.ndarray, shape (4,)
+            Slant ranges, m.
+        valid : numpy.ndarray of bool, shape (4,)
+            Beam validity.
+        roll_rad, pitch_rad, yaw_rad : float
+            Vehicle attitude at the ping, rad.
+        """
+        if not fitted:
+            self.pings_without_fit += 1
+            self._fresh_extras = {}
+            return
+        self.pings_without_fit = 0
+        all_points = self.geometry.points_from_slant_ranges(ranges_m)
+        extras: dict = {"points_d": all_points[valid]}
+        if self.future_and_past:
+            R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)
+            p_dvl = self.geometry.p_dvl_b_m
+            ahead = leading_beams(self.direction)
+            behind = tuple(j for j in range(4) if j not in ahead)
+            future = averaged_fit(all_points, valid, ahead)
+            past = averaged_fit(all_points, valid, behind)
+            if future:
+                extras["future_heading_rad"] = net_heading_from_plane(future, R_nd)
+                extras["future_distance_m"] = distance_from_plane(future, p_dvl)
+            if past:
+                extras["past_heading_rad"] = net_heading_from_plane(past, R_nd)
+                extras["past_distance_m"] = distance_from_plane(past, p_dvl)
+        self._fresh_extras = extras
+
+    @property
+    def estimate(self) -> NetEstimate | None:
+        """The held estimate (with the future and past planes and the hits of a fresh fit); None
+        before the first fit."""
+        R = self.R
+        if R[FIT_HAVE] == 0:
+            return None
+        fresh = bool(R[FIT_FRESH] > 0)
+        return NetEstimate(
+            float(R[FIT_T]), float(R[FIT_D]), float(R[FIT_PSI]), int(R[FIT_BEAMS]), fresh,
+            **(self._fresh_extras if fresh else {}),
+        )  # fmt: skip

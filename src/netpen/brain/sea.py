@@ -225,6 +225,33 @@ def wave_frequency_radps(p: SeaParams, st: SeaState) -> float:
 
 
 @njit
+def wave_excursion_m(p: SeaParams, st: SeaState) -> float:
+    """Standard deviation of the wave-induced horizontal displacement, m: the wave velocity's
+    (sqrt m0) over the wave filter's frequency.
+
+    Parameters
+    ----------
+    p : SeaParams
+        The sea laws' parameters.
+    st : SeaState
+        Their state (the measured spectrum).
+
+    Returns
+    -------
+    float
+        The excursion, m; 0 without the wave filter or a spectrum yet.
+    """
+    if not (sea_on(p) and p.wave_filter):
+        return 0.0
+    w0 = wave_frequency_radps(p, st)
+    period = 2.0 * math.pi / w0 if not math.isnan(w0) else math.nan
+    m0 = st.spectrum.m0
+    if not (math.isfinite(period) and period > 0 and m0 > 0):
+        return 0.0
+    return math.sqrt(m0) * period / (2.0 * math.pi)
+
+
+@njit
 def notch_coefficients(w0_radps: float, zeta_zero: float, zeta_pole: float, dt_s: float):
     """Tustin (prewarped at w0) coefficients of N(s) = (s^2 + 2 zeta_z w0 s + w0^2) /
     (s^2 + 2 zeta_p w0 s + w0^2) (Fossen 2021, (10.28)).
@@ -524,9 +551,19 @@ class SeaStage:
         self.state = SeaState()
 
     @property
+    def params(self) -> SeaParams:
+        """The switches and tuning."""
+        return self._params
+
+    @params.setter
+    def params(self, params: SeaParams) -> None:
+        self._params = params
+        self._active = bool(sea_on(params))  # asked every tick: once per parameter set
+
+    @property
     def active(self) -> bool:
-        """Whether any of the sea laws is switched on."""
-        return sea_on(self.params)
+        """Whether any of the sea laws is switched on (:func:`sea_on`)."""
+        return self._active
 
     def sample(self, t_s, v_ground_b, v_water_b, yaw_rad, current_n_mps) -> None:
         """A water-velocity sample (:func:`sea_sample`).

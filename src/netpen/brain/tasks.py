@@ -13,32 +13,172 @@ each ping, and differentiating it would kick the yaw thrusters. Fewer than three
 valid beams: hold the last net estimate (phase "hold"). No fit for
 ``net_timeout_s``: stop along-net motion and hover (phase "lost"). No fit yet:
 hover (phase "wait").
+
+Net following's step is written once, as the compiled :func:`net_following_step` over
+the record :class:`NetFollowingParams` (the compiled engine calls it too);
+:class:`NetFollowingReferences` owns its parameters, the LOS state and the python-only
+net models (the curved path and the hit map answer through :class:`NetModelInputs`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from netpen._jit import njit
 from netpen.brain.guidance import (
     CrabbingLos,
     GuidanceParams,
     NetFollowingGuidance,
     crosstrack_from_distance,
     feedforward_crosstrack,
+    feedforward_term_m,
+    los_step,
+    path_crosstrack_m,
     side_angle,
 )
 from netpen.brain.navigation import NetEstimate, leading_beams
 from netpen.brain.net_map import NetPointMap
 from netpen.brain.paths import Path, curved_path_from_planes
-from netpen.brain.references import References
+from netpen.brain.references import (
+    REF_DEPTH_D,
+    REF_PSI_D,
+    REF_RELATIVE,
+    REF_SIZE,
+    REF_U_D,
+    REF_V_D,
+    REF_Y_E,
+    References,
+    hold_references,
+)
 from netpen.frames import wrap_angle
 from netpen.messages import PositionMessage
 
+# net following's phases, by code (0: "init", before attitude and depth arrive)
+NET_PHASES = ("init", "wait", "lost", "follow", "hold")
+WAIT, LOST, FOLLOW, HOLD = 1, 2, 3, 4
+
+
+class NetFollowingParams(NamedTuple):
+    """What :func:`net_following_step` reads of the guidance parameters (:class:`GuidanceParams`)."""
+
+    distance_m: float  # d_d
+    depth_m: float  # z_d
+    starboard: bool  # the travel direction
+    yaw_bias_rad: float  # the heading offset toward the travel direction (look_ahead_yaw)
+    relative_velocity: bool  # references through the water (7.10)
+    feedforward_rho_m: float  # rho of (7.12); 0: off
+    net_timeout_s: float  # no fit for longer: "lost"
+    dt_s: float  # the brain's tick
+
+
+class NetModelInputs(NamedTuple):
+    """What a net model other than the plane answers (NaN: nothing, the plane's answer stands)."""
+
+    map_distance_m: float = math.nan  # the hit map's distance and normal heading (the "map" model)
+    map_heading_rad: float = math.nan
+    future_heading_rad: float = math.nan  # psi_f of the future plane, for the feedforward (7.12)
+    curved_y_e_m: float = math.nan  # the curved path's crosstrack and normal heading (6.16)-(6.22)
+    curved_heading_rad: float = math.nan
+
+
+PLANE = NetModelInputs()  # the plane model: nothing else to say
+
+
+@njit
+def net_following_step(p: NetFollowingParams, los_p, los_state, t_s, psi_rad, have_estimate, t_fit_s, fresh,
+                       net_heading_rad, distance_m, model: NetModelInputs, hover_heading_rad, speed_scale,
+                       u_err, v_err, refs):  # fmt: skip
+    """Net following's references from the net estimate: the phase, and ``refs`` written.
+
+    No estimate: hover on ``hover_heading_rad`` ("wait"); no fit for ``net_timeout_s``: hover
+    facing the last net ("lost"); else "follow" (a fresh fit) or "hold" (the held one): psi_d on
+    the net normal (7.1), the crosstrack from the distance (7.11) (with the feedforward (7.12),
+    or the curved path's), u_d and v_d from the LOS law (7.2)/(7.10) with the supervisor (7.14).
+
+    Parameters
+    ----------
+    p : NetFollowingParams
+        The guidance parameters.
+    los_p : LosParams
+        The LOS law's parameters.
+    los_state : LosState
+        The LOS law's state.
+    t_s : float
+        Time, s.
+    psi_rad : float
+        Heading, rad, NED.
+    have_estimate : bool
+        Whether there is a net estimate.
+    t_fit_s : float
+        Time of its fit, s.
+    fresh : bool
+        Whether the estimate's fit is fresh.
+    net_heading_rad : float
+        The estimate's net-normal heading toward the net, rad, NED.
+    distance_m : float
+        The distance guidance reads, m.
+    model : NetModelInputs
+        The map's or the curved path's answer (:data:`PLANE`: none).
+    hover_heading_rad : float
+        Heading to hold while waiting for a first estimate, rad, NED.
+    speed_scale : float
+        Scale in [0, 1] on the along-path speed.
+    u_err, v_err : float
+        (u - u_d, v - v_d) against the last references, m/s, body frame, for the supervisor (7.14).
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references, written in place (depth z_d).
+
+    Returns
+    -------
+    phase : int
+        WAIT, LOST, FOLLOW or HOLD.
+    distance_m : float
+        The distance the crosstrack was made from, m (NaN while waiting or lost).
+    los_state : LosState
+        The LOS law's new state.
+    """
+    if not have_estimate:
+        hold_references(refs, hover_heading_rad, 0.0, p.depth_m)
+        return WAIT, math.nan, los_state
+    if t_s - t_fit_s > p.net_timeout_s:
+        hold_references(refs, net_heading_rad, 0.0, p.depth_m)
+        return LOST, math.nan, los_state
+    phase = FOLLOW if fresh else HOLD
+    heading = net_heading_rad
+    if not math.isnan(model.map_distance_m):
+        distance_m, heading = model.map_distance_m, model.map_heading_rad
+    if not math.isnan(model.curved_y_e_m):
+        y_e, normal = model.curved_y_e_m, model.curved_heading_rad
+    else:
+        normal = heading
+        y_e = path_crosstrack_m(distance_m, p.distance_m, p.starboard)  # (7.11)
+        if p.feedforward_rho_m > 0 and not math.isnan(model.future_heading_rad):  # (7.12)
+            y_e = y_e + feedforward_term_m(
+                heading, model.future_heading_rad, p.feedforward_rho_m, p.starboard
+            )
+    psi_d = wrap_angle(normal + p.yaw_bias_rad)  # (7.1)
+    u_d, v_d, los_state = los_step(los_p, los_state, psi_rad, psi_d, y_e, p.dt_s, speed_scale, u_err, v_err)
+    for i in range(REF_SIZE):
+        refs[i] = 0.0
+    refs[REF_PSI_D], refs[REF_U_D], refs[REF_V_D], refs[REF_DEPTH_D], refs[REF_Y_E] = (
+        psi_d,
+        u_d,
+        v_d,
+        p.depth_m,
+        y_e,
+    )
+    refs[REF_RELATIVE] = 1.0 if p.relative_velocity else 0.0
+    return phase, distance_m, los_state
+
 
 class NetFollowingReferences:
-    """Net-following references from the net estimate, with the net model chosen.
+    """Net-following references from the net estimate, with the net model chosen: the owner of
+    :func:`net_following_step`'s parameters (``record``) and of the LOS law, the hit map and the
+    curved path.
 
     Parameters
     ----------
@@ -78,7 +218,16 @@ class NetFollowingReferences:
         self.dt_s = dt_s
         self.guidance = NetFollowingGuidance(params)
         self.net_map = NetPointMap(map_memory_s)
+        self._set_record()
         self.reset()
+
+    def _set_record(self) -> None:
+        g = self.params
+        self.record = NetFollowingParams(
+            float(g.distance_m), float(g.depth_m), g.direction == "starboard",
+            float(self.guidance.yaw_bias_rad), bool(g.relative_velocity), float(g.feedforward_rho_m),
+            float(self.net_timeout_s), float(self.dt_s),
+        )  # fmt: skip
 
     def retarget(self, params: GuidanceParams) -> None:
         """New guidance parameters from the operator (:meth:`NetFollowingGuidance.retarget`).
@@ -90,6 +239,7 @@ class NetFollowingReferences:
         """
         self.params = params
         self.guidance.retarget(params)
+        self._set_record()
 
     def reset(self) -> None:
         """Reset the guidance, empty the map and forget the cached curved path."""
@@ -150,79 +300,48 @@ class NetFollowingReferences:
         """
         return self.guidance.hover(heading_rad)
 
-    def step(
-        self,
-        t_s: float,
-        psi: float,
-        est: NetEstimate | None,
-        hover_heading: float | None,
-        speed_scale: float,
-        velocity_error: tuple[float, float],
-        extra: dict,
-    ) -> tuple[str, References]:
-        """(phase, references): "wait", "lost", "follow" or "hold", from the estimate guidance uses.
-
-        The raw fit's estimate carries its future and past planes. Diagnostics (``psi_f_rad``,
-        ``ye_ff_m`` of (7.12) with rho = 1 m, ``ye_curved_m``, ``d_est_m``) go into ``extra``.
+    def model_inputs(self, est: NetEstimate | None, distance_m: float, extra: dict) -> NetModelInputs:
+        """What the net model says besides the plane (:class:`NetModelInputs`), and the diagnostics
+        of the alternatives the thesis compares in Fig. 10.1 (``psi_f_rad``, ``ye_ff_m`` of (7.12)
+        with rho = 1 m, ``ye_curved_m``) into ``extra``.
 
         Parameters
         ----------
-        t_s : float
-            Time, s.
-        psi : float
-            Heading, rad, NED.
         est : NetEstimate or None
-            The net estimate (distance m, net-normal heading rad NED); None: none yet.
-        hover_heading : float or None
-            Heading to hold while waiting for a first estimate, rad, NED.
-        speed_scale : float
-            Scale in [0, 1] on the along-path speed (thrust governor).
-        velocity_error : tuple of float
-            (u - u_d, v - v_d), m/s, body frame, for the supervisor (7.14).
+            The net estimate (the raw fit's carries its future and past planes).
+        distance_m : float
+            The distance guidance reads, m.
         extra : dict
             Telemetry dictionary, filled in place.
 
         Returns
         -------
-        phase : str
-            "wait" (no estimate), "lost" (estimate older than ``net_timeout_s``), "follow" (a
-            fresh fit) or "hold" (the held estimate).
-        refs : References
-            Heading, surge, sway and depth references.
+        NetModelInputs
+            :data:`PLANE` for the plane model without feedforward.
         """
         if est is None:
-            return "wait", self.guidance.hover(hover_heading)
-        if t_s - est.t_fit_s > self.net_timeout_s:
-            return "lost", self.guidance.hover(est.net_heading_rad)
-        phase = "follow" if est.fresh else "hold"
+            return PLANE
         g = self.params
-        distance, heading = est.distance_m, est.net_heading_rad
-        # diagnostics of the alternatives the thesis compares in Fig. 10.1
+        if est.distance_m != distance_m:
+            est = dataclasses.replace(est, distance_m=distance_m)
         y_plane = crosstrack_from_distance(est.distance_m, g.distance_m, g.direction)
         wants_curved = self.net_model == "curved" or self.compare_net_models
         curved = self._curved_crosstrack(est) if wants_curved else None
+        future = math.nan
         if est.future_heading_rad is not None:
+            future = est.future_heading_rad
             extra["psi_f_rad"] = est.future_heading_rad
-            extra["ye_ff_m"] = feedforward_crosstrack(
-                y_plane, heading, est.future_heading_rad, 1.0, g.direction
-            )
+            extra["ye_ff_m"] = feedforward_crosstrack(y_plane, est.net_heading_rad, future, 1.0, g.direction)
         if curved is not None:
             extra["ye_curved_m"] = curved[0]
-        if self.net_model == "map":
-            near = self.net_map.nearest()
-            if near is not None:
-                distance, heading = near
-        if self.net_model == "curved" and curved is not None:
-            y_e, psi_d = curved
-            psi_d = wrap_angle(psi_d + self.guidance.yaw_bias_rad)
-            u_d, v_d = self.guidance.los.step(psi, psi_d, y_e, self.dt_s, speed_scale, velocity_error)
-            refs = References(psi_d, u_d, v_d, g.depth_m, y_e, relative_velocity=g.relative_velocity)
-        else:
-            refs = self.guidance.step(
-                distance, heading, psi, self.dt_s, speed_scale, est.future_heading_rad, velocity_error
-            )
-        extra["d_est_m"] = distance
-        return phase, refs
+        near = self.net_map.nearest() if self.net_model == "map" else None
+        map_d, map_psi = near if near is not None else (math.nan, math.nan)
+        curved_y, curved_psi = (
+            curved if self.net_model == "curved" and curved is not None else (math.nan, math.nan)
+        )
+        if math.isnan(future) and math.isnan(map_d) and math.isnan(curved_y):
+            return PLANE
+        return NetModelInputs(float(map_d), float(map_psi), float(future), float(curved_y), float(curved_psi))
 
     def _curved_crosstrack(self, est: NetEstimate) -> tuple[float, float] | None:
         """(y_e, psi_d) of the curved-path method (6.16)-(6.22), or None without 4 beams.

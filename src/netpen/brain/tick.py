@@ -1,0 +1,958 @@
+"""The brain's glue, written once: what a DVL message and an ESC report do, the order of a
+control tick, the notes the mission hears, which references each mission mode asks for, and
+the telemetry row.
+
+Every piece is a compiled function over named records: the front end's readings ``F``
+(:mod:`netpen.brain.frontend`), the raw fit ``R`` (:mod:`netpen.brain.navigation`), the
+filter ``N`` (:mod:`netpen.brain.estimator`), the control stage ``C``
+(:mod:`netpen.brain.actuation`) and this module's tick state ``B`` (the hover heading, the
+last references, the escape heading, the queued notes), each an array whose every slot has a
+name (arrays: a call from python costs no boxing), and the laws' NamedTuple states and
+parameters. :class:`~netpen.brain.brain.Brain` calls them one by one, with what only the python
+brain has in between (the operator, path following, the curved and map net models, the
+payload's findings, mission timing); :func:`brain_tick` is the same tick, call for call, for
+the tasks the compiled engine runs (net following, reference tracking and the inspection,
+``sim/compiled.py``), with the parameters :class:`BrainSetup` the brain builds
+(:meth:`~netpen.brain.brain.Brain.setup`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from netpen._jit import njit
+from netpen.brain.actuation import (
+    BACK_OFF_SPEED_MPS,
+    C_FAILED,
+    C_FF_X,
+    C_FF_Y,
+    C_HSCALE,
+    C_SPEED_SCALE,
+    ControlParams,
+    control_tick,
+    sliding_telemetry,
+)
+from netpen.brain.actuation import ORDER as CONTROL_ORDER
+from netpen.brain.current_estimate import (
+    REPORT_CHANGED,
+    REPORT_FIRST,
+    CurrentParams,
+    current_report,
+    current_update,
+)
+from netpen.brain.estimator import N_REJECT_RUN, N_REJECTED, N_REPEATS, N_TFIT, NAV_COASTING, NAV_OK
+from netpen.brain.frontend import (
+    F_CLOSEST,
+    F_DEPTH,
+    F_HAVE_ATT,
+    F_HAVE_DEPTH,
+    F_HAVE_WATER,
+    F_PITCH,
+    F_R,
+    F_ROLL,
+    F_VX,
+    F_VY,
+    F_WX,
+    F_WY,
+    F_YAW,
+    front_closest_return,
+    front_depth_rate,
+    front_feedback_velocity,
+    front_net_track,
+    front_velocity_fresh,
+    front_velocity_stale,
+    front_water_track,
+)
+from netpen.brain.guidance import LosParams
+from netpen.brain.mission import (
+    FOLLOW,
+    MODE_BACK_OFF,
+    MODE_ESCAPE,
+    MODE_FOLLOW,
+    MODE_SEARCH,
+    PHASES,
+    STEP_DEPTH,
+    EventCode,
+    MissionInputs,
+    MissionParams,
+    MissionPlan,
+    mission_abort,
+    mission_escape,
+    mission_note,
+    mission_step,
+)
+from netpen.brain.mission import NAV_COASTING as MISSION_NAV_COASTING
+from netpen.brain.mission import NAV_DVL_FROZEN as MISSION_NAV_DVL_FROZEN
+from netpen.brain.mission import NAV_LOST as MISSION_NAV_LOST
+from netpen.brain.mission import NAV_OK as MISSION_NAV_OK
+from netpen.brain.mission import NAV_SEARCHING as MISSION_NAV_SEARCHING
+from netpen.brain.net_navigation import (
+    NavParams,
+    fit_distance_m,
+    navigation_predict,
+    navigation_status,
+    navigation_update,
+    navigation_velocity,
+    net_estimate,
+    sanitise,
+)
+from netpen.brain.references import (
+    REF_DEPTH_D,
+    REF_PSI_D,
+    REF_RELATIVE,
+    REF_SIZE,
+    REF_U_D,
+    REF_V_D,
+    hold_references,
+    schedule_references,
+)
+from netpen.brain.sea import SeaParams, sea_on, sea_sample, sea_tick, wave_excursion_m, wave_frequency_radps
+from netpen.brain.tasks import NET_PHASES, PLANE, NetFollowingParams, net_following_step
+from netpen.brain.telemetry import TELEMETRY_KEYS
+from netpen.frames import wrap_angle
+
+# -- the phases a tick reports, by code: net following's, then the mission's (its own codes map
+# onto these), then reference tracking's; path following's and the operator's are the python brain's
+PHASE_NAMES = NET_PHASES + tuple(p for p in PHASES if p != "follow") + ("track",)
+MISSION_TO_PHASE = np.array([PHASE_NAMES.index(p) for p in PHASES], np.int64)
+PHASE_SEARCH = PHASE_NAMES.index("search")
+PHASE_DONE, PHASE_ABORTED = PHASE_NAMES.index("done"), PHASE_NAMES.index("aborted")
+PHASE_TRACK = PHASE_NAMES.index("track")  # reference tracking
+# the estimator's status codes (netpen.brain.estimator.NAV_STATUS) as the supervisor numbers them
+NAV_TO_MISSION = np.array([MISSION_NAV_SEARCHING, MISSION_NAV_SEARCHING, MISSION_NAV_OK, MISSION_NAV_LOST,
+                           MISSION_NAV_COASTING, MISSION_NAV_DVL_FROZEN], np.int64)  # fmt: skip
+DVL_BEAM_REJECTED, CURRENT, CURRENT_CHANGED, VELOCITY_LOST, DVL_NAN_RANGES = (
+    int(EventCode.DVL_BEAM_REJECTED), int(EventCode.CURRENT), int(EventCode.CURRENT_CHANGED),
+    int(EventCode.VELOCITY_LOST), int(EventCode.DVL_NAN_RANGES),
+)  # fmt: skip
+THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_FAILED = (
+    int(EventCode.THRUSTERS_REPORT_FAILURE), int(EventCode.THRUSTERS_HEALTHY),
+    int(EventCode.ESCAPE_THRUSTERS_FAILED), int(EventCode.THRUSTERS_FAILED),
+)  # fmt: skip
+
+# -- the tick state: one float array, a name for every slot ---------------------------------------
+(
+    B_HOVER, B_HAVE_HOVER,  # the heading of the first tick, held while there is no net yet (rad)
+    B_ESCAPE,  # the NED direction an escape pushes in, rad (NaN: not escaping)
+    B_BEAMS_NOTED,  # bit j set: beam j's failure was noted for the mission
+    B_D_GUIDE,  # the distance guidance reads with the sea laws (wave-filtered, minus the margin), m
+    B_HAVE_REFS,  # whether B_LAST_REFS holds a tick's references
+    B_N_NOTES,  # notes queued for the mission's next tick
+) = range(7)  # fmt: skip
+B_LAST_REFS = 7  # the last tick's references [REF_SIZE] (the REF_* slots)
+B_NOTES = B_LAST_REFS + REF_SIZE  # the queued notes, NOTES_MAX rows of (t_s, code, argument)
+NOTES_MAX = 8  # (identical notes are queued once: a tick sees at most a few)
+B_SIZE = B_NOTES + 3 * NOTES_MAX
+
+# -- the slots of a telemetry row (TELEMETRY_KEYS) this module fills ------------------------------
+(
+    T_D_EST, T_YE_EST, T_PSI_D, T_PSI_N_EST, T_U_D, T_V_D, T_DEPTH_D, T_U_EST, T_V_EST, T_UR_EST, T_VR_EST,
+    T_BEAMS, T_AGE, T_TAU_X, T_TAU_Y, T_TAU_Z, T_TAU_N, T_HSCALE, T_SPEED_SCALE, T_GAMMA, T_Y_INT, T_STALE,
+    T_D_FIT, T_NAV_AGE, T_NAV_REJECTED, T_BAND, T_FF_X, T_FF_Y, T_MARGIN, T_WAVE_PERIOD,
+) = (TELEMETRY_KEYS.index(k) for k in (
+    "d_est_m", "ye_est_m", "psi_d_rad", "psi_n_est_rad", "u_d_mps", "v_d_mps", "depth_d_m", "u_est_mps",
+    "v_est_mps", "ur_est_mps", "vr_est_mps", "beams_used", "estimate_age_s", "tau_cmd_x_n", "tau_cmd_y_n",
+    "tau_cmd_z_n", "tau_cmd_n_nm", "horizontal_scale", "speed_scale", "supervisor_gamma", "y_int_m",
+    "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams", "mission_band", "tau_ff_x_n",
+    "tau_ff_y_n", "d_margin_m", "wave_period_s",
+))  # fmt: skip
+T_S = tuple(TELEMETRY_KEYS.index(f"s_{d}") for d in CONTROL_ORDER)  # by control_tick's DOF order
+T_ALPHA = tuple(TELEMETRY_KEYS.index(f"alpha_{d}") for d in CONTROL_ORDER)
+
+
+def tick_state() -> np.ndarray:
+    """The tick state of a brain that has not ticked: no hover heading, references or notes, not
+    escaping.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B_SIZE,)
+        The state; slots named by the ``B_*`` constants.
+    """
+    B = np.zeros(B_SIZE)
+    B[B_ESCAPE] = B[B_D_GUIDE] = math.nan
+    return B
+
+
+class BrainSetup(NamedTuple):
+    """Everything :func:`brain_tick` reads of the brain (built by
+    :meth:`~netpen.brain.brain.Brain.setup`, from the brain's own objects)."""
+
+    nav: NavParams  # the estimators and the brain's DVL geometry
+    following: NetFollowingParams  # net following's guidance parameters
+    los: LosParams  # its LOS law
+    control: ControlParams  # the four laws, the governor, the overrides
+    sea: SeaParams  # the wave filter, current feedforward and adaptive margin (brain/sea.py)
+    current: CurrentParams  # the water-current estimate
+    inspection: bool  # the task is the inspection mission
+    tracking: bool  # the task is reference tracking ...
+    schedule: np.ndarray  # ... of these signals (ReferenceSchedule.record)
+    mission: MissionParams  # the supervisor's parameters (compiled_params; defaults without a mission)
+    plan: MissionPlan
+    dt_s: float  # the control period
+    allocation: tuple  # the healthy allocation (B_pinv, B, lo, hi)
+    # the allocation without thruster i, [i] (ThrustAllocator(failed=(i,)).B_pinv): what the
+    # brain switches to when its ESC telemetry reports that thruster failed
+    single_failure_pinv: np.ndarray
+
+
+class TickRecords(NamedTuple):
+    """The brain's state records (:meth:`~netpen.brain.brain.Brain.records`), what
+    :func:`brain_tick` carries from tick to tick."""
+
+    F: np.ndarray  # the front end's readings (netpen.brain.frontend)
+    R: np.ndarray  # the raw fit's held estimate (netpen.brain.navigation)
+    N: np.ndarray  # the Kalman filter's state (netpen.brain.estimator)
+    B: np.ndarray  # this module's tick state
+    C: np.ndarray  # the control stage's state (netpen.brain.actuation)
+    laws_state: tuple  # the four laws' ControlState, in the control stage's order
+    los_state: object  # net following's LosState
+    mission: object  # the supervisor's MissionState
+    current: object  # the CurrentState
+    sea: object  # the SeaState
+
+
+# -- messages in ------------------------------------------------------------------------------------
+@njit
+def queue_note(B, t_s, code, argument) -> None:
+    """Queue a note for the mission's next tick, in the order the messages came (a note already
+    queued with the same code and argument is not queued again: the mission logs each text once).
+
+    Parameters
+    ----------
+    B : numpy.ndarray, shape (B_SIZE,)
+        The tick state.
+    t_s : float
+        The message's time, s.
+    code : int
+        An :class:`~netpen.brain.mission.EventCode`.
+    argument : float
+        Its first template field (NaN: none).
+    """
+    n = int(B[B_N_NOTES])
+    for i in range(n):
+        row = B_NOTES + 3 * i
+        same = B[row + 2] == argument or (math.isnan(B[row + 2]) and math.isnan(argument))
+        if B[row + 1] == code and same:
+            return
+    if n < NOTES_MAX:
+        row = B_NOTES + 3 * n
+        B[row], B[row + 1], B[row + 2], B[B_N_NOTES] = t_s, code, argument, n + 1.0
+
+
+@njit
+def on_dvl(B, F, R, N, nav: NavParams, current_p, sea_p, t_s, ranges_m, valid, velocity_d_mps, velocity_valid,
+           water_d_mps, fom_mps, current, sea, notes):  # fmt: skip
+    """A DVL message (Brain.handle): the nearest returns, the raw fit and the filter, the
+    velocities moved from the transducer to the CO, the water current and the sea's spectrum.
+
+    Nothing without an attitude (the hits cannot be placed in {n}). NaN ranges flagged valid
+    are not valid, and noted for the mission.
+
+    Parameters
+    ----------
+    B, F, R, N : numpy.ndarray
+        The tick state, the readings, the raw fit and the filter (updated in place).
+    nav : NavParams
+        The navigation's parameters.
+    current_p : CurrentParams
+        The current estimate's parameters.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    t_s : float
+        The message's time, s.
+    ranges_m : numpy.ndarray, shape (4,)
+        Slant ranges, m.
+    valid : numpy.ndarray of bool, shape (4,)
+        Beam validity; sanitised in place.
+    velocity_d_mps : numpy.ndarray, shape (3,)
+        Bottom-track velocity, m/s, {d}.
+    velocity_valid : bool
+        The device's flag on it.
+    water_d_mps : numpy.ndarray, shape (3,)
+        Water-track velocity, m/s, {d} (NaN: none).
+    fom_mps : float
+        The device's figure of merit, m/s.
+    current : CurrentState
+        The current estimate.
+    sea : SeaState
+        The sea laws' state.
+    notes : bool
+        Queue notes (the brain has a mission).
+
+    Returns
+    -------
+    fitted : bool
+        Whether the raw fit made a new fit of this ping.
+    current : CurrentState
+        The new current estimate.
+    sea : SeaState
+        The sea laws' new state.
+    """
+    if F[F_HAVE_ATT] == 0:
+        return False, current, sea
+    if sanitise(ranges_m, valid) and notes:
+        queue_note(B, t_s, DVL_NAN_RANGES, math.nan)
+    v0, v1, v2 = velocity_d_mps[0], velocity_d_mps[1], velocity_d_mps[2]
+    velocity_valid = velocity_valid and math.isfinite(v0) and math.isfinite(v1) and math.isfinite(v2)
+    p_dvl = nav.p_dvl_b_m
+    front_closest_return(F, ranges_m, valid, nav.cos_beam_angle, p_dvl[0])
+    fitted = navigation_update(R, N, nav, t_s, ranges_m, valid, velocity_d_mps, velocity_valid, fom_mps,
+                               F[F_ROLL], F[F_PITCH], F[F_YAW])  # fmt: skip
+    fresh, vx, vy, vz = navigation_velocity(N, nav, velocity_d_mps, velocity_valid)
+    if fresh:
+        front_net_track(F, t_s, vx, vy, vz, p_dvl)
+    if front_water_track(F, water_d_mps, p_dvl) and fresh:
+        current = current_update(current_p, current, t_s, F[F_VX], F[F_VY], F[F_WX], F[F_WY], F[F_YAW])
+        if sea_on(sea_p):
+            sea = sea_sample(sea_p, sea, t_s, F[F_VX], F[F_VY], F[F_WX], F[F_WY], F[F_YAW], current.north_mps,
+                             current.east_mps)  # fmt: skip
+    return fitted, current, sea
+
+
+@njit
+def on_thruster_status(B, C, t_s, failed_mask, notes) -> bool:
+    """An ESC report (Brain.handle): the failed thrusters, noted for the mission when they change.
+
+    Parameters
+    ----------
+    B : numpy.ndarray, shape (B_SIZE,)
+        The tick state (the notes).
+    C : numpy.ndarray, shape (C_SIZE,)
+        The control stage's state (``C_FAILED``).
+    t_s : float
+        The report's time, s.
+    failed_mask : float
+        Bit i set: thruster i reports failed.
+    notes : bool
+        Queue notes (the brain has a mission).
+
+    Returns
+    -------
+    bool
+        Whether the failed set changed (the allocation changes with it).
+    """
+    if failed_mask == C[C_FAILED]:
+        return False
+    C[C_FAILED] = failed_mask
+    if notes:
+        if failed_mask > 0:
+            queue_note(B, t_s, THRUSTERS_REPORT_FAILURE, failed_mask)
+        else:
+            queue_note(B, t_s, THRUSTERS_HEALTHY, math.nan)
+    return True
+
+
+# -- the tick -------------------------------------------------------------------------------------
+@njit
+def tick_start(B, F, R, N, nav: NavParams, sea_p, dt_s, t_s, current, sea):
+    """The start of a tick: the hover heading (the first tick's), the filter predicted to now,
+    and the sea laws' guidance side (the distance guidance reads, the margin).
+
+    Parameters
+    ----------
+    B, F, R, N : numpy.ndarray
+        The tick state, the readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    dt_s : float
+        The control period, s.
+    t_s : float
+        Time, s.
+    current : CurrentState
+        The current estimate.
+    sea : SeaState
+        The sea laws' state.
+
+    Returns
+    -------
+    SeaState
+        The sea laws' new state.
+    """
+    psi = F[F_YAW]
+    if B[B_HAVE_HOVER] == 0:
+        B[B_HOVER], B[B_HAVE_HOVER] = psi, 1.0
+    navigation_predict(N, nav, t_s, psi)
+    if sea_on(sea_p):
+        have, _, d, heading, _, _ = net_estimate(R, N, nav, t_s)
+        have_current = not math.isnan(current.north_mps)
+        cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
+        B[B_D_GUIDE], sea = sea_tick(sea_p, sea, dt_s, have, d if have else math.nan,
+                                     heading if have else math.nan, have_current, cn, ce)  # fmt: skip
+    return sea
+
+
+@njit
+def guidance_distance(B, sea, distance_m, offset_m) -> float:
+    """The distance net following reads: the estimate's, or with the sea laws the wave-filtered
+    one less the margin; plus a reaction's offset (the crosstrack d - d_ref = (d + offset) - d_d,
+    so guidance keeps its d_d, and its state, while the vehicle closes in).
+
+    Parameters
+    ----------
+    B : numpy.ndarray, shape (B_SIZE,)
+        The tick state (``B_D_GUIDE``).
+    sea : bool
+        The sea laws are on.
+    distance_m : float
+        The estimate's distance, m.
+    offset_m : float
+        d_d - the reaction's distance reference, m (0: none).
+
+    Returns
+    -------
+    float
+        The distance, m.
+    """
+    return (B[B_D_GUIDE] if sea else distance_m) + offset_m
+
+
+@njit
+def velocity_error(B, F) -> tuple[float, float]:
+    """(u - u_d, v - v_d) against the last references, m/s, {b} (the speed supervisor's input).
+
+    Parameters
+    ----------
+    B : numpy.ndarray, shape (B_SIZE,)
+        The tick state (the last references).
+    F : numpy.ndarray, shape (F_SIZE,)
+        The readings.
+
+    Returns
+    -------
+    tuple of float
+        The errors; zero before the first references.
+    """
+    if B[B_HAVE_REFS] == 0:
+        return 0.0, 0.0
+    u, v = front_feedback_velocity(F, B[B_LAST_REFS + REF_RELATIVE] > 0.5)
+    return u - B[B_LAST_REFS + REF_U_D], v - B[B_LAST_REFS + REF_V_D]
+
+
+@njit
+def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea, speed_factor, speed_scale,
+                   t_s, along_scale, distance_offset_m, model, refs):  # fmt: skip
+    """Net following's references for this tick (:func:`~netpen.brain.tasks.net_following_step`)
+    from the estimate, the sea laws' distance and the speed scales.
+
+    Parameters
+    ----------
+    B, F, R, N : numpy.ndarray
+        The tick state, the readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    following : NetFollowingParams
+        Net following's parameters.
+    los_p : LosParams
+        Its LOS law's parameters.
+    los_state : LosState
+        Its LOS law's state.
+    sea : bool
+        The sea laws are on.
+    speed_factor : float
+        Their current speed-up's factor on the along-net speed.
+    speed_scale : float
+        The thrust-limited speed governor's scale.
+    t_s : float
+        Time, s.
+    along_scale : float
+        The mission's scale on the along-net speed (1: none).
+    distance_offset_m : float
+        A reaction's distance offset, m (:func:`guidance_distance`; 0: none).
+    model : NetModelInputs
+        The python brain's other net models (:data:`~netpen.brain.tasks.PLANE`: the plane).
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        Written: the references.
+
+    Returns
+    -------
+    phase : int
+        Net following's phase (into :data:`PHASE_NAMES`).
+    distance_m : float
+        The distance the crosstrack was made from, m (NaN while waiting or lost).
+    los_state : LosState
+        The LOS law's new state.
+    """
+    have, t_fit, d, heading, _, fresh = net_estimate(R, N, nav, t_s)
+    distance = guidance_distance(B, sea, d, distance_offset_m)
+    u_err, v_err = velocity_error(B, F)
+    scale = speed_scale * along_scale * (speed_factor if sea else 1.0)  # the current speed-up
+    return net_following_step(following, los_p, los_state, t_s, F[F_YAW], have, t_fit, fresh, heading,
+                              distance, model, B[B_HOVER], scale, u_err, v_err, refs)  # fmt: skip
+
+
+@njit
+def inspection_notes(B, F, R, N, nav: NavParams, current_p, abort_on_thruster_failure, failed_mask, t_s,
+                     mission, current, events, n):  # fmt: skip
+    """What the mission hears before its step: failed beams (once each), the queued notes, the
+    current's reports, a thruster failure (escape, or abort without a net) and a lost velocity.
+
+    Parameters
+    ----------
+    B, F, R, N : numpy.ndarray
+        The tick state, the readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    current_p : CurrentParams
+        The current estimate's parameters.
+    abort_on_thruster_failure : bool
+        The mission leaves the net on a thruster failure.
+    failed_mask : float
+        Bit i set: thruster i failed.
+    t_s : float
+        Time, s.
+    mission : MissionState
+        The supervisor's state.
+    current : CurrentState
+        The current estimate.
+    events : numpy.ndarray of EVENT_DTYPE
+        The event buffer, written from row ``n``.
+    n : int
+        Its first free row.
+
+    Returns
+    -------
+    mission : MissionState
+        The supervisor's new state.
+    current : CurrentState
+        The current estimate (its report marked).
+    n : int
+        The next free row.
+    """
+    have, _, _, heading, _, _ = net_estimate(R, N, nav, t_s)
+    if nav.kalman:  # a beam gated out too long, or stuck: said once per beam
+        prm = nav.estimator
+        for j in range(4):
+            failed = N[N_REJECT_RUN + j] >= prm.failed_beam_pings or N[N_REPEATS + j] >= prm.stuck_pings
+            bit = 1 << j
+            if failed and not (int(B[B_BEAMS_NOTED]) & bit):
+                B[B_BEAMS_NOTED] = float(int(B[B_BEAMS_NOTED]) | bit)
+                mission, n = mission_note(
+                    mission, t_s, DVL_BEAM_REJECTED, j + 1.0, math.nan, math.nan, events, n
+                )
+    for i in range(int(B[B_N_NOTES])):  # in the order the messages came, each at its message's time
+        row = B_NOTES + 3 * i
+        mission, n = mission_note(mission, B[row], int(B[row + 1]), B[row + 2], math.nan, math.nan, events, n)
+    B[B_N_NOTES] = 0.0
+    current, kind, speed, toward, was = current_report(current_p, current)
+    if kind == REPORT_FIRST:
+        mission, n = mission_note(mission, t_s, CURRENT, speed, toward, math.nan, events, n)
+    elif kind == REPORT_CHANGED:
+        mission, n = mission_note(mission, t_s, CURRENT_CHANGED, speed, toward, was, events, n)
+    if failed_mask > 0 and abort_on_thruster_failure:  # leave the net, surface
+        if have:
+            mission, n = mission_escape(mission, t_s, heading, ESCAPE_THRUSTERS_FAILED, failed_mask, math.nan,
+                                        math.nan, events, n)  # fmt: skip
+        else:
+            mission, n = mission_abort(
+                mission, t_s, THRUSTERS_FAILED, failed_mask, math.nan, math.nan, events, n
+            )
+    if not front_velocity_fresh(F, t_s) and (mission.phase == FOLLOW or mission.phase == STEP_DEPTH):
+        mission, n = mission_note(mission, t_s, VELOCITY_LOST, math.nan, math.nan, math.nan, events, n)
+    return mission, current, n
+
+
+@njit
+def inspection_step(mission_p, plan, F, R, N, nav: NavParams, sea_p, sea, horizontal_scale, t_s, mission,
+                    events, n):  # fmt: skip
+    """The supervisor's step (:func:`~netpen.brain.mission.mission_step`) on what the brain knows:
+    the net only while navigation trusts it, else the nearest raw return for safety; the
+    along-net speed and the wave excursion for a reaction.
+
+    Parameters
+    ----------
+    mission_p : MissionParams
+        The supervisor's parameters (compiled_params).
+    plan : MissionPlan
+        The bands, the distance and the direction.
+    F, R, N : numpy.ndarray
+        The readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    sea : SeaState
+        Their state.
+    horizontal_scale : float
+        The last allocation's scale of the horizontal demand.
+    t_s : float
+        Time, s.
+    mission : MissionState
+        The supervisor's state.
+    events : numpy.ndarray of EVENT_DTYPE
+        The event buffer, written from row ``n``.
+    n : int
+        Its first free row.
+
+    Returns
+    -------
+    mission : MissionState
+        The supervisor's new state.
+    cmd : MissionCommandRecord
+        What it wants this tick.
+    n : int
+        The next free row.
+    """
+    have, _, d, heading, _, _ = net_estimate(R, N, nav, t_s)
+    status = navigation_status(R, N, nav, t_s)
+    seen = have and status in (NAV_OK, NAV_COASTING)
+    along = math.nan
+    if seen and front_velocity_fresh(F, t_s):
+        # velocity over ground along the net's tangent (the normal turned 90 deg to starboard)
+        rel = heading - F[F_YAW]
+        along = -math.sin(rel) * F[F_VX] + math.cos(rel) * F[F_VY]
+    inputs = MissionInputs(
+        t_s, F[F_DEPTH], F[F_YAW], NAV_TO_MISSION[status], d if seen else math.nan,
+        heading if seen else math.nan, horizontal_scale, math.nan if seen else F[F_CLOSEST], along,
+        wave_excursion_m(sea_p, sea),
+    )  # fmt: skip
+    return mission_step(mission_p, plan, mission, inputs, events, n)
+
+
+@njit
+def reaction_offset_m(cmd, following) -> float:
+    """The crosstrack offset of a reaction's distance reference: d_d - d_ref, m (0: none).
+
+    Parameters
+    ----------
+    cmd : MissionCommandRecord
+        The supervisor's command.
+    following : NetFollowingParams
+        Net following's parameters (d_d).
+
+    Returns
+    -------
+    float
+        The offset, m.
+    """
+    return 0.0 if math.isnan(cmd.distance_d_m) else following.distance_m - cmd.distance_d_m
+
+
+@njit
+def mission_references(cmd, B, F, R, N, nav: NavParams, following, los_p, los_state, sea, speed_factor,
+                       speed_scale, t_s, model, refs):  # fmt: skip
+    """The references of the mission's mode: net following (at the mission's depth, speed scale
+    and a reaction's distance), the search's heading and speed, the escape's heading (and push),
+    backing off from the net, or hovering facing it.
+
+    Parameters
+    ----------
+    cmd : MissionCommandRecord
+        The supervisor's command of this tick.
+    B, F, R, N : numpy.ndarray
+        The tick state, the readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    following : NetFollowingParams
+        Net following's parameters.
+    los_p : LosParams
+        Its LOS law's parameters.
+    los_state : LosState
+        Its LOS law's state.
+    sea : bool
+        The sea laws are on.
+    speed_factor : float
+        Their current speed-up's factor on the along-net speed.
+    speed_scale : float
+        The thrust-limited speed governor's scale.
+    t_s : float
+        Time, s.
+    model : NetModelInputs
+        The python brain's other net models (:data:`~netpen.brain.tasks.PLANE`: the plane).
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        Written: the references.
+
+    Returns
+    -------
+    phase : int
+        The mission's phase (into :data:`PHASE_NAMES`).
+    distance_m : float
+        The distance net following's crosstrack was made from, m (NaN: not following).
+    los_state : LosState
+        The LOS law's new state.
+    """
+    have, _, _, heading, _, _ = net_estimate(R, N, nav, t_s)
+    status = navigation_status(R, N, nav, t_s)
+    seen = have and status in (NAV_OK, NAV_COASTING)
+    phase = MISSION_TO_PHASE[cmd.phase]
+    if cmd.mode == MODE_FOLLOW and seen:
+        # a reaction's distance (on top of the sea laws' margin, which stays in force)
+        offset = reaction_offset_m(cmd, following)
+        _, distance, los_state = net_references(
+            B, F, R, N, nav, following, los_p, los_state, sea, speed_factor, speed_scale, t_s,
+            cmd.speed_scale, offset, model, refs,
+        )  # fmt: skip
+        refs[REF_DEPTH_D] = cmd.depth_d_m
+        return phase, distance, los_state
+    if cmd.mode == MODE_SEARCH:
+        hold_references(refs, cmd.heading_d_rad, cmd.surge_d_mps, cmd.depth_d_m)
+    elif cmd.mode == MODE_ESCAPE:
+        B[B_ESCAPE] = cmd.heading_d_rad
+        hold_references(refs, cmd.heading_d_rad, 0.0, cmd.depth_d_m)
+    elif cmd.mode == MODE_BACK_OFF and have:
+        hold_references(refs, heading, BACK_OFF_SPEED_MPS, cmd.depth_d_m)
+    else:
+        hold_references(refs, heading if have else B[B_HOVER], 0.0, cmd.depth_d_m)
+    return phase, math.nan, los_state
+
+
+@njit
+def remember_references(B, refs) -> None:
+    """Keep this tick's references for the next (the speed supervisor's velocity error).
+
+    Parameters
+    ----------
+    B : numpy.ndarray, shape (B_SIZE,)
+        The tick state.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references.
+    """
+    for i in range(REF_SIZE):
+        B[B_LAST_REFS + i] = refs[i]
+    B[B_HAVE_REFS] = 1.0
+
+
+@njit
+def telemetry_row(tel, t_s, F, R, N, C, nav: NavParams, d_d_m, yaw_bias_rad, refs, d_guided_m, tau, gamma,
+                  y_int, stale, band, laws, laws_state, sea_p, sea) -> None:  # fmt: skip
+    """What the brain reports of this tick, into ``tel`` (slots in TELEMETRY_KEYS order; NaN what
+    does not apply, and the python brain's own keys).
+
+    Parameters
+    ----------
+    tel : numpy.ndarray, shape (len(TELEMETRY_KEYS),)
+        The row, written in place.
+    t_s : float
+        Time, s.
+    F, R, N, C : numpy.ndarray
+        The readings, the raw fit, the filter and the control stage.
+    nav : NavParams
+        The navigation's parameters.
+    d_d_m : float
+        The desired distance d_d, m.
+    yaw_bias_rad : float
+        Net following's heading offset toward the travel direction, rad.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references of this tick.
+    d_guided_m : float
+        The distance net following's crosstrack was made from, m (NaN: not following).
+    tau : numpy.ndarray, shape (4,)
+        The demanded [X, Y, Z, N].
+    gamma, y_int : float
+        The LOS law's Gamma (7.14) and integral state (7.10).
+    stale : bool
+        The surge and sway loops had no velocity to act on.
+    band : float
+        The inspection's 1-based depth band (NaN: no mission).
+    laws : tuple of ControlLaw
+        The four laws, in the control stage's order.
+    laws_state : tuple of ControlState
+        Their states.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    sea : SeaState
+        Their state.
+    """
+    for j in range(tel.shape[0]):
+        tel[j] = math.nan
+    have, t_fit, d, _, beams, _ = net_estimate(R, N, nav, t_s)
+    # the estimate, or (the sea laws off) the distance net following made its crosstrack from
+    d_est = d_guided_m if not math.isnan(d_guided_m) and not sea_on(sea_p) else (d if have else math.nan)
+    tel[T_D_EST], tel[T_YE_EST] = d_est, d_est - d_d_m
+    tel[T_PSI_D], tel[T_PSI_N_EST] = refs[REF_PSI_D], wrap_angle(refs[REF_PSI_D] - yaw_bias_rad)
+    tel[T_U_D], tel[T_V_D], tel[T_DEPTH_D] = refs[REF_U_D], refs[REF_V_D], refs[REF_DEPTH_D]
+    tel[T_U_EST], tel[T_V_EST] = F[F_VX], F[F_VY]
+    if F[F_HAVE_WATER] > 0:
+        tel[T_UR_EST], tel[T_VR_EST] = F[F_WX], F[F_WY]
+    tel[T_BEAMS], tel[T_AGE] = (beams, t_s - t_fit) if have else (0.0, math.nan)
+    tel[T_TAU_X], tel[T_TAU_Y], tel[T_TAU_Z], tel[T_TAU_N] = tau[0], tau[1], tau[2], tau[3]
+    tel[T_HSCALE], tel[T_SPEED_SCALE], tel[T_GAMMA], tel[T_Y_INT] = (
+        C[C_HSCALE],
+        C[C_SPEED_SCALE],
+        gamma,
+        y_int,
+    )
+    tel[T_BAND] = band
+    if sea_p.current_feedforward:
+        tel[T_FF_X], tel[T_FF_Y] = C[C_FF_X], C[C_FF_Y]
+    if sea_p.adaptive_distance:
+        tel[T_MARGIN] = sea.margin_m
+    if sea_p.wave_filter:
+        w0 = wave_frequency_radps(sea_p, sea)
+        tel[T_WAVE_PERIOD] = 2.0 * math.pi / w0 if not math.isnan(w0) else math.nan
+    sliding_telemetry(laws, laws_state, tel, T_S, T_ALPHA)
+    tel[T_STALE] = 1.0 if stale else 0.0
+    tel[T_D_FIT] = fit_distance_m(R, N, nav)
+    if nav.kalman:
+        tel[T_NAV_AGE] = t_s - N[N_TFIT] if math.isfinite(N[N_TFIT]) else math.nan
+        tel[T_NAV_REJECTED] = N[N_REJECTED]
+
+
+@njit
+def tick_end(ctrl, nav: NavParams, sea_p, C, F, R, N, B, laws_state, sea, refs, search, t_s, dt_s, escape_rad,
+             apply_sea, have_current, current_n_mps, current_e_mps, B_pinv, B_alloc, lo, hi, tau, forces,
+             commands, achieved, tel, d_d_m, yaw_bias_rad, d_guided_m, gamma, y_int, band):  # fmt: skip
+    """The end of a tick, whatever made its references: they are remembered, the surge and sway
+    feedback is chosen (through the water for relative references), control and allocation run
+    (:func:`~netpen.brain.actuation.control_tick`) and the telemetry row is written.
+
+    Parameters
+    ----------
+    ctrl : ControlParams
+        The control stage's parameters.
+    nav : NavParams
+        The navigation's parameters.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    C, F, R, N, B : numpy.ndarray
+        The control stage, the readings, the raw fit, the filter and the tick state.
+    laws_state : tuple of ControlState
+        The four laws' states, in the control stage's order.
+    sea : SeaState
+        The sea laws' state.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        This tick's references.
+    search : bool
+        The mission searches open water.
+    t_s, dt_s : float
+        Time and the control period, s.
+    escape_rad : float
+        Escaping: the NED direction to push in, rad; NaN otherwise.
+    apply_sea : bool
+        Apply the sea laws to control.
+    have_current : bool
+        Whether the water current estimate has a value.
+    current_n_mps, current_e_mps : float
+        The averaged water current, m/s, {n}.
+    B_pinv, B_alloc, lo, hi : numpy.ndarray
+        The allocation in use (:func:`~netpen.brain.allocation.allocate_into`).
+    tau : numpy.ndarray, shape (4,)
+        Written: the demanded [X, Y, Z, N].
+    forces, commands : numpy.ndarray, shape (n_thr,)
+        Written: the thruster forces and commands.
+    achieved : numpy.ndarray, shape (4,)
+        Written: what the allocation delivers.
+    tel : numpy.ndarray, shape (len(TELEMETRY_KEYS),)
+        Written: the telemetry row.
+    d_d_m, yaw_bias_rad : float
+        d_d, m, and net following's heading offset, rad (for the telemetry).
+    d_guided_m : float
+        The distance net following's crosstrack was made from, m (NaN: not following).
+    gamma, y_int : float
+        The LOS law's Gamma (7.14) and integral state (7.10) after this tick.
+    band : float
+        The inspection's 1-based depth band (NaN: no mission).
+
+    Returns
+    -------
+    laws_state : tuple of ControlState
+        The laws' new states.
+    sea : SeaState
+        The sea laws' new state.
+    nav_status : int
+        The navigation status code (:data:`~netpen.brain.estimator.NAV_STATUS`).
+    """
+    remember_references(B, refs)
+    relative = refs[REF_RELATIVE] > 0.5
+    u, v = front_feedback_velocity(F, relative)
+    stale = front_velocity_stale(F, t_s, relative)
+    laws_state, sea = control_tick(
+        ctrl, C, laws_state, refs, search, dt_s, F[F_YAW], F[F_R], F[F_DEPTH], front_depth_rate(F, t_s), u, v,
+        stale, escape_rad, apply_sea, sea_p, sea, have_current, current_n_mps, current_e_mps, B_pinv, B_alloc,
+        lo, hi, tau, forces, commands, achieved,
+    )  # fmt: skip
+    telemetry_row(tel, t_s, F, R, N, C, nav, d_d_m, yaw_bias_rad, refs, d_guided_m, tau, gamma, y_int, stale,
+                  band, ctrl.laws, laws_state, sea_p, sea)  # fmt: skip
+    return laws_state, sea, navigation_status(R, N, nav, t_s)
+
+
+@njit
+def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mission, current, sea, events, n,
+               refs, tau, forces, commands, achieved, tel):  # fmt: skip
+    """Brain.step for net following, the inspection and reference tracking: the same functions in
+    the same order (the python brain adds what only it has between them).
+
+    Parameters
+    ----------
+    setup : BrainSetup
+        The brain's parameters.
+    t_s : float
+        Time, s.
+    F, R, N, B, C : numpy.ndarray
+        The readings, the raw fit, the filter, the tick state and the control stage.
+    laws_state : tuple of ControlState
+        The four laws' states, in the control stage's order.
+    los_state : LosState
+        Net following's LOS state.
+    mission : MissionState
+        The supervisor's state.
+    current : CurrentState
+        The current estimate.
+    sea : SeaState
+        The sea laws' state.
+    events : numpy.ndarray of EVENT_DTYPE
+        The mission's event buffer, written from row ``n``.
+    n : int
+        Its first free row.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        Scratch for the references.
+    tau : numpy.ndarray, shape (4,)
+        Written: the demanded [X, Y, Z, N].
+    forces, commands : numpy.ndarray, shape (n_thr,)
+        Written: the thruster forces and commands (zero before attitude and depth).
+    achieved : numpy.ndarray, shape (4,)
+        Written: what the allocation delivers.
+    tel : numpy.ndarray, shape (len(TELEMETRY_KEYS),)
+        Written: the telemetry row.
+
+    Returns
+    -------
+    tuple
+        (phase code, navigation status code, laws' states, LOS state, mission state, current
+        estimate, sea state, next free event row).
+    """
+    if F[F_HAVE_ATT] == 0 or F[F_HAVE_DEPTH] == 0:
+        for j in range(tel.shape[0]):
+            tel[j] = math.nan
+        commands[:] = 0.0
+        return 0, 0, laws_state, los_state, mission, current, sea, n  # "init"
+    nav, sea_p, speed_scale, f = setup.nav, setup.sea, C[C_SPEED_SCALE], setup.following
+    on = sea_on(sea_p)
+    sea = tick_start(B, F, R, N, nav, sea_p, setup.dt_s, t_s, current, sea)
+    band = math.nan
+    if setup.inspection:
+        mission, current, n = inspection_notes(
+            B, F, R, N, nav, setup.current, setup.mission.abort_on_thruster_failure, C[C_FAILED], t_s,
+            mission, current, events, n,
+        )  # fmt: skip
+        mission, cmd, n = inspection_step(
+            setup.mission, setup.plan, F, R, N, nav, sea_p, sea, C[C_HSCALE], t_s, mission, events, n
+        )
+        phase, distance, los_state = mission_references(
+            cmd, B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, PLANE, refs
+        )
+        band = mission.band + 1.0
+    elif setup.tracking:
+        phase, distance = PHASE_TRACK, math.nan
+        schedule_references(setup.schedule, t_s, refs)
+    else:
+        phase, distance, los_state = net_references(
+            B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, 1.0, 0.0, PLANE,
+            refs,
+        )  # fmt: skip
+    B_pinv, B_alloc, lo, hi = setup.allocation
+    if C[C_FAILED] > 0:  # the allocation without the thruster the ESC telemetry reports failed
+        B_pinv = setup.single_failure_pinv[int(math.log2(C[C_FAILED]))]
+    have_current = not math.isnan(current.north_mps)
+    cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
+    laws_state, sea, nav_status = tick_end(
+        setup.control, nav, sea_p, C, F, R, N, B, laws_state, sea, refs, phase == PHASE_SEARCH, t_s,
+        setup.dt_s, B[B_ESCAPE], on, have_current, cn, ce, B_pinv, B_alloc, lo, hi, tau, forces, commands,
+        achieved, tel, f.distance_m, f.yaw_bias_rad, distance, los_state.gamma, los_state.y_int, band,
+    )  # fmt: skip
+    return phase, nav_status, laws_state, los_state, mission, current, sea, n
