@@ -207,3 +207,28 @@ def test_the_a50_serial_protocol_feeds_the_same_pings():
         port.close()
     assert pipe.dvl_counts["bottom_track"] == 10
     assert sum(pipe.rejections()["dvl"].values()) >= 10  # each junk line, counted
+
+
+def test_the_runner_asks_ardusub_for_the_brains_allocation_through_the_exact_inverse():
+    """Each tick sends the wrench the brain's allocation delivers on its vehicle model (what the
+    brain's anti-windup and governor believe went out), as the sticks of the mixer's exact inverse,
+    and logs what ArduSub delivers for them."""
+    pipe, rows = _fly(6.0, dvl_on=lambda t: True)
+    thr = default_scenario().vehicle.config().thrusters
+    T = np.asarray(thr.configuration_matrix)[[0, 1, 2, 5]]
+    moving = 0
+    for r in rows:
+        n = np.array([r[f"thruster_demand_{i}"] for i in range(1, thr.count + 1)])
+        thrust = np.where(n >= 0, thr.max_forward_n, thr.max_reverse_n) * np.abs(n) * n
+        cmd = np.array([r["cmd_x_n"], r["cmd_y_n"], r["cmd_z_n"], r["cmd_n_nm"]])
+        np.testing.assert_allclose(cmd, T @ thrust, atol=1e-9)
+        sol = pipe.mixer.sticks_for(cmd, OPTIONS.js_gain, 1.0)
+        assert (r["stick_x"], r["stick_y"], r["stick_z"], r["stick_r"]) == tuple(
+            float(v) for v in (sol.sticks.x, sol.sticks.y, sol.sticks.z, sol.sticks.r)
+        )
+        sent = [r["ardusub_x_n"], r["ardusub_y_n"], r["ardusub_z_n"], r["ardusub_n_nm"]]
+        np.testing.assert_allclose(sent, sol.delivered_n, atol=1e-12)
+        share = [r["ardusub_share_x"], r["ardusub_share_y"], r["ardusub_share_z"], r["ardusub_share_n"]]
+        assert share == list(sol.share)
+        moving += bool(np.any(cmd != 0.0))
+    assert moving > len(rows) // 2  # the brain commanded something on most ticks

@@ -349,6 +349,8 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     assert table.num_rows == 31 and table.column("t_s")[-1].as_py() == pytest.approx(3.0)
     bad = CliRunner().invoke(app, ["--bind", "0.0.0.0", "--rate", "10", "--duration-s", "1"])
     assert bad.exit_code == 2 and "loopback" in bad.output
+    bad = CliRunner().invoke(app, ["--js-gain", "0", "--rate", "10", "--duration-s", "1"])
+    assert bad.exit_code == 2 and "--js-gain" in bad.output
 
 
 def test_killing_the_dvl_then_the_brain(server, tmp_path):

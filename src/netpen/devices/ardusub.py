@@ -49,25 +49,28 @@ is throttle 0..1000 with 500 neutral and **z > 500 up**. In netpen's body frame
 sign, and Z (positive down) -> z = 500 - 500 s_Z.
 
 ArduSub multiplies the sticks by its joystick gain (``JS_GAIN``, default 0.5;
-the throttle additionally by ``JS_THR_GAIN``, default 1.0) before mixing, and the
-mixer maps a unit command to full thruster output. netpen's demand is a
-fraction ``phi`` of the vehicle's thrust authority per axis (``tau / authority``).
-:func:`force_fraction_to_stick` inverts the vehicle: command ``c`` such that the
-delivered force fraction is ``phi`` (``c = phi`` for ``thrust_curve="linear"``;
-``c = sign(phi) sqrt(|phi|)`` for ``"quadratic"``, since ArduSub's mixer is
-linear in PWM while a T200's thrust grows roughly with the square of the
-command, as netpen's thruster model ``f = k|n|n`` assumes), then stick
-``s = c / gain``, clipped to the stick range. With the default gain 0.5 the
-command reaches at most 0.5, i.e. a quarter of the authority with the quadratic
-curve (half with the linear one): larger demands saturate at full stick. Set
-``js_gain`` to the vehicle's current ``JS_GAIN`` (raise it to 1.0 for autonomous
-work so full authority is reachable). "Authority" should be what ArduSub's
-mixer delivers at full stick: :func:`ardusub_authority_n` computes it from the
-vehicle file and ArduSub's motor factors (BlueROV2 Heavy: 127.6 N in X and Y,
-160.8 N in Z, 30.2 N m in N), slightly more than netpen's allocator authority
-(:func:`vehicle_authority_n`), which also balances the other moments. The
-inversion is exact for a single-axis demand and approximate for mixed ones
-(ArduSub mixes commands linearly before each thruster's nonlinearity).
+the throttle additionally by ``JS_THR_GAIN``, default 1.0; ``joystick.cpp``: RC override
+1500 +- 400 gain stick/1000 us) and MANUAL mode hands the normalised channels to the motor
+mixer as one command per axis (:func:`stick_to_axis_command`, inverse
+:func:`axis_command_to_stick`); the mixer sums them with the frame's motor factors, and the
+PWM is linear in the motor command while a T200's thrust grows roughly with its square (as
+netpen's thruster model ``f = k|n|n`` assumes). With the default gain 0.5 the commands reach
+at most 0.5, a quarter of the authority: set ``js_gain`` to the vehicle's ``JS_GAIN`` (raise
+it to 1.0 for autonomous work so full authority is reachable).
+
+:func:`force_fraction_to_stick` maps a force fraction ``phi`` of the authority per axis to
+the command ``c = sign(phi) sqrt(|phi|)`` (``c = phi`` for ``thrust_curve="linear"``), then
+stick ``s = c / gain``. That is exact for one axis at a time, in the direction whose
+authority is the normaliser; because ArduSub mixes the commands *before* each thruster's
+nonlinearity, combined demands couple (two axes at ``c_x``, ``c_y`` run motors at
+``c_x +- c_y``, so the sway force grows with ``c_x c_y``), and a weaker-direction normaliser
+over-delivers the stronger direction by forward/reverse thrust. The exact inverse of the
+whole path is :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for`, what ``netpen live`` uses.
+"Authority" is what ArduSub's mixer delivers at full stick on one axis:
+:func:`ardusub_authority_n` computes it from the vehicle file and ArduSub's motor factors
+(BlueROV2 Heavy: 127.6 N in X and Y, 160.8 N in Z, 30.2 N m in N), slightly more than
+netpen's allocator authority (:func:`vehicle_authority_n`), which also balances the other
+moments.
 
 Robustness
 ----------
@@ -105,9 +108,11 @@ __all__ = [
     "StickInput",
     "VehicleStatus",
     "ardusub_authority_n",
+    "axis_command_to_stick",
     "force_fraction_to_stick",
     "mode_name",
     "mode_number",
+    "stick_to_axis_command",
     "stick_to_force_fraction",
     "vehicle_authority_n",
 ]
@@ -224,13 +229,94 @@ def _check_gain(name: str, gain: float) -> None:
         raise ValueError(f"{name} must be in (0, 1], got {gain!r}")
 
 
+def _axis_gains(js_gain: float, js_throttle_gain: float) -> np.ndarray:
+    _check_gain("js_gain", js_gain)
+    _check_gain("js_throttle_gain", js_throttle_gain)
+    return np.array([js_gain, js_gain, js_gain * js_throttle_gain, js_gain])
+
+
+def axis_command_to_stick(
+    axis_command_xyzn, js_gain: float = 0.5, js_throttle_gain: float = 1.0
+) -> StickInput:
+    """MANUAL_CONTROL sticks for ArduSub's per-axis commands (what its mixer gets).
+
+    ArduSub turns each stick into an RC override linear in the stick and scaled by its
+    joystick gain (``joystick.cpp``: 1500 +- 400 ``JS_GAIN`` stick/1000 us), and MANUAL mode
+    hands the normalised channels (-1..1) to the motor mixer as its forward, lateral,
+    throttle and yaw inputs. This is the inverse of that, in netpen's {b} signs.
+
+    Parameters
+    ----------
+    axis_command_xyzn : array_like, shape (4,)
+        Mixer inputs [forward (X), lateral (Y, starboard), Z (down: minus ArduSub's
+        throttle), yaw (N, clockwise)], each in [-1, 1]; non-finite entries count as 0.
+    js_gain : float
+        The vehicle's ``JS_GAIN`` (0, 1].
+    js_throttle_gain : float
+        The vehicle's ``JS_THR_GAIN`` (0, 1]: an extra scale on the throttle.
+
+    Returns
+    -------
+    StickInput
+        Integer sticks, clipped to their ranges (a command beyond what the gain
+        allows saturates at full stick).
+    """
+    gains = _axis_gains(js_gain, js_throttle_gain)
+    c = np.asarray(axis_command_xyzn, dtype=float).reshape(-1)
+    if c.shape != (4,):
+        raise ValueError(f"axis_command_xyzn must have 4 entries [X, Y, Z, N], got shape {c.shape}")
+    stick = np.clip(np.where(np.isfinite(c), c, 0.0) / gains, -1.0, 1.0)
+    x = int(round(STICK_MAX * stick[0]))
+    y = int(round(STICK_MAX * stick[1]))
+    # Z is positive down in {b}; ArduSub's throttle is up above 500.
+    z = int(round(THROTTLE_NEUTRAL - THROTTLE_NEUTRAL * stick[2]))
+    r = int(round(STICK_MAX * stick[3]))
+    return StickInput(x=x, y=y, z=min(max(z, 0), 2 * THROTTLE_NEUTRAL), r=r)
+
+
+def stick_to_axis_command(
+    x: float, y: float, z: float, r: float, js_gain: float = 0.5, js_throttle_gain: float = 1.0
+) -> np.ndarray:
+    """ArduSub's per-axis mixer inputs for MANUAL_CONTROL sticks (clamped to their ranges first).
+
+    Parameters
+    ----------
+    x, y : float
+        Forward and lateral sticks, -1000..1000 (1000 = full forward / starboard).
+    z : float
+        Throttle stick, 0..1000 with 500 neutral (0 = full down).
+    r : float
+        Yaw stick, -1000..1000 (1000 = full clockwise).
+    js_gain : float
+        The vehicle's ``JS_GAIN`` (0, 1].
+    js_throttle_gain : float
+        The vehicle's ``JS_THR_GAIN`` (0, 1].
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+        [forward (X), lateral (Y), Z (down), yaw (N)] in [-1, 1], {b} signs.
+    """
+    gains = _axis_gains(js_gain, js_throttle_gain)
+    sx = min(max(float(x), -STICK_MAX), STICK_MAX) / STICK_MAX
+    sy = min(max(float(y), -STICK_MAX), STICK_MAX) / STICK_MAX
+    sz = (THROTTLE_NEUTRAL - min(max(float(z), 0.0), 2 * THROTTLE_NEUTRAL)) / THROTTLE_NEUTRAL
+    sr = min(max(float(r), -STICK_MAX), STICK_MAX) / STICK_MAX
+    return np.array([sx, sy, sz, sr]) * gains
+
+
 def force_fraction_to_stick(
     fraction_xyzn,
     js_gain: float = 0.5,
     js_throttle_gain: float = 1.0,
     thrust_curve: str = "quadratic",
 ) -> StickInput:
-    """MANUAL_CONTROL sticks that make ArduSub deliver a body-force fraction.
+    """MANUAL_CONTROL sticks that make ArduSub deliver a body-force fraction on one axis.
+
+    Exact for a demand on one axis at a time, as a fraction of the authority in *that
+    axis's direction*; ArduSub mixes the axes linearly before each thruster's quadratic
+    curve, so for mixed demands the axes couple (see the module docstring). The live
+    runner uses :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for`, the exact inverse.
 
     Parameters
     ----------
@@ -252,8 +338,6 @@ def force_fraction_to_stick(
         Integer sticks, clipped to their ranges (a demand beyond what the gain
         allows saturates at full stick).
     """
-    _check_gain("js_gain", js_gain)
-    _check_gain("js_throttle_gain", js_throttle_gain)
     _check_curve(thrust_curve)
     phi = np.asarray(fraction_xyzn, dtype=float).reshape(-1)
     if phi.shape != (4,):
@@ -261,14 +345,7 @@ def force_fraction_to_stick(
     phi = np.clip(np.where(np.isfinite(phi), phi, 0.0), -1.0, 1.0)
     # Command (after ArduSub's gain) that delivers phi through the thrust curve.
     command = np.sign(phi) * np.sqrt(np.abs(phi)) if thrust_curve == "quadratic" else phi
-    gains = np.array([js_gain, js_gain, js_gain * js_throttle_gain, js_gain])
-    stick = np.clip(command / gains, -1.0, 1.0)
-    x = int(round(STICK_MAX * stick[0]))
-    y = int(round(STICK_MAX * stick[1]))
-    # Z is positive down in {b}; ArduSub's throttle is up above 500.
-    z = int(round(THROTTLE_NEUTRAL - THROTTLE_NEUTRAL * stick[2]))
-    r = int(round(STICK_MAX * stick[3]))
-    return StickInput(x=x, y=y, z=min(max(z, 0), 2 * THROTTLE_NEUTRAL), r=r)
+    return axis_command_to_stick(command, js_gain, js_throttle_gain)
 
 
 def stick_to_force_fraction(
@@ -280,10 +357,11 @@ def stick_to_force_fraction(
     js_throttle_gain: float = 1.0,
     thrust_curve: str = "quadratic",
 ) -> np.ndarray:
-    """Body-force fraction [X, Y, Z, N] ArduSub delivers for MANUAL_CONTROL sticks.
+    """Body-force fraction [X, Y, Z, N] ArduSub delivers for MANUAL_CONTROL sticks, one axis at a time.
 
-    The inverse of :func:`force_fraction_to_stick` (up to the integer rounding of the sticks).
-    Sticks are clamped to their ranges first, as ArduSub does.
+    The inverse of :func:`force_fraction_to_stick` (up to the integer rounding of the sticks):
+    the square (with sign) of :func:`stick_to_axis_command` for ``"quadratic"``. Sticks are
+    clamped to their ranges first, as ArduSub does.
 
     Parameters
     ----------
@@ -306,14 +384,8 @@ def stick_to_force_fraction(
     numpy.ndarray, shape (4,)
         Fractions of authority in {b}: X forward, Y starboard, Z down, N clockwise.
     """
-    _check_gain("js_gain", js_gain)
-    _check_gain("js_throttle_gain", js_throttle_gain)
     _check_curve(thrust_curve)
-    sx = min(max(float(x), -STICK_MAX), STICK_MAX) / STICK_MAX
-    sy = min(max(float(y), -STICK_MAX), STICK_MAX) / STICK_MAX
-    sz = (THROTTLE_NEUTRAL - min(max(float(z), 0.0), 2 * THROTTLE_NEUTRAL)) / THROTTLE_NEUTRAL
-    sr = min(max(float(r), -STICK_MAX), STICK_MAX) / STICK_MAX
-    command = np.array([sx * js_gain, sy * js_gain, sz * js_gain * js_throttle_gain, sr * js_gain])
+    command = stick_to_axis_command(x, y, z, r, js_gain, js_throttle_gain)
     return np.abs(command) * command if thrust_curve == "quadratic" else command
 
 
@@ -818,6 +890,9 @@ class ArduSubClient:
             positive: :func:`ardusub_authority_n` (what ArduSub's mixer delivers
             at full stick, the faithful choice) or :func:`vehicle_authority_n`
             (netpen's allocator, which balances moments and so is a little lower).
+            The per-axis mapping (:func:`force_fraction_to_stick`) is exact one axis at a
+            time; for combined demands send the sticks of
+            :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for` with :meth:`send_manual_control`.
 
         Returns
         -------

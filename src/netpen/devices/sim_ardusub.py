@@ -36,12 +36,13 @@ Each failsafe raises a STATUSTEXT like ArduSub's ("Lost manual control", "GCS
 Failsafe").
 
 The stick input leaves as a normalised body-force demand: :meth:`SimArduSub.current_demand`
-returns [X, Y, Z, N] in {b} as fractions of the vehicle's authority after the
-joystick gain and the thrust curve (:func:`netpen.devices.ardusub.stick_to_force_fraction`),
-zero when disarmed or in failsafe. A rehearsal harness multiplies it by the
-authority (:func:`netpen.devices.ardusub.ardusub_authority_n`) and feeds the
-world's plant. The mapping is MANUAL mode's in every mode: the stabilising
-controllers of STABILIZE, ALT_HOLD and the others are not modelled.
+returns [X, Y, Z, N] in {b}, per axis the force fraction that axis alone would deliver
+after the joystick gain and the thrust curve (:func:`netpen.devices.ardusub.stick_to_force_fraction`:
+the signed square of ArduSub's axis command), zero when disarmed or in failsafe.
+``netpen sil`` hands it to :meth:`netpen.sil.mixer.ArduSubMixer.thruster_commands`, which
+takes the axis commands back and mixes them as ArduSub's frame does (its motor factors and
+its saturation handling) for the world's thrusters. The mapping is MANUAL mode's in every
+mode: the stabilising controllers of STABILIZE, ALT_HOLD and the others are not modelled.
 
 Time: every schedule and timeout runs on ``clock`` (seconds). The default is a
 :class:`ScaledClock` at ``rate`` times real time; pass the same clock to the

@@ -84,7 +84,10 @@ def live(
     js_gain: Annotated[float, typer.Option(help="The vehicle's JS_GAIN (ArduSub's default 0.5).")] = 0.5,
     authority: Annotated[
         str | None,
-        typer.Option(help="Full-stick authority X,Y,Z,N (N, N m) [ArduSub's mixer on the brain's vehicle]."),
+        typer.Option(
+            help="Map each axis alone as a fraction of this full-stick authority X,Y,Z,N (N, N m) "
+            "[the exact inverse of ArduSub's mixer on the brain's vehicle]."
+        ),
     ] = None,
     arm: Annotated[bool, typer.Option(help="Set MANUAL and arm at the start, disarm at the end.")] = True,
     hold_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: hold.")] = 1.0,
@@ -124,7 +127,8 @@ def live(
     js_gain : float
         The vehicle's joystick gain.
     authority : str or None
-        ``X,Y,Z,N`` full-stick authority, or None for ArduSub's mixer.
+        ``X,Y,Z,N`` full-stick authority for the per-axis stick mapping, or None for the exact
+        inverse of ArduSub's mixer.
     arm : bool
         Arm in MANUAL at the start.
     hold_after_s : float

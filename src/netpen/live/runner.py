@@ -41,19 +41,35 @@ too). Both are in the log (``tick_late_s``, ``overrun``) and the summary.
 
 Commands
 --------
-ArduSub allocates itself, so the runner sends the controllers' generalized-force demand
-(telemetry ``tau_cmd_x_n``, ``tau_cmd_y_n``, ``tau_cmd_z_n``, ``tau_cmd_n_nm``) as
-MANUAL_CONTROL at every tick through :meth:`ArduSubClient.send_body_force`: each axis as
-a fraction of ``authority_n``, the full-stick authority of ArduSub's mixer for the brain's
-vehicle (:class:`netpen.sil.mixer.ArduSubMixer`, or ``LiveOptions.authority_n``), mapped
-to sticks by :func:`~netpen.devices.ardusub.force_fraction_to_stick` with the vehicle's
-joystick gain: ArduSub multiplies each stick by ``JS_GAIN`` before mixing, and thrust
-grows with the square of the command, so stick ``s = sign(phi) sqrt(|phi|) / JS_GAIN``
-for a demanded fraction ``phi`` (clipped to full stick). ``LiveOptions.js_gain`` must be
-the vehicle's ``JS_GAIN``: 0.5 is ArduSub's default and what ``netpen sil`` simulates
-(then at most a quarter of the authority is reachable; set ``JS_GAIN`` 1 on the vehicle
-and ``--js-gain 1`` here for full authority). The runner sets MANUAL mode and arms after
-the vehicle's first heartbeat, and disarms at the end if it armed.
+ArduSub allocates itself, so the runner sends a wrench [X, Y, Z, N] as MANUAL_CONTROL at
+every tick: the wrench the brain's own allocation delivers on its vehicle model (its thruster
+commands through ``f = k |n| n``, what the brain's anti-windup and speed governor believe went
+out, with its saturation priorities already applied; not the controllers' raw demand
+``tau_cmd_*``, which may exceed any authority), after the watchdogs (log ``cmd_*``). The sticks
+come from :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for` on the brain's vehicle: the exact
+inverse of ArduSub's MANUAL path (stick times ``JS_GAIN``, the frame's linear motor mix, the
+thrusters' quadratic curve with their forward and reverse thrust), so the steady wrench
+ArduSub delivers is the wrench sent, combined axes included. ArduSub mixes the axis commands
+linearly *before* the quadratic curve, so a per-axis mapping (``sqrt`` of each axis's force
+fraction) is exact one axis at a time only: on the inspection's saturated tick (full reverse
+surge, 5 % sway, 11 % heave) it delivered 80 % of the reverse surge and 3.3 times the sway
+asked for through the Argus Mini. Where the wrench does not fit ArduSub's linear range (a
+motor beyond full command, an axis beyond ``JS_GAIN``; the ``vectored`` frame's
+forward/vertical decoupling) it is given up by priority: Z is served first, then the surge
+force and the yaw moment together, then as much of the sway force (facing the net: the
+along-net motion) as still fits. The log says what was delivered: ``ardusub_*`` (the mixer's
+steady wrench for the sticks sent) and ``ardusub_share_x`` .. ``ardusub_share_n`` (the share
+of each axis of ``cmd_*`` that fits, 1: all). The brain does not know ArduSub's limits: its
+allocator boxes each thrust, ArduSub mixes in command, and the two differ for combined
+demands (at the brain's saturation boundary ArduSub holds 83-95 % of the horizontal
+wrench), and with ``JS_GAIN`` below 1 ArduSub has far less (0.5: a quarter).
+``LiveOptions.authority_n`` (``--authority``) replaces this with the per-axis mapping
+(:func:`~netpen.devices.ardusub.force_fraction_to_stick`, fractions of that authority) for a
+vehicle whose ArduSub factors the model cannot invert. ``LiveOptions.js_gain`` must be the
+vehicle's ``JS_GAIN``: 0.5 is ArduSub's default and ``netpen sil``'s (then at most a quarter
+of the authority is reachable; set ``JS_GAIN`` 1 on the vehicle, ``netpen sil --js-gain 1``
+when rehearsing, and ``--js-gain 1`` here for full authority). The runner sets MANUAL mode and
+arms after the vehicle's first heartbeat, and disarms at the end if it armed.
 
 Watchdogs (all on the brain's clock)
 ------------------------------------
@@ -122,7 +138,7 @@ from netpen.brain.operator import VEHICLE_COMMANDS, OperatorCommand
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
-from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick
+from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick, stick_to_axis_command
 from netpen.devices.framing import RejectCounter
 from netpen.devices.links import (
     BACKOFF_INITIAL_S,
@@ -137,6 +153,7 @@ from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forw
 from netpen.live.operator_link import OperatorLink, Submitted
 from netpen.messages import DvlMessage
 from netpen.scenario import Scenario, scenario_from_dict
+from netpen.sil.mixer import AXIS_WRENCH_ROWS, ArduSubMixer
 from netpen.sim.build import build_brain
 from netpen.sim.log import RANGE_COLUMNS, RunLog, log_columns
 
@@ -161,7 +178,7 @@ VEHICLE_TRANSPORTS = ("udpout", "udpin", "tcp")
 LIVE_COLUMNS = (
     "live_state",  # run | hold | abort | vehicle_lost | operator | waiting
     "command_sent",  # 1 when MANUAL_CONTROL went out at this tick
-    "cmd_x_n",  # the demand sent [X, Y, Z, N] (after the watchdogs)
+    "cmd_x_n",  # the wrench asked of ArduSub [X, Y, Z, N]: the brain's allocation, after the watchdogs
     "cmd_y_n",
     "cmd_z_n",
     "cmd_n_nm",
@@ -169,6 +186,14 @@ LIVE_COLUMNS = (
     "stick_y",
     "stick_z",
     "stick_r",
+    "ardusub_x_n",  # what ArduSub's mixer delivers for the sticks sent [X, Y, Z, N] (steady state)
+    "ardusub_y_n",
+    "ardusub_z_n",
+    "ardusub_n_nm",
+    "ardusub_share_x",  # share of each axis of cmd_* inside ArduSub's linear range (1: all)
+    "ardusub_share_y",
+    "ardusub_share_z",
+    "ardusub_share_n",
     "dvl_age_s",  # since the last DVL report that changed, brain clock
     "heartbeat_age_s",
     "wall_s",  # real seconds since the clock origin
@@ -326,7 +351,8 @@ class LiveOptions:
     js_gain : float
         The vehicle's ``JS_GAIN`` (``netpen sil`` simulates ArduSub's default 0.5).
     authority_n : tuple of 4 float or None
-        Full-stick authority [X N, Y N, Z N, N N m]; None: ArduSub's mixer for the brain's vehicle.
+        Full-stick authority [X N, Y N, Z N, N N m] for the per-axis stick mapping; None: the
+        exact inverse of ArduSub's mixer for the brain's vehicle (and its authority).
     hold_after_s : float
         DVL silent or frozen this long (brain clock, s): hold.
     abort_after_s : float
@@ -368,14 +394,6 @@ class LiveOptions:
             raise ValueError(f"abort_up_fraction must be in [0, 1], got {self.abort_up_fraction}")
 
 
-def _authority_for(scenario: Scenario, options: LiveOptions, brain) -> np.ndarray:
-    if options.authority_n is not None:
-        return np.array(options.authority_n, float)
-    from netpen.sil.mixer import ArduSubMixer
-
-    return np.array(ArduSubMixer(brain.config.vehicle).authority_n, float)
-
-
 def _rejections(counter: dict, ok_keys: tuple[str, ...]) -> dict[str, int]:
     return {k: int(v) for k, v in counter.items() if k not in ok_keys}
 
@@ -400,7 +418,19 @@ class _Pipeline:
         self.t0, self.rate = float(t0_mono_s), float(rate)
         self.brain = build_brain(scenario)
         self.n_thrusters = self.brain.config.vehicle.thrusters.count
-        self.authority_n = _authority_for(scenario, options, self.brain)
+        vehicle = self.brain.config.vehicle
+        # ArduSub's MANUAL mixing through the brain's vehicle: the exact inverse for the sticks
+        # (unless an authority is given: then the per-axis mapping) and, either way, what they deliver.
+        self.mixer = ArduSubMixer(vehicle)
+        self.exact_mapping = options.authority_n is None
+        self.authority_n = np.array(
+            self.mixer.authority_n if self.exact_mapping else options.authority_n, float
+        )
+        if self.exact_mapping and not self.mixer.invertible:
+            raise LiveError(
+                f"the {self.mixer.source} ArduSub factors of this vehicle do not span its [X, Y, Z, N]: "
+                "give --authority for the per-axis stick mapping"
+            )
         beam_deg = float(scenario.dvl.beam_angle_deg)
         self.dvl_kind = dvl_kind
         if dvl_kind == "waterlinked":
@@ -559,13 +589,7 @@ class _Pipeline:
             )
         tel = out.telemetry
         att, depth = brain.front.attitude, brain.front.depth
-        tau = np.array(
-            [
-                float(tel.get(k, math.nan))
-                for k in ("tau_cmd_x_n", "tau_cmd_y_n", "tau_cmd_z_n", "tau_cmd_n_nm")
-            ]
-        )
-        tau = np.where(np.isfinite(tau), tau, 0.0)
+        tau = self._allocated_wrench(out.command.normalized)
         o = self.options
         since = self._last_change_s if self._last_change_s is not None else self._first_tick_s
         dvl_age = t_s - since
@@ -599,7 +623,15 @@ class _Pipeline:
             if state in self.counts:
                 self.counts[state] += 1
             self.state = state
-        sticks = force_fraction_to_stick(tau / self.authority_n, o.js_gain, 1.0, "quadratic")
+        if self.exact_mapping:
+            sol = self.mixer.sticks_for(tau, o.js_gain, 1.0)
+            sticks, delivered, share = sol.sticks, sol.delivered_n, sol.share
+        else:
+            sticks = force_fraction_to_stick(tau / self.authority_n, o.js_gain, 1.0, "quadratic")
+            delivered = self.mixer.wrench(
+                stick_to_axis_command(sticks.x, sticks.y, sticks.z, sticks.r, o.js_gain)
+            )
+            share = np.full(4, math.nan)  # the per-axis mapping does not keep to the linear range
         if send:
             self.commands_sent += 1
         row = {c: math.nan for c in log_columns(self.n_thrusters)}
@@ -621,6 +653,14 @@ class _Pipeline:
                 "stick_y": float(sticks.y),
                 "stick_z": float(sticks.z),
                 "stick_r": float(sticks.r),
+                "ardusub_x_n": float(delivered[0]),
+                "ardusub_y_n": float(delivered[1]),
+                "ardusub_z_n": float(delivered[2]),
+                "ardusub_n_nm": float(delivered[3]),
+                "ardusub_share_x": float(share[0]),
+                "ardusub_share_y": float(share[1]),
+                "ardusub_share_z": float(share[2]),
+                "ardusub_share_n": float(share[3]),
                 "dvl_age_s": float(dvl_age),
                 "heartbeat_age_s": float(hb_age),
                 "wall_s": math.nan,
@@ -638,9 +678,15 @@ class _Pipeline:
         row.update(zip(self.demand_columns, (float(v) for v in out.command.normalized), strict=True))
         row["_vehicle_commands"] = vehicle_commands
         row["_send"] = send
-        row["_tau"] = tau
+        row["_sticks"] = sticks
         row["_done"] = bool(out.done)
         return row
+
+    def _allocated_wrench(self, normalized: np.ndarray) -> np.ndarray:
+        """[X, Y, Z, N] the brain's allocation delivers on its vehicle model: what it believes it commands."""
+        n = np.asarray(normalized, float)
+        # The brain's commands through its own thrust model (f = k |n| n on the same vehicle file).
+        return self.mixer.delivered_wrench(np.where(np.isfinite(n), n, 0.0))[list(AXIS_WRENCH_ROWS)]
 
     def rejections(self) -> dict[str, Any]:
         dvl = _rejections(self.dvl_parser.counters, ("ok", "lines", "records"))
@@ -903,7 +949,8 @@ def run_live(
             commands = tuple(sub.command for sub in submitted)
             row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands, tuple(sub.id for sub in submitted))
             if row["_send"]:
-                client.send_body_force(row["_tau"], pipe.authority_n)
+                sticks = row["_sticks"]  # exactly the sticks logged
+                client.send_manual_control(sticks.x, sticks.y, sticks.z, sticks.r)
             for kind in row["_vehicle_commands"]:
                 job = threading.Thread(target=vehicle_command, args=(kind,), daemon=True)
                 job.start()

@@ -88,6 +88,9 @@ def sil(
             help="With a non-loopback --bind: remote GCSs must sign MAVLink 2 with sha256(token).",
         ),
     ] = None,
+    js_gain: Annotated[
+        float, typer.Option(help="The simulated ArduSub's JS_GAIN (ArduSub's default 0.5).")
+    ] = 0.5,
 ) -> None:
     """Serve a scenario's world as an A50/DVL1000 and an ArduSub vehicle on loopback, in scaled real time.
 
@@ -122,6 +125,8 @@ def sil(
     token : str or None
         With a non-loopback ``bind``: remote GCSs must sign MAVLink 2 with sha256(token)
         (environment variable ``NETPEN_SIL_TOKEN``).
+    js_gain : float
+        The simulated ArduSub's ``JS_GAIN``, in (0, 1] (``netpen live --js-gain`` must match it).
     """
     try:
         s = load_scenario(scenario) if scenario is not None else default_scenario()
@@ -135,6 +140,8 @@ def sil(
         _fail(f"--nortek-format: {nortek_format!r} is not one of {', '.join(NORTEK_FORMATS)}")
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         _fail(f"--duration-s: must be positive, got {duration_s}")
+    if not (math.isfinite(js_gain) and 0.0 < js_gain <= 1.0):
+        _fail(f"--js-gain: must be in (0, 1], got {js_gain}")
     for name, port in (
         ("--a50-port", a50_port),
         ("--nortek-port", nortek_port),
@@ -155,6 +162,7 @@ def sil(
             truth_log=out,
             allow_remote=allow_remote,
             remote_token=token,
+            js_gain=js_gain,
             duration_s=duration_s,
         )
     except RemoteBindError as exc:
@@ -167,8 +175,8 @@ def sil(
             typer.echo(f"{label:<10}{spec.url(scheme)}")
         a = server.authority_n
         typer.echo(
-            f"ready: {s.name} at x{rate:g} real time ({server.mixer.source} mixer, authority "
-            f"X {a[0]:.1f} N, Y {a[1]:.1f} N, Z {a[2]:.1f} N, N {a[3]:.1f} N m); Ctrl-C stops"
+            f"ready: {s.name} at x{rate:g} real time ({server.mixer.source} mixer, JS_GAIN {js_gain:g}, "
+            f"authority X {a[0]:.1f} N, Y {a[1]:.1f} N, Z {a[2]:.1f} N, N {a[3]:.1f} N m); Ctrl-C stops"
         )
         next_status = time.monotonic() + STATUS_EVERY_S
         while not server.finished.wait(0.1):  # bounded by duration_s or Ctrl-C

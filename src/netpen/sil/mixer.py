@@ -1,10 +1,29 @@
-"""An ArduSub-like MANUAL-mode mixer for the world's vehicle: pilot demand -> thruster commands.
+"""ArduSub's MANUAL-mode mixer for a netpen vehicle: the simulated vehicle's, and its exact inverse.
 
-ArduSub's MANUAL mode turns the sticks (after ``JS_GAIN``) into one command per axis
-in [-1, 1] and mixes them linearly onto the motors with its frame's *motor factors*
-(``AP_Motors6DOF``): ``motor_i = sum_j factor_ij * command_j``, then scales the
-outputs down when one would exceed full command. The thrusters' thrust then grows
-with the square of their command (netpen's plant: ``f = k |n| n``).
+The path a MANUAL_CONTROL message takes on ArduSub (``ArduSub/joystick.cpp``,
+``mode_manual.cpp``, ``libraries/AP_Motors/AP_Motors6DOF.cpp``), which both sides of a
+rehearsal model with this class:
+
+1. each stick becomes an RC override linear in the stick, scaled by ``JS_GAIN``; MANUAL
+   mode hands the normalised channels to the motors as one command per axis in [-1, 1]
+   (:func:`netpen.devices.ardusub.stick_to_axis_command`);
+2. the mixer sums them with its frame's *motor factors*, ``motor_i = sum_j factor_ij
+   command_j`` (:attr:`ArduSubMixer.factors`), and handles saturation the way its frame
+   does (:meth:`ArduSubMixer.motor_commands`):
+
+   * ``vectored_6dof`` (BlueROV2 Heavy, ``output_armed_stabilizing_vectored_6dof``): the
+     vertical group (roll, pitch, throttle) and the horizontal group (yaw, forward,
+     lateral) are each divided by their largest motor command when it exceeds 1, then
+     added and clipped;
+   * ``vectored`` (BlueROV2, ``output_armed_stabilizing_vectored``): no normalisation,
+     every motor clipped to [-1, 1]; and the forward command of the "rear" pair (motors
+     1-2 going astern, 3-4 going ahead) is limited to ``1 - MOT_FV_CPLNG_K |throttle|``
+     (``MOT_FV_CPLNG_K`` default 1.0), the frame's forward/vertical decoupling;
+   * any other frame (ArduSub's generic branch, a custom frame): every motor clipped;
+
+3. the output is PWM linear in the motor command (``calc_thrust_to_pwm``: 1500 + 400
+   command), and the thrusters' thrust grows with its square (netpen's plant:
+   ``f = k |n| n``, ``k`` the forward or the reverse full thrust).
 
 Which factors (the choice, documented):
 
@@ -20,64 +39,119 @@ Which factors (the choice, documented):
   **derived from the vehicle's thruster configuration matrix** T (6 x n): for each
   axis the minimum-norm thrust that produces a pure unit wrench on that axis and
   nothing on the other five, ``pinv(T) @ e_axis``, scaled so its largest entry is 1
-  (as ArduSub's factors are). This is what ArduSub's factor table *is* for the
-  frames it knows, computed for a frame it does not know.
+  (as ArduSub's factors are), mixed with saturation as ArduSub's generic branch does
+  (clip). For the Argus Mini these are ArduSub's ``vectored`` factors with motors 1
+  and 2 reversed (``MOT_1_DIRECTION = MOT_2_DIRECTION = -1``) and the forward/vertical
+  decoupling off (``MOT_FV_CPLNG_K = 0``).
 
-Either way the normaliser is :attr:`ArduSubMixer.authority_n`: what the mixer
-delivers at full stick (gain 1) per axis through the world's thrusters, the weaker
-direction, so a demand of ``phi`` of the authority on one axis delivers ``phi`` of it
-(or more: the weaker direction is the normaliser). As on the real autopilot the mix is
-linear in motor command, so a demand that runs some motors in reverse couples into
-other axes through the forward/reverse thrust asymmetry (BlueROV2 Heavy: under 1 %;
-Argus Mini sway: 14 % of the sway force appears in surge, (100 - 75) / (100 + 75)),
-and mixed demands are mixed before the quadratic thrust.
+Because the mix is linear in motor command and the thrust quadratic, the delivered
+wrench of a *combined* demand is not the sum of the single-axis ones: with the
+commands ``c_x`` and ``c_y`` on a vectored layout the motors run at ``c_x +- c_y`` and
+the sway force grows with ``c_x c_y``. A per-axis mapping (``c = sqrt(phi)`` for a force
+fraction ``phi``) is exact only one axis at a time (and only in the direction whose
+authority normalises it). :meth:`ArduSubMixer.solve` inverts the whole path instead:
+the per-axis commands whose steady wrench is the demanded [X, Y, Z, N], kept inside the
+mixer's linear range (no motor beyond full command, so no frame's saturation handling
+acts, and within the joystick gains and the forward/vertical decoupling), with the
+vertical group served first, then the surge force and the yaw moment together, then as
+much of the sway force as still fits. :meth:`ArduSubMixer.sticks_for` turns that into
+MANUAL_CONTROL sticks and says what the sticks deliver.
 
-Saturation: when a motor command would exceed 1 in magnitude every motor command
-is scaled by the same factor (wrench direction kept). ArduSub's vectored frames
-normalise the horizontal (yaw, forward, lateral) and vertical (roll, pitch,
-throttle) groups separately; for frames whose horizontal and vertical thrusters
-are distinct (both presets) a demand saturating one group only differs in that the
-other group is scaled too. The stabilising controllers of ArduSub's other modes
-are not modelled (MANUAL's mapping in every mode, as :class:`SimArduSub` does).
+The solve: with the wrench rows ``T_r`` (X, Y, Z, N) of a vehicle whose factors span
+them (``T_r = M F^T``, true of derived factors and of ArduSub's on the BlueROV2 Heavy),
+the wrench of axis commands ``c`` is ``M grad Psi(c)`` with the convex potential
+``Psi(c) = sum_i k_i |m_i|^3 / 3``, ``m = F c``; the commands for a wrench ``tau``
+minimise ``Psi(c) - (M^-1 tau) . c``, a strictly convex problem with one solution,
+found by Newton's method with a line search. The wrench is homogeneous of degree 2
+in ``c``, so ``c / rho`` delivers ``tau / rho^2``: the largest share of a wrench that fits
+follows from its solution in closed form (the sway share that fits, by bisection). The
+stabilising controllers of ArduSub's other modes are not modelled (MANUAL's mapping in
+every mode, as :class:`SimArduSub` does).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from netpen.devices.ardusub import ARDUSUB_FRAME_FACTORS
+from netpen.devices.ardusub import (
+    ARDUSUB_FRAME_FACTORS,
+    StickInput,
+    axis_command_to_stick,
+    stick_to_axis_command,
+)
 from netpen.vehicle_config import VehicleConfig
 
-__all__ = ["AXIS_WRENCH_ROWS", "ArduSubMixer"]
+__all__ = ["AXIS_WRENCH_ROWS", "FV_COUPLING_K_DEFAULT", "ArduSubMixer", "StickSolution"]
 
 AXIS_WRENCH_ROWS = (0, 1, 2, 5)
 """Rows of the 6-DOF wrench [X Y Z K M N] that the demand axes [X, Y, Z, N] drive."""
+
+FV_COUPLING_K_DEFAULT = 1.0
+"""ArduSub's ``MOT_FV_CPLNG_K`` default: the vectored frame's forward/vertical decoupling."""
 
 # ArduSub factor columns (roll, pitch, yaw, throttle, forward, lateral) for the demand
 # axes [X forward, Y starboard, Z down, N clockwise]; throttle is up-positive in
 # ArduSub, so netpen's Z (down) is minus the throttle column.
 _ARDUSUB_COLUMNS = ((4, 1.0), (5, 1.0), (3, -1.0), (2, 1.0))
 _FIT_TOLERANCE = 0.05  # off-axis wrench / on-axis wrench above which a frame does not fit
+_X, _Y, _Z = 0, 1, 2  # demand axis indices of forward, lateral and Z
+_VERTICAL_AXES = (_Z,)  # ArduSub's roll/pitch/throttle group (roll and pitch are not demanded)
+_HORIZONTAL_AXES = (0, 1, 3)  # its yaw/forward/lateral group
+# AP_Motors6DOF's forward_coupling_direction for motors 1..4 of the vectored frame: the pair
+# whose forward command is limited going astern (-1) or ahead (+1).
+_FORWARD_COUPLING_DIRECTION = (-1, -1, 1, 1)
+_SPAN_TOLERANCE = 1e-9  # |T_r - M F^T| / |T_r| above which the factors do not span the wrench rows
+_SOLVE_TOLERANCE = 1e-12  # wrench residual, as a share of the authority, at which the solve stops
+_SOLVE_MAX_ITERATIONS = 60
+_ARMIJO = 1e-4  # sufficient decrease of the line search
+_SCALE_ROUND_OFF = 1e-9  # a limit exceeded by less than this share is the solve's round-off
+_SWAY_SHARE_BISECTIONS = 14  # the sway share that fits, to 2^-14 (6e-5) of the sway demand
 
 
-def _quadratic_thrust_n(command: np.ndarray, forward_n: float, reverse_n: float) -> np.ndarray:
+def _thrust_curve(forward_n: float, reverse_n: float, command: np.ndarray) -> np.ndarray:
     # The world's thruster model (netpen.world.dynamics.thrust_from_spin), in steady state.
-    k = np.where(command >= 0.0, forward_n, reverse_n)
-    return k * np.abs(command) * command
+    return np.where(command >= 0.0, forward_n, reverse_n) * np.abs(command) * command
+
+
+@dataclass(frozen=True)
+class StickSolution:
+    """MANUAL_CONTROL sticks for a wrench demand and what ArduSub delivers for them.
+
+    Attributes
+    ----------
+    sticks : StickInput
+        The sticks to send.
+    axis_command : numpy.ndarray, shape (4,)
+        The per-axis commands ArduSub's mixer gets from those sticks, {b} signs.
+    delivered_n : numpy.ndarray, shape (4,)
+        Steady [X, Y, Z, N] the mixer and the thrusters deliver for them, N and N m.
+    share : numpy.ndarray, shape (4,)
+        The share of each axis's demand [X, Y, Z, N] that fits ArduSub's linear range
+        (1: all of it; :meth:`ArduSubMixer.solve` says what is given up first).
+    """
+
+    sticks: StickInput
+    axis_command: np.ndarray
+    delivered_n: np.ndarray
+    share: np.ndarray
 
 
 class ArduSubMixer:
-    """Turns :meth:`SimArduSub.current_demand` into normalised thruster commands.
+    """ArduSub's MANUAL mixing through a vehicle's thrusters, forward and inverse.
 
     Parameters
     ----------
     vehicle : VehicleConfig
-        The world's vehicle (thruster geometry in {b}, forward/reverse thrust, N).
+        The vehicle (thruster geometry in {b}, forward/reverse thrust, N).
     frame : str or None
         ``"auto"`` (default): ArduSub's factors when a frame fits the vehicle, else
         factors derived from the configuration matrix; ``"derived"``: always derive;
         an ArduSub frame name (``"vectored"``, ``"vectored_6dof"``): that frame's
         factors (ValueError if it does not fit the vehicle).
+    fv_coupling_k : float
+        ArduSub's ``MOT_FV_CPLNG_K`` for the ``vectored`` frame (other frames ignore it).
 
     Attributes
     ----------
@@ -85,15 +159,25 @@ class ArduSubMixer:
         Motor command per unit axis command, columns [X, Y, Z, N] in {b}.
     source : str
         ``"ardusub:<frame>"`` or ``"derived"``: where the factors came from.
+    authority_positive_n, authority_negative_n : numpy.ndarray, shape (4,)
+        |[X, Y, Z, N]| delivered on an axis at full command on that axis alone, toward +
+        (forward, starboard, down, clockwise) and toward - (N, N, N, N m). Where that full
+        stick also pushes another axis (forward/reverse asymmetry: the Argus Mini's sway and
+        yaw surge by 14 %), a *pure* wrench on the axis gets less (:meth:`solve`).
     authority_n : numpy.ndarray, shape (4,)
-        Delivered [X, Y, Z, N] at full command on one axis, weaker direction (N, N, N, N m).
+        The weaker of the two per axis.
     """
 
-    def __init__(self, vehicle: VehicleConfig, frame: str | None = "auto"):
+    def __init__(
+        self, vehicle: VehicleConfig, frame: str | None = "auto", fv_coupling_k: float = FV_COUPLING_K_DEFAULT
+    ):
         thr = vehicle.thrusters
         self._T = np.asarray(thr.configuration_matrix, float)
         self._forward_n = float(thr.max_forward_n)
         self._reverse_n = float(thr.max_reverse_n)
+        if not (np.isfinite(fv_coupling_k) and fv_coupling_k >= 0.0):
+            raise ValueError(f"fv_coupling_k must be a non-negative number, got {fv_coupling_k!r}")
+        self.fv_coupling_k = float(fv_coupling_k)
         n = thr.count
         chosen: tuple[np.ndarray, str] | None = None
         if frame in (None, "auto"):
@@ -117,7 +201,11 @@ class ArduSubMixer:
             chosen = (self._derived(), "derived")
         self.factors, self.source = chosen
         self.factors.flags.writeable = False
-        self.authority_n = self._authority()
+        self._frame = self.source.removeprefix("ardusub:")
+        self.authority_positive_n = self._authority(1.0)
+        self.authority_negative_n = self._authority(-1.0)
+        self.authority_n = np.minimum(self.authority_positive_n, self.authority_negative_n)
+        self._prepare_inverse()
 
     # -------------------------------------------------------------- construction
 
@@ -138,7 +226,7 @@ class ArduSubMixer:
         return np.column_stack(cols)
 
     def _wrench(self, motor_command: np.ndarray) -> np.ndarray:
-        return self._T @ _quadratic_thrust_n(motor_command, self._forward_n, self._reverse_n)
+        return self._T @ _thrust_curve(self._forward_n, self._reverse_n, motor_command)
 
     def _fits(self, factors: np.ndarray) -> bool:
         for j, row in enumerate(AXIS_WRENCH_ROWS):
@@ -150,24 +238,86 @@ class ArduSubMixer:
                     return False
         return True
 
-    def _authority(self) -> np.ndarray:
-        out = []
-        for j, row in enumerate(AXIS_WRENCH_ROWS):
-            out.append(min(abs(float(self._wrench(sign * self.factors[:, j])[row])) for sign in (1.0, -1.0)))
-        return np.array(out)
+    def _authority(self, sign: float) -> np.ndarray:
+        return np.array(
+            [
+                abs(float(self._wrench(sign * self.factors[:, j])[row]))
+                for j, row in enumerate(AXIS_WRENCH_ROWS)
+            ]
+        )
+
+    def _prepare_inverse(self) -> None:
+        """The factorisation T_r = M F^T the solve rests on, and the axis groups it may scale apart."""
+        T_r = self._T[list(AXIS_WRENCH_ROWS)]
+        F = np.asarray(self.factors)
+        M = T_r @ np.linalg.pinv(F.T)
+        residual = float(np.max(np.abs(M @ F.T - T_r)))
+        self._spans = np.linalg.matrix_rank(F) == 4 and residual <= _SPAN_TOLERANCE * float(
+            np.max(np.abs(T_r))
+        )
+        self._M, self._M_inv = M, (np.linalg.inv(M) if self._spans else None)
+        # ArduSub's vertical and horizontal motors distinct and the wrench rows uncoupled between
+        # them: Z can be served first and the horizontal wrench scaled on its own.
+        v, h = list(_VERTICAL_AXES), list(_HORIZONTAL_AXES)
+        shared = np.any(F[:, v] != 0.0, axis=1) & np.any(F[:, h] != 0.0, axis=1)
+        uncoupled = (
+            not np.any(shared)
+            and np.allclose(M[np.ix_(v, h)], 0.0, atol=1e-12)
+            and np.allclose(M[np.ix_(h, v)], 0.0, atol=1e-12)
+        )
+        self._groups = (v, h) if uncoupled else (sorted(v + h),)
 
     # -------------------------------------------------------------------- mixing
 
+    def motor_commands(self, axis_command: np.ndarray) -> np.ndarray:
+        """ArduSub's motor outputs for per-axis commands, with its frame's saturation handling.
+
+        Parameters
+        ----------
+        axis_command : array_like, shape (4,)
+            [forward (X), lateral (Y), Z (down: minus ArduSub's throttle), yaw (N)] as MANUAL
+            mode hands them to the mixer (:func:`netpen.devices.ardusub.stick_to_axis_command`);
+            non-finite entries count as 0, the rest are clipped to [-1, 1].
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_thrusters,)
+            Normalised motor commands in [-1, 1] (PWM 1500 + 400 command).
+        """
+        c = np.asarray(axis_command, float).reshape(4)
+        c = np.clip(np.where(np.isfinite(c), c, 0.0), -1.0, 1.0)
+        F = self.factors
+        if self._frame == "vectored_6dof":
+            # output_armed_stabilizing_vectored_6dof: each group normalised on its own, then summed.
+            groups = []
+            for axes in (_VERTICAL_AXES, _HORIZONTAL_AXES):
+                g = F[:, list(axes)] @ c[list(axes)]
+                groups.append(g / max(1.0, float(np.max(np.abs(g)))))
+            return np.clip(groups[0] + groups[1], -1.0, 1.0)
+        if self._frame == "vectored":
+            # output_armed_stabilizing_vectored: the rear pair's forward command limited while
+            # throttling, then every motor clipped; no normalisation.
+            limit = max(0.0, 1.0 - self.fv_coupling_k * abs(float(c[_Z])))
+            forward = np.full(F.shape[0], c[_X])
+            if c[_X] != 0.0:
+                for i, direction in enumerate(_FORWARD_COUPLING_DIRECTION):
+                    if (c[_X] < 0.0) == (direction < 0):
+                        forward[i] = min(max(c[_X], -limit), limit)
+            others = F[:, 1:] @ c[1:]
+            return np.clip(F[:, _X] * forward + others, -1.0, 1.0)
+        # ArduSub's generic branch (any other frame): the linear mix, every motor clipped.
+        return np.clip(F @ c, -1.0, 1.0)
+
     def thruster_commands(self, demand_fraction: np.ndarray) -> np.ndarray:
-        """Normalised thruster commands for a pilot demand.
+        """Motor commands for :meth:`SimArduSub.current_demand` (signed squares of the axis commands).
 
         Parameters
         ----------
         demand_fraction : array_like, shape (4,)
-            [X forward, Y starboard, Z down, N clockwise] in {b} as fractions of
-            :attr:`authority_n` (what :meth:`SimArduSub.current_demand` returns with its
-            quadratic thrust curve); non-finite entries count as 0, the rest are
-            clipped to [-1, 1].
+            [X forward, Y starboard, Z down, N clockwise] in {b}, each the signed square of
+            the axis command (what :meth:`SimArduSub.current_demand` returns with its quadratic
+            thrust curve: the force fraction a demand on that axis alone delivers); non-finite
+            entries count as 0, the rest are clipped to [-1, 1].
 
         Returns
         -------
@@ -177,12 +327,7 @@ class ArduSubMixer:
         phi = np.asarray(demand_fraction, float).reshape(4)
         phi = np.clip(np.where(np.isfinite(phi), phi, 0.0), -1.0, 1.0)
         # Undo the quadratic thrust curve: ArduSub mixes the (PWM-like) command, not thrust.
-        axis_command = np.sign(phi) * np.sqrt(np.abs(phi))
-        motor = self.factors @ axis_command
-        peak = float(np.max(np.abs(motor))) if motor.size else 0.0
-        if peak > 1.0:
-            motor = motor / peak
-        return motor
+        return self.motor_commands(np.sign(phi) * np.sqrt(np.abs(phi)))
 
     def delivered_wrench(self, motor_command: np.ndarray) -> np.ndarray:
         """Steady-state wrench of motor commands (for checks).
@@ -198,3 +343,190 @@ class ArduSubMixer:
             [X, Y, Z, K, M, N] in {b}, N and N m (quadratic thrust curve, forward/reverse limits).
         """
         return self._wrench(np.asarray(motor_command, float))
+
+    def wrench(self, axis_command: np.ndarray) -> np.ndarray:
+        """Steady [X, Y, Z, N] that per-axis commands deliver through ArduSub's mixer and the thrusters.
+
+        Parameters
+        ----------
+        axis_command : array_like, shape (4,)
+            As for :meth:`motor_commands`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4,)
+            N, N, N, N m in {b}.
+        """
+        return self._wrench(self.motor_commands(axis_command))[list(AXIS_WRENCH_ROWS)]
+
+    # ------------------------------------------------------------------- inverse
+
+    @property
+    def invertible(self) -> bool:
+        """Whether :meth:`solve` applies: the factors span the wrench rows (``T_r = M F^T``)."""
+        return bool(self._spans)
+
+    def _solve_exact(self, tau: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
+        """Axis commands whose unsaturated mix delivers ``tau`` (any size: no limits here),
+        starting from ``guess`` (the commands of a nearby wrench) when given."""
+        size = float(np.max(np.abs(tau) / self.authority_n))
+        if size == 0.0:
+            return np.zeros(4)
+        # The wrench is homogeneous of degree 2: solve for tau / size, scale by sqrt(size).
+        t = tau / size
+        b = self._M_inv @ t
+        F, kf, kr = np.asarray(self.factors), self._forward_n, self._reverse_n
+        if guess is not None and np.any(guess != 0.0):
+            c = np.asarray(guess, float) / np.sqrt(size)
+        else:  # each axis on its own: exact one axis at a time
+            auth = np.where(t >= 0.0, self.authority_positive_n, self.authority_negative_n)
+            c = np.sign(t) * np.sqrt(np.abs(t) / auth)
+
+        def potential(cc):
+            m = F @ cc
+            return float(np.sum(np.where(m >= 0.0, kf, kr) * np.abs(m) ** 3) / 3.0 - b @ cc)
+
+        def gradient(cc):
+            m = F @ cc
+            return F.T @ (np.where(m >= 0.0, kf, kr) * np.abs(m) * m) - b
+
+        def residual(g):  # the wrench error of a gradient, as a share of the authority
+            return float(np.max(np.abs(self._M @ g) / self.authority_n))
+
+        phi, grad = potential(c), gradient(c)
+        for _ in range(_SOLVE_MAX_ITERATIONS):
+            err = residual(grad)
+            if err < _SOLVE_TOLERANCE:
+                break
+            m = F @ c
+            H = F.T @ ((2.0 * np.where(m >= 0.0, kf, kr) * np.abs(m))[:, None] * F)
+            # A motor at rest has no curvature; a little damping keeps the step defined there
+            # (the line search on the convex potential makes progress from any point).
+            H += np.eye(4) * (1e-12 * float(np.trace(H)) + 1e-15)
+            step = -np.linalg.solve(H, grad)
+            slope = float(grad @ step)
+            a = 1.0
+            while True:
+                trial = c + a * step
+                phi_trial, grad_trial = potential(trial), gradient(trial)
+                # Armijo on the potential; near the solution its change drowns in round-off,
+                # so a step that shrinks the wrench error is taken too.
+                if phi_trial <= phi + _ARMIJO * a * slope or residual(grad_trial) < err or a < 1e-12:
+                    break
+                a *= 0.5
+            c, phi, grad = trial, phi_trial, grad_trial
+        return c * np.sqrt(size)
+
+    def _use(self, c: np.ndarray, axes: list[int], gains: np.ndarray) -> float:
+        """How much of its limits a group's commands use (1: one limit reached; above 1: beyond)."""
+        motors = np.any(self.factors[:, axes] != 0.0, axis=1)
+        m = self.factors[np.ix_(motors, axes)] @ c[axes]
+        rho = max(float(np.max(np.abs(m), initial=0.0)), float(np.max(np.abs(c[axes]) / gains[axes])))
+        if self._frame == "vectored" and _X in axes and c[_X] != 0.0:
+            # The decoupling limit follows Z's final command: the vertical group comes first.
+            limit = max(0.0, 1.0 - self.fv_coupling_k * abs(float(c[_Z])))
+            rho = max(rho, abs(float(c[_X])) / limit if limit > 0.0 else np.inf)
+        return rho
+
+    def _scale_into(self, c: np.ndarray, axes: list[int], gains: np.ndarray, share: np.ndarray) -> None:
+        """Scale a group's commands into its limits, direction kept (the wrench by 1 / rho^2)."""
+        rho = self._use(c, axes, gains)
+        if rho > 1.0:
+            c[axes] = c[axes] / rho if np.isfinite(rho) else 0.0
+            # a demand of exactly the authority is whole, whatever the solve's last bit says
+            if rho > 1.0 + _SCALE_ROUND_OFF:
+                share[axes] = share[axes] / rho**2
+
+    def solve(self, tau_n, max_axis_command=(1.0, 1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
+        """Per-axis commands that deliver a wrench through ArduSub's mixer, inside its linear range.
+
+        Limits: no motor beyond full command (so no frame's saturation handling acts), no axis
+        beyond ``max_axis_command`` (the joystick gains), and on the ``vectored`` frame a forward
+        command within its forward/vertical decoupling limit. What does not fit is given up by
+        priority, as the brain's surge priority does (netpen.brain.allocation): Z is served
+        first; then the surge force and the yaw moment, together (their shares equal,
+        direction kept); then the largest share of the sway force that still fits (facing the
+        net, sway is the along-net motion, the axis a shortfall costs least).
+
+        Parameters
+        ----------
+        tau_n : array_like, shape (4,)
+            Demanded [X, Y, Z, N] in {b}, N and N m; non-finite entries count as 0.
+        max_axis_command : array_like, shape (4,)
+            Largest |command| per axis, in (0, 1] (``JS_GAIN``, times ``JS_THR_GAIN`` for Z).
+
+        Returns
+        -------
+        axis_command : numpy.ndarray, shape (4,)
+            [X, Y, Z, N] mixer inputs in {b} signs.
+        share : numpy.ndarray, shape (4,)
+            The share of each axis's demand they deliver, [X, Y, Z, N] (1: all of it).
+
+        Raises
+        ------
+        ValueError
+            When the vehicle's factors do not span its wrench rows (:attr:`invertible`).
+        """
+        if not self._spans:
+            raise ValueError(
+                f"{self.source} factors do not span this vehicle's [X, Y, Z, N] rows: no exact inverse"
+            )
+        tau = np.asarray(tau_n, float).reshape(4)
+        tau = np.where(np.isfinite(tau), tau, 0.0)
+        gains = np.asarray(max_axis_command, float).reshape(4)
+        share = np.ones(4)
+        c = self._solve_exact(tau)
+        if len(self._groups) == 1:  # one group: one share, direction kept
+            self._scale_into(c, self._groups[0], gains, share)
+            return c, share
+        vertical, horizontal = self._groups  # separable: each group's commands alone make its wrench
+        self._scale_into(c, vertical, gains, share)
+        if self._use(c, horizontal, gains) <= 1.0 + _SCALE_ROUND_OFF:
+            self._scale_into(c, horizontal, gains, share)  # the last bit of round-off, if any
+            return c, share
+        without = tau.copy()
+        without[_Y] = 0.0
+        c_lo = self._solve_exact(without, c)
+        if tau[_Y] == 0.0 or self._use(np.r_[c_lo[:2], c[_Z], c_lo[3]], horizontal, gains) >= 1.0:
+            c[horizontal] = c_lo[horizontal]
+            share[_Y] = 0.0
+            self._scale_into(c, horizontal, gains, share)  # surge and yaw together, direction kept
+            return c, share
+        lo, hi = 0.0, 1.0  # the sway share: c_lo fits at lo, nothing fits at hi
+        for _ in range(_SWAY_SHARE_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            trial = without.copy()
+            trial[_Y] = mid * tau[_Y]
+            c_mid = self._solve_exact(trial, c_lo)
+            if self._use(np.r_[c_mid[:2], c[_Z], c_mid[3]], horizontal, gains) <= 1.0:
+                lo, c_lo = mid, c_mid
+            else:
+                hi = mid
+        c[horizontal] = c_lo[horizontal]
+        share[_Y] = lo
+        return c, share
+
+    def sticks_for(self, tau_n, js_gain: float = 0.5, js_throttle_gain: float = 1.0) -> StickSolution:
+        """MANUAL_CONTROL sticks that make ArduSub deliver a wrench, and what they deliver.
+
+        Parameters
+        ----------
+        tau_n : array_like, shape (4,)
+            Demanded [X, Y, Z, N] in {b}, N and N m.
+        js_gain : float
+            The vehicle's ``JS_GAIN`` (0, 1].
+        js_throttle_gain : float
+            The vehicle's ``JS_THR_GAIN`` (0, 1].
+
+        Returns
+        -------
+        StickSolution
+            The sticks, ArduSub's axis commands for them, the steady wrench they deliver
+            (through :meth:`wrench`, after the sticks' integer rounding) and the shares of
+            the demand that fit.
+        """
+        gains = np.array([js_gain, js_gain, js_gain * js_throttle_gain, js_gain])
+        c, share = self.solve(tau_n, gains)
+        sticks = axis_command_to_stick(c, js_gain, js_throttle_gain)
+        sent = stick_to_axis_command(sticks.x, sticks.y, sticks.z, sticks.r, js_gain, js_throttle_gain)
+        return StickSolution(sticks, sent, self.wrench(sent), share)

@@ -48,7 +48,8 @@ r_radps``, ``d_true_m`` and ``psi_true_rad`` (distance to the net and the yaw of
 horizontal direction, ``world.net.distance_and_bearing``), ``thrust_<i>_n`` (the
 world's thruster forces, N), ``tau_x_n tau_y_n tau_z_n tau_n_nm`` (their wrench in
 {b}), ``cmd_<i>`` (normalised thruster commands), ``demand_x demand_y demand_z
-demand_n`` (pilot demand, fractions of authority) and ``armed`` (0/1). Streamed to
+demand_n`` (pilot demand: per axis the signed square of ArduSub's axis command, the
+fraction of the authority that axis alone would deliver) and ``armed`` (0/1). Streamed to
 ``<truth_log>.arrows`` while running, Parquet at :meth:`SilServer.close`;
 :meth:`SilServer.truth_table` reads the rows so far.
 
