@@ -414,7 +414,13 @@ def test_killing_the_dvl_then_the_brain(server, tmp_path):
     print(f"brain killed: thrusters commanded to neutral and disarmed {t_stop - t_kill:.2f} s later, "
           f"thrust below 1 % of its peak {t_quiet - t_kill:.2f} s later")  # fmt: skip
     assert server.vehicle.stats.pilot_failsafes == failsafes + 1 and not server.vehicle.armed
-    assert timeout_s - period_s <= t_stop - t_kill <= timeout_s + period_s  # the pilot-input failsafe
+    # The failsafe counts from the last MANUAL_CONTROL it accepted (before the kill, by as much as
+    # the brain's last ticks ran late on a loaded machine), and stops the thrusters within 3 s
+    # of the kill, to its check period.
+    t_last_input = server.vehicle.last_manual_control.t_s
+    assert t_last_input <= t_kill
+    assert timeout_s <= t_stop - t_last_input <= timeout_s + period_s
+    assert t_stop - t_kill <= timeout_s + period_s
     assert t_quiet - t_stop <= 5.0 * tau_s + period_s  # then the thrusters' own lag
     # What the brain logged before the kill is on disk (log.arrows: the run never closed it),
     # all but the rows of the last flush interval (RunLog's, real time).
