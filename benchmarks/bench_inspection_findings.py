@@ -1,7 +1,7 @@
 """An inspection with images and hole detection: wall time and what it found (a benchmark, not a test).
 
     .venv/bin/python benchmarks/bench_inspection_findings.py [--case default|seeds|fish|turbid|all]
-        [--scenario examples/inspection-holes.toml] [--out DIR]
+        [--scenario examples/inspection-holes.toml] [--out DIR [--pr-frames N]]
 
 Runs the damaged-net inspection (examples/inspection-holes.toml: 10 random holes of 0.1-0.5 m,
 ropes, fouling, broken bars, fish) on the python engine and prints, per case, the wall time
@@ -40,6 +40,12 @@ def main() -> None:
     )
     ap.add_argument(
         "--out", default=None, help="write each run (metrics, findings, report) under this folder"
+    )
+    ap.add_argument(
+        "--pr-frames",
+        type=int,
+        default=0,
+        help="with --out: also the detector's PR curve over this many rendered frames, into the first run",
     )
     args = ap.parse_args()
     base = netpen.load_scenario(args.scenario)

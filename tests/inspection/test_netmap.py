@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from netpen.inspection.netmap import Footprint, MergeParams, Sighting, fit_chart, merge_sightings
+from netpen.inspection.netmap import Chart, Footprint, MergeParams, Sighting, fit_chart, merge_sightings
 from netpen.world import damage as dmg
 from netpen.world.nets import cage_net
 
@@ -85,3 +85,42 @@ def test_merging_wraps_around_the_perimeter():
     found = merge_sightings(sightings, frames, chart)
     assert len(found) == 1
     assert min(found[0].arc_m, P - found[0].arc_m) < 0.15
+
+
+def test_a_large_detection_does_not_swallow_the_holes_around_it():
+    # two holes 1 m apart, each seen in four frames; one frame also has a 2 m blob over both (a
+    # fish close to the camera), the most confident detection of all: it must not merge the holes
+    chart = Chart(math.inf, {})
+    frames = _frames(6)
+    holes = [(2.0, 5.5), (3.0, 5.5)]
+    sightings = [
+        Sighting(fp.frame, 1, fp.s_net_m, arc - fp.s_net_m, depth, 0.25, 0.25, 0.8)
+        for fp in frames[:4]
+        for arc, depth in holes
+    ]
+    sightings.append(Sighting(1, 1, frames[1].s_net_m, 2.5 - frames[1].s_net_m, 5.5, 2.0, 2.0, 1.0))
+    found = merge_sightings(sightings, frames, chart)
+    assert len(found) == 2
+    for f, (arc, depth) in zip(sorted(found, key=lambda f: f.arc_m), holes, strict=True):
+        assert abs(f.arc_m - arc) < 0.05 and abs(f.depth_m - depth) < 0.05 and f.width_m < 0.3
+
+
+def test_a_finding_is_sized_by_its_frames_views_of_it():
+    # a 0.3 m hole in four frames: whole in one, split in two pieces by a rope across it in two,
+    # widened to 0.8 m by a fish beside it in one. Per frame the pieces are one view; the size is
+    # the median over the frames and the centre that of the views
+    chart = Chart(math.inf, {})
+    frames = _frames(5)
+    arc, depth = 2.0, 5.5
+
+    def seen(fp, offset, width, conf=0.9):
+        return Sighting(fp.frame, 1, fp.s_net_m, arc + offset - fp.s_net_m, depth, width, 0.3, conf)
+
+    sightings = [seen(frames[0], 0.0, 0.3)]
+    for fp in frames[1:3]:  # a rope at arc + 0.03: the pieces either side of it
+        sightings += [seen(fp, -0.09, 0.12), seen(fp, 0.075, 0.15)]
+    sightings.append(seen(frames[3], 0.25, 0.8, conf=0.7))  # the fish on the right
+    (f,) = merge_sightings(sightings, frames, chart)
+    assert f.sightings == 4
+    assert abs(f.width_m - 0.3) < 0.02 and abs(f.height_m - 0.3) < 0.02
+    assert abs(f.arc_m - arc) < 0.08 and abs(f.depth_m - depth) < 0.01

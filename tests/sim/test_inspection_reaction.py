@@ -80,9 +80,16 @@ def test_closest_approach_during_each_look_is_kept(run):
     phase, d_true = np.asarray(run.columns["phase"]), np.asarray(run.columns["d_true_m"])
     looks = _segments(phase, "react_look")
     assert len(looks) == run.metrics["findings_looks"]
-    for a, b in looks:
+    # how each look began: at its distance, or on the close step's timeout (the vehicle could not
+    # close in against the current and waves there in time: the mission notes it and looks anyway)
+    began = [ev["code"] for ev in _events(run.out_dir)
+             if ev["code"] in (EventCode.REACT_AT_DISTANCE, EventCode.REACT_NOT_AT_DISTANCE)]  # fmt: skip
+    assert len(began) == len(looks)
+    for (a, b), code in zip(looks, began, strict=True):
         assert d_true[a : b + 1].min() >= INSPECTION_M - 0.3, (a, b)
-        assert d_true[a : b + 1].mean() < 3.0 - 0.5  # it did close in
+        if code == EventCode.REACT_AT_DISTANCE:
+            assert d_true[a : b + 1].mean() < 3.0 - 0.5  # it did close in
+    assert EventCode.REACT_AT_DISTANCE in began  # and at least one look did
 
 
 def test_each_reaction_resumes_in_the_band_where_it_stopped(run):

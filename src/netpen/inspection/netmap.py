@@ -23,10 +23,12 @@ Findings
 --------
 Every detection of every frame is placed on the chart (the frame's odometry plus the
 detection's offset on the net through the camera model), then detections of the same hole in
-several frames are merged: a detection joins a cluster when it overlaps it (half the sizes
-plus a gate), and a cluster is a finding when it was seen in enough of the frames that had its
-place in view -- three, or two that agree (confident, the same size, compact). Fish move: what
-one fakes is rarely faked again at the same place, with the same size, in the next frame.
+several frames are merged: a detection joins a cluster when their centres agree (half the
+smaller size plus a gate), and a cluster is a finding when it was seen in enough of the frames
+that had its place in view -- three, or two that agree (confident, the same size, compact). Fish
+move: what one fakes is rarely faked again at the same place, with the same size, in the next
+frame. A finding's place and size are those of its frames' views (per frame the union of its
+pieces: a rope across a hole splits it), the size the median over frames.
 """
 
 from __future__ import annotations
@@ -382,6 +384,36 @@ def _agree(members: list[Sighting], p: MergeParams) -> bool:
     return any(looks_alike(a, b) for i, a in enumerate(members) for b in members[i + 1 :])
 
 
+def _extent(members: list[Sighting], arc0: float, chart: Chart) -> tuple[float, float, float, float]:
+    """A cluster's centre and size from its frames: per frame, the union of its detections (a
+    rope across a hole, or a fish in front of it, splits one opening into pieces); the centre is
+    the confidence-weighted mean of the frames' union centres, the size their median (a frame whose
+    view was widened or cut short is one of several)."""
+    P = chart.perimeter_m
+    frames: dict[int, list] = {}
+    for m in members:
+        da = _arc_diff(chart.arc_m(m.s_net_m + m.along_m, m.band), arc0, P)
+        frames.setdefault(m.frame, []).append((da, m))
+    boxes = []  # (weight, along lo, along hi, depth lo, depth hi), along relative to arc0
+    for ms in frames.values():
+        boxes.append(
+            (
+                max(m.confidence for _, m in ms),
+                min(da - 0.5 * m.width_m for da, m in ms),
+                max(da + 0.5 * m.width_m for da, m in ms),
+                min(m.depth_m - 0.5 * m.height_m for _, m in ms),
+                max(m.depth_m + 0.5 * m.height_m for _, m in ms),
+            )
+        )
+    b = np.array(boxes)
+    w = b[:, 0] / b[:, 0].sum()
+    arc = arc0 + float(w @ (0.5 * (b[:, 1] + b[:, 2])))
+    if math.isfinite(P):
+        arc %= P
+    depth = float(w @ (0.5 * (b[:, 3] + b[:, 4])))
+    return arc, depth, float(np.median(b[:, 2] - b[:, 1])), float(np.median(b[:, 4] - b[:, 3]))
+
+
 def merge_sightings(
     sightings: list[Sighting],
     footprints: list[Footprint],
@@ -393,8 +425,10 @@ def merge_sightings(
     """Place every detection on the chart and merge the detections of one hole.
 
     Greedy clustering, most confident detection first: a detection joins the nearest cluster
-    whose centre is within half the larger size plus the gate (along and in depth), else it
-    starts one. A cluster's centre is the confidence-weighted mean of its detections.
+    whose centre is within half the smaller of its and the cluster's first detection's size plus
+    the gate (along and in depth), else it starts one; while clustering the centre is the
+    confidence-weighted mean of the detections. A finding's centre and size come from its frames:
+    per frame the union of its detections, then the frames' weighted mean centre and median size.
 
     Parameters
     ----------
@@ -427,8 +461,10 @@ def merge_sightings(
         for c in clusters:
             da = abs(_arc_diff(a, c["arc"], P))
             dz = abs(s.depth_m - c["depth"])
-            if da <= 0.5 * max(s.width_m, c["w"]) + p.gate_along_m and dz <= (
-                0.5 * max(s.height_m, c["h"]) + p.gate_depth_m
+            # half the smaller size: a detection widened by a fish beside a hole, or a large
+            # spurious one, must not take in everything around it
+            if da <= 0.5 * min(s.width_m, c["w"]) + p.gate_along_m and dz <= (
+                0.5 * min(s.height_m, c["h"]) + p.gate_depth_m
             ):
                 dist = math.hypot(da, dz)
                 if dist < best_d:
@@ -476,12 +512,13 @@ def merge_sightings(
         if mean_conf < p.min_mean_confidence:
             continue
         conf = mean_conf * seen
+        arc, depth, width, height = _extent(members, c["arc"], chart)
         findings.append(
             NetFinding(
-                float(c["arc"]),
-                float(c["depth"]),
-                float(np.median([m.width_m for m in members])),
-                float(np.median([m.height_m for m in members])),
+                arc,
+                depth,
+                width,
+                height,
                 conf,
                 len(frames),
                 n_views,

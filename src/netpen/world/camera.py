@@ -37,7 +37,7 @@ import numpy as np
 from netpen._jit import njit
 from netpen.frames import rotation_from_euler
 from netpen.world import damage as dmg
-from netpen.world.damage import NetDamage
+from netpen.world.damage import FishSchool, NetDamage
 from netpen.world.net_kernels import _ray_cone
 from netpen.world.nets import Net
 
@@ -777,6 +777,37 @@ class NetCamera:
         y = rng.uniform(-0.1 * H, 1.1 * H, n)
         length = rng.uniform(*school.length_range_m, n)
         heading = rng.normal(0.0, math.radians(15.0), n) + np.where(rng.random(n) < 0.5, 0.0, math.pi)
+        return self.fish_rows(x, y, length, heading, z, school)
+
+    def fish_rows(self, x_px, y_px, length_m, heading_rad, range_m, school: FishSchool) -> np.ndarray:
+        """Fish as the renderer draws them, from where they are in the image and how far.
+
+        Parameters
+        ----------
+        x_px, y_px : array_like
+            Centre of each fish in the image, px.
+        length_m : array_like
+            Body length, m.
+        heading_rad : array_like
+            Body axis from the image's x axis, rad.
+        range_m : array_like
+            Distance from the camera, m (in front of the net).
+        school : FishSchool
+            Their aspect and albedo.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, 8)
+            [cx, cy, semi-major, semi-minor, cos, sin, range, radiance] per fish, far to near.
+        """
+        p = self.params
+        f = p.focal_px
+        W, H = p.width_px, p.height_px
+        x, y, z = (np.atleast_1d(np.asarray(v, float)) for v in (x_px, y_px, range_m))
+        length, heading = (
+            np.atleast_1d(np.asarray(length_m, float)),
+            np.atleast_1d(np.asarray(heading_rad, float)),
+        )
         a = 0.5 * f * length / z
         b = a / school.aspect
         xn, yn = (x - 0.5 * W) / f, (y - 0.5 * H) / f
