@@ -432,7 +432,7 @@ def test_killing_the_dvl_then_the_brain(server, tmp_path):
     # along-net demand while holding, commanding again once it is back, and never an abort.
     c = {n: np.asarray(log.column(n).to_pylist()) for n in ("t_s", "live_state", "dvl_age_s", "cmd_x_n")}
     state = c["live_state"]
-    (holds,) = (np.flatnonzero((state[1:] == "hold") & (state[:-1] != "hold")) + 1,)
+    holds = np.flatnonzero((state[1:] == "hold") & (state[:-1] != "hold")) + 1  # where each hold begins
     assert holds.size == 1, f"one hold, for the one DVL death: {holds}"
     first = holds[0]
     assert c["dvl_age_s"][first] <= 1.0 + 1.0 / SCENARIO.sim.control_hz
