@@ -198,6 +198,11 @@ TEXTS = {
         (3.0, 0.347),
         "finding 3 not looked at: the sea raised the distance margin by 0.35 m: no closing in",
     ),
+    EventCode.REACT_REFUSED_SEA: (
+        (3.0, 1.394, 2.0),
+        "finding 3 not looked at: the sea has set the vehicle 1.39 m inside the distance held in this band: "
+        "a look at 2.00 m cannot come closer than the following distance",
+    ),
     EventCode.REACT_SATURATED: (
         (5.0, 3.0),
         "thrusters saturated for 5 s during the reaction to finding 3: backing out early",
@@ -536,6 +541,7 @@ def _follow_in_a_kernel(p, plan, st, t0_s, depth_m, headings_rad, distance_m, ev
             closest_return_m=math.nan,
             along_speed_mps=math.nan,
             wave_excursion_m=0.0,
+            margin_m=0.0,
         )
         st, cmd, n = mission_step(p, plan, st, inp, events, n)
         phases[k] = cmd.phase

@@ -1,8 +1,11 @@
 """Issue 14 point 5, the reaction: on a finding the mission stops, closes in for a confirming look,
 backs out and resumes where it stopped.
 
-One band (3 m) of the default inspection (current, waves, fish) with three planted holes and the
-reaction on, small images; the lap is completed, so the band is finished after the looks.
+One band (3 m) of the default inspection (fish, seakeeping laws) with three planted holes and the
+reaction on, small images, in a moderate sea (0.2 m/s current, Hs 0.5 m): in the default's
+0.35 m/s and Hs 1 m the sea sets the vehicle about 1 m inside its distance at 3 m depth, and the
+gate rightly refuses every look there (the gate's own test below). The lap is completed, so the
+band is finished after the looks.
 """
 
 import json
@@ -45,6 +48,7 @@ def _scenario(**reaction):
     base["camera"].update({"width_px": 480, "frame_spacing_m": 1.0})
     base["mission"].update({"depths_m": [3.0], "reaction": {"enabled": True, **reaction}})
     base["duration_s"] = 1200.0
+    base["current"]["speed_mps"], base["waves"]["hs_m"] = 0.2, 0.5  # a sea that leaves room to look
     return netpen.scenario.scenario_from_dict(base, source="test")
 
 
@@ -205,6 +209,44 @@ def test_the_gate_refuses_an_alert_the_thrusters_cannot_afford():
     assert st.phase == REACT_STOP
 
 
+def test_the_sea_set_measured_while_following_moves_the_look_out_or_refuses_it():
+    """The supervisor measures how far the sea sets the vehicle inside the distance it holds
+    (reference plus the sea laws' margin) and keeps that outside the inspection distance."""
+    p = compiled_params(MissionParams(react=True, inspection_distance_m=2.0))
+    plan = MissionPlan(np.array([3.0]), 3.0, 1.0)
+    buf = np.zeros(64, EVENT_DTYPE)
+
+    def follow(distances_m, margin_m):
+        st = MissionState(phase=FOLLOW, since_s=0.0, last_t_s=0.0)
+        for k, d in enumerate(distances_m, start=1):
+            inp = MissionInputs(0.1 * k, 3.0, 0.0, NAV_OK, d, 0.0, 1.0, math.nan, 0.0, 0.0, margin_m)
+            st, _, _ = mission_step(p, plan, st, inp, buf, 0)
+        return st
+
+    # a wave train about 3.2 m (d_d 3 m + a 0.2 m margin) dipping to 2.9 m: set 0.3 m
+    waves = 3.2 - 0.3 * np.abs(np.sin(np.linspace(0.0, 6 * math.pi, 400)))
+    st = follow(waves, 0.2)
+    assert st.dip_m == pytest.approx(0.3, abs=1e-3)
+    st, n = mission_alert(p, st, 50.0, 1.0, 0.9, 0.5, 3.0, buf, 0, 0.2, 3.0)
+    assert st.phase == REACT_STOP  # 2 m + 0.3 m leaves room inside 3 m
+    # a look held at 2.3 m: the close step ramps to inspection distance + set, not to 2 m
+    inp = MissionInputs(60.0, 3.0, 0.0, NAV_OK, 3.2, 0.0, 1.0, math.nan, 0.0, 0.0, 0.2)
+    st = st._replace(phase=REACT_CLOSE, since_s=50.0, last_t_s=59.9, distance_ref_m=2.302)
+    st, cmd, _ = mission_step(p, plan, st, inp, buf, 0)
+    assert cmd.distance_d_m == pytest.approx(2.3, abs=1e-3)
+    # the sea that set it 1 m in: no look (2 m + 1 m cannot come closer than 3 m - 0.2 m)
+    rough = follow(3.2 - 1.0 * np.abs(np.sin(np.linspace(0.0, 6 * math.pi, 400))), 0.2)
+    st, n = mission_alert(p, rough, 50.0, 2.0, 0.9, 0.5, 3.0, buf, 0, 0.2, 3.0)
+    assert st.phase == FOLLOW and int(buf["code"][n - 1]) == EventCode.REACT_REFUSED_SEA
+    assert tuple(buf["args"][n - 1]) == pytest.approx((2.0, 1.0, 2.0), abs=1e-3)
+    # a new band measures its own set, keeping the last band's for the lap ahead
+    stepped = rough._replace(band=1)
+    inp = MissionInputs(99.0, 3.0, 0.0, NAV_OK, 3.2, 0.0, 1.0, math.nan, 0.0, 0.0, 0.2)
+    stepped, _, _ = mission_step(p, MissionPlan(np.array([3.0, 6.0]), 3.0, 1.0), stepped, inp, buf, 0)
+    assert stepped.dip_band == 1 and stepped.dip_m == 0.0
+    assert stepped.dip_prev_m == pytest.approx(1.0, abs=1e-3)
+
+
 @pytest.mark.parametrize("case", ["too_close", "saturated"])
 def test_a_reaction_backs_out_early_when_too_close_or_saturated(case):
     p = compiled_params(MissionParams(react=True, inspection_distance_m=2.0))
@@ -213,7 +255,7 @@ def test_a_reaction_backs_out_early_when_too_close_or_saturated(case):
     buf = np.zeros(16, EVENT_DTYPE)
     d, scale = (1.7, 1.0) if case == "too_close" else (2.5, 0.0)  # 1.7 m: inside 2 m - 0.2 m
     for k in range(1, 200):
-        inp = MissionInputs(0.1 * k, 3.0, 0.0, NAV_OK, d, 0.0, scale, math.nan, 0.0, 0.0)
+        inp = MissionInputs(0.1 * k, 3.0, 0.0, NAV_OK, d, 0.0, scale, math.nan, 0.0, 0.0, 0.0)
         st, _, n = mission_step(p, plan, st, inp, buf, 0)
         codes = [int(c) for c in buf["code"][:n]]
         if EventCode.REACT_TOO_CLOSE in codes or EventCode.REACT_SATURATED in codes:

@@ -210,6 +210,10 @@ class MissionState(NamedTuple):
     react_ok_since_s: float = math.nan  # stopped / at the distance since
     drift_m: float = 0.0  # along the net (in the travel direction) since it stopped, m
     drift_int_m_s: float = 0.0  # its integral (the hold's integral action), m s
+    # the sea's measured set toward the net (the reaction's gate and look distance)
+    dip_m: float = 0.0  # the worst excursion inside the distance held in this band so far, m
+    dip_band: int = -1  # the band dip_m is measured in
+    dip_prev_m: float = 0.0  # the band before's, m (where this band's lap has not been yet)
 
 
 class MissionInputs(NamedTuple):
@@ -225,6 +229,7 @@ class MissionInputs(NamedTuple):
     closest_return_m: float  # nearest raw DVL return along the boresight, m (safety only)
     along_speed_mps: float  # velocity over the net along its tangent, m/s (NaN: none); the reaction's
     wave_excursion_m: float  # std of the wave-induced horizontal displacement, m (0: none); the reaction's
+    margin_m: float  # the sea laws' adaptive margin held on top of the distance reference, m (0: none)
 
 
 class MissionCommandRecord(NamedTuple):
@@ -392,6 +397,11 @@ class EventCode(IntEnum):
         55,
         "finding {finding:.0f} not looked at: the sea raised the distance margin by {margin_m:.2f} m: "
         "no closing in",
+    )
+    REACT_REFUSED_SEA = (
+        60,
+        "finding {finding:.0f} not looked at: the sea has set the vehicle {set_m:.2f} m inside the distance "
+        "held in this band: a look at {distance_m:.2f} m cannot come closer than the following distance",
     )
     REACT_SATURATED = (
         56,
@@ -672,6 +682,9 @@ def _with(st, phase, since_s, escape_heading_rad, noted):
         react_ok_since_s=st.react_ok_since_s,
         drift_m=st.drift_m,
         drift_int_m_s=st.drift_int_m_s,
+        dip_m=st.dip_m,
+        dip_band=st.dip_band,
+        dip_prev_m=st.dip_prev_m,
     )
 
 
@@ -812,7 +825,7 @@ def _settled(ok, t_s, ok_since_s, hold_s):
 
 @njit
 def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, ok_since, finding, drift,
-           drift_int, saturated_s):  # fmt: skip
+           drift_int, saturated_s, sea_set_m):  # fmt: skip
     """One tick of the reaction to a finding: stop, close in, look, back out, resume.
 
     Each step holds the bow on the net normal (mode follow: the LOS law keeps its crosstrack
@@ -826,6 +839,10 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     (:func:`depth_ramp` as a rate limiter) so the distance loop is never asked for a step. A
     step that does not settle in ``react_step_s`` moves on, saying so.
 
+    The look's distance is ``inspection_distance_m`` plus ``sea_set_m`` (the worst excursion
+    inside the held distance the supervisor measured in this band and the one before), so the
+    sea that set the vehicle in while following sets it no closer than the inspection distance.
+
     The safety gate: before the look is over, thrusters saturated for longer than
     ``saturation_note_s`` (``saturated_s``: the supervisor's own saturation, horizontal scale below
     ``saturated_scale``, the SATURATED note's criterion) or the trusted distance below
@@ -838,9 +855,12 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     """
     nan = math.nan
     seen = not math.isnan(inp.distance_m)
-    # the wave filter lets the vehicle ride the waves: the look's reference keeps one standard
-    # deviation of the wave-induced displacement outside the inspection distance (never beyond d_d)
-    near = max(p.inspection_distance_m, min(p.inspection_distance_m + inp.wave_excursion_m, plan.distance_m))
+    # the look's reference keeps the sea's set outside the inspection distance (never beyond d_d):
+    # the worst excursion inside the held distance measured in this band and the one before
+    # (``sea_set_m``), or one standard deviation of the wave-induced displacement the wave filter
+    # lets the vehicle ride, whichever is more
+    outside_m = max(inp.wave_excursion_m, sea_set_m)
+    near = max(p.inspection_distance_m, min(p.inspection_distance_m + outside_m, plan.distance_m))
     if math.isnan(distance_ref):
         distance_ref = plan.distance_m
     elapsed = t - since_s
@@ -940,7 +960,9 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
     ``scale_avg`` at least ``overpowered_scale``, and the sea laws' adaptive margin not raised so
     far that ``inspection_distance_m`` + margin reaches the following distance: the margin stays
     in force on top of the look's distance, so such a look could come no closer, and the sea
-    pushes harder than the reverse thrust holds) and
+    pushes harder than the reverse thrust holds; nor the sea's measured set, ``dip_m`` or
+    ``dip_prev_m``: the worst excursion inside the held distance in this band or the one before,
+    which the look keeps outside the inspection distance) and
     with fewer than ``max_reactions_per_band`` reactions begun in this band. The alert is
     noted first (its reason: the finding and the detector's confidence), then the transition
     to ``react_stop`` (where the finding is) or the note why it is not looked at.
@@ -995,6 +1017,13 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
             events, n, t_s, st.phase, st.noted, EventCode.REACT_REFUSED_MARGIN, finding, margin_m, nan
         )
         return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
+    sea_set_m = max(st.dip_m, st.dip_prev_m)
+    if p.inspection_distance_m + sea_set_m > distance_d_m - p.band_tolerance_m:  # no closer than this
+        noted, n = _note(
+            events, n, t_s, st.phase, st.noted, EventCode.REACT_REFUSED_SEA, finding, sea_set_m,
+            p.inspection_distance_m,
+        )  # fmt: skip
+        return _with(st, st.phase, st.since_s, st.escape_heading_rad, noted), n
     reactions = st.reactions if st.finding_band == st.band else 0
     if reactions >= p.max_reactions_per_band:
         noted, n = _note(
@@ -1031,6 +1060,9 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
         react_ok_since_s=math.nan,
         drift_m=0.0,
         drift_int_m_s=0.0,
+        dip_m=st.dip_m,
+        dip_band=st.dip_band,
+        dip_prev_m=st.dip_prev_m,
     ), n
 
 
@@ -1075,6 +1107,7 @@ def mission_step(p, plan, st, inp, events, n):
     saturated_from_s, saturated_from_m = st.saturated_from_s, st.saturated_from_m
     scale_avg, last_t, distance_avg = st.scale_avg, st.last_t_s, st.distance_avg_m
     finding, finding_band, reactions = st.finding, st.finding_band, st.reactions
+    dip, dip_band, dip_prev = st.dip_m, st.dip_band, st.dip_prev_m
     distance_ref, react_ok_since, drift, drift_int = (
         st.distance_ref_m,
         st.react_ok_since_s,
@@ -1223,11 +1256,20 @@ def mission_step(p, plan, st, inp, events, n):
             swept += plan.sign * wrap_angle(heading - last_heading)
         if not math.isnan(heading):
             last_heading = heading
+    if band != dip_band:  # a new band: its own measure, the last band's kept for what is ahead
+        dip_prev = dip if dip_band >= 0 else 0.0
+        dip, dip_band = 0.0, band
+    if not decided and seen and (phase in (FOLLOW, STEP_DEPTH) or _reacting(phase)):
+        # how far the sea sets the vehicle inside the distance guidance holds (the plan's or the
+        # reaction's reference, plus the sea laws' margin): the look keeps this much outside it
+        held_m = plan.distance_m if math.isnan(distance_ref) else distance_ref
+        dip = max(dip, held_m + inp.margin_m - distance)
     if not decided and _reacting(phase):
         (phase, since_s, n, distance_ref, react_ok_since, finding, drift, drift_int, cmd_phase, cmd_depth,
          cmd_mode, cmd_speed, cmd_distance) = _react(
             p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, react_ok_since, finding,
             drift, drift_int, 0.0 if math.isnan(saturated_since) else t - saturated_since,
+            max(dip, dip_prev),
         )  # fmt: skip
         decided = cmd_phase >= 0
     if not decided and phase == FOLLOW:
@@ -1308,6 +1350,9 @@ def mission_step(p, plan, st, inp, events, n):
         react_ok_since_s=react_ok_since,
         drift_m=drift,
         drift_int_m_s=drift_int,
+        dip_m=dip,
+        dip_band=dip_band,
+        dip_prev_m=dip_prev,
     )
     cmd = MissionCommandRecord(
         phase=cmd_phase,
@@ -1542,6 +1587,7 @@ class MissionSupervisor:
         closest_return_m: float | None = None,
         along_speed_mps: float | None = None,
         wave_excursion_m: float = 0.0,
+        margin_m: float = 0.0,
     ) -> MissionCommand:
         """One supervisor tick (:func:`mission_step`).
 
@@ -1570,6 +1616,9 @@ class MissionSupervisor:
         wave_excursion_m : float, optional
             Standard deviation of the wave-induced horizontal displacement, m (0: none); a
             reaction's look keeps it outside the inspection distance.
+        margin_m : float, optional
+            The sea laws' adaptive margin held on top of the distance reference, m (0: none): the
+            sea's set toward the net is measured against reference + margin.
 
         Returns
         -------
@@ -1588,6 +1637,7 @@ class MissionSupervisor:
             _none_to_nan(closest_return_m),
             _none_to_nan(along_speed_mps),
             float(wave_excursion_m),
+            float(margin_m),
         )
         self.record, c, n = mission_step(self.kernel_params, self.plan, self.record, inp, self._buffer, 0)
         self._keep(n)

@@ -562,7 +562,7 @@ def inspection_step(mission_p, plan, F, R, N, nav: NavParams, sea_p, sea, horizo
                     events, n):  # fmt: skip
     """The supervisor's step (:func:`~netpen.brain.mission.mission_step`) on what the brain knows:
     the net only while navigation trusts it, else the nearest raw return for safety; the
-    along-net speed and the wave excursion for a reaction.
+    along-net speed, the wave excursion and the sea laws' margin for a reaction.
 
     Parameters
     ----------
@@ -609,7 +609,7 @@ def inspection_step(mission_p, plan, F, R, N, nav: NavParams, sea_p, sea, horizo
     inputs = MissionInputs(
         t_s, F[F_DEPTH], F[F_YAW], NAV_TO_MISSION[status], d if seen else math.nan,
         heading if seen else math.nan, horizontal_scale, math.nan if seen else F[F_CLOSEST], along,
-        wave_excursion_m(sea_p, sea),
+        wave_excursion_m(sea_p, sea), sea.margin_m if sea_on(sea_p) else 0.0,
     )  # fmt: skip
     return mission_step(mission_p, plan, mission, inputs, events, n)
 

@@ -338,7 +338,7 @@ class InspectionPayload:
         self.psi_n = math.nan
         self._last_frame_s = -math.inf
         # records
-        self.track: list[tuple] = []  # (t, s_net, psi_unwrapped, band, following, north, east, depth)
+        self.track: list[tuple] = []  # track_arrays' columns, one row per tick
         self.hits: list[tuple] = []  # (t, north, east, depth, roll, pitch, yaw, r1..r4)
         self.sightings: list[Sighting] = []
         self.footprints: list[Footprint] = []
@@ -429,8 +429,9 @@ class InspectionPayload:
             self.psi_n_prev = psi_n
             self.psi_n = psi_n
         self.track.append(
-            (t_s, self.s_net, self.psi_unwrapped, self.band, float(phase == "follow"), *self.ne, self.depth_m)
-        )
+            (t_s, self.s_net, self.psi_unwrapped, self.band, float(phase == "follow"), *self.ne, self.depth_m,
+             self._heading_footprint_s())
+        )  # fmt: skip
         if self.config.reaction is not None:
             self._react(t_s, previous, phase)
 
@@ -576,12 +577,30 @@ class InspectionPayload:
     def _camera_geometry(self) -> tuple[float, float, float]:
         """(camera range to the net along its normal, camera depth, the camera's offset along the
         net from the vehicle's odometry point) from the latest estimates."""
+        return self._sensor_geometry(self.config.camera_b_m)
+
+    def _sensor_geometry(self, p_b_m) -> tuple[float, float, float]:
+        """(range to the net along its normal, depth, offset along the net from the vehicle's
+        odometry point) of a sensor at ``p_b_m`` in {b}, from the latest estimates."""
         a = self.att
         R = rotation_from_euler(a.roll_rad, a.pitch_rad, a.yaw_rad)
-        cam_n = R @ np.asarray(self.config.camera_b_m, float)
+        p_n = R @ np.asarray(p_b_m, float)
         normal = np.array([math.cos(self.psi_n), math.sin(self.psi_n), 0.0])
         tangent = np.array([-math.sin(self.psi_n), math.cos(self.psi_n), 0.0])
-        return self.d_est - float(cam_n @ normal), self.depth_m + float(cam_n[2]), float(cam_n @ tangent)
+        return self.d_est - float(p_n @ normal), self.depth_m + float(p_n[2]), float(p_n @ tangent)
+
+    def _heading_footprint_s(self) -> float:
+        """Odometry of where the net normal was measured: the DVL's beams straddle its boresight
+        (x_b), so the plane fit's normal is the net's where x_b meets it -- ahead of the vehicle's
+        own point by d tan(yaw - psi_n) when the bow is turned off the normal (look-ahead yaw).
+        On a curved net the two normals differ; pairing each heading with its own place keeps
+        the chart's datum from shifting by that offset (0.5 m at 3 m and 10 degrees)."""
+        if self.att is None or not (math.isfinite(self.psi_n) and math.isfinite(self.d_est)):
+            return self.s_net
+        a = self.att
+        r_m, z_m, s_off = self._sensor_geometry(self.p_dvl_b)
+        along, _ = on_net(np.zeros(1), np.zeros(1), a.roll_rad, a.pitch_rad, a.yaw_rad, self.psi_n, r_m, z_m)
+        return self.s_net + s_off + (float(along[0]) if math.isfinite(along[0]) else 0.0)
 
     def _frame(self, msg: CameraImage) -> None:
         c = self.config
@@ -692,10 +711,11 @@ class InspectionPayload:
         -------
         dict of numpy.ndarray
             ``t_s``, ``s_net_m``, ``psi_unwrapped_rad``, ``band``, ``following`` (1 in phase
-            "follow"), ``north_dr_m``, ``east_dr_m`` (dead-reckoned from the start), ``depth_m``.
+            "follow"), ``north_dr_m``, ``east_dr_m`` (dead-reckoned from the start), ``depth_m``,
+            ``s_heading_m`` (the odometry where the net normal was measured: the DVL's footprint).
         """
         names = ("t_s", "s_net_m", "psi_unwrapped_rad", "band", "following", "north_dr_m", "east_dr_m",
-                 "depth_m")  # fmt: skip
+                 "depth_m", "s_heading_m")  # fmt: skip
         arr = np.array(self.track, float).reshape(-1, len(names))
         return {n: arr[:, i] for i, n in enumerate(names)}
 
@@ -747,7 +767,8 @@ class InspectionPayload:
         c = self.config
         tr = self.track_arrays()
         sel = tr["following"] > 0
-        s_lag = np.interp(tr["t_s"] - c.heading_lag_s, tr["t_s"], tr["s_net_m"])
+        # each heading where it was measured (the DVL's footprint) and when (the estimate's lag)
+        s_lag = np.interp(tr["t_s"] - c.heading_lag_s, tr["t_s"], tr["s_heading_m"])
         landmarks = (
             (np.array(c.landmark_headings_rad), np.array(c.landmark_arcs_m))
             if c.landmark_headings_rad
