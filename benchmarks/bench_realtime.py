@@ -16,6 +16,10 @@ Reports, from one run:
   trajectories, tests/brain/test_mission_timing.py), and the default's "fastest" keeps the
   planned order and direction there (top-down from the surface; a uniform current round a
   circular cage is a tie), so this is the same mission without the predicted times;
+- path following (a spline on positioning and the navigation DVL) and net following on nets the
+  world holds as triangles (a cage deformed by the current with sagging walls; the mesh file of
+  ``examples/mesh-cage.toml``), 600 s each on both engines: real-time factors
+  (``--no-tasks`` skips them);
 - the first run's compile time, measured in a fresh process with an empty numba cache
   (``--no-cold`` skips it).
 """
@@ -106,6 +110,42 @@ def inspection() -> tuple[str, float, float]:
     return engine, m["sim_time_s"], m["realtime_factor"]
 
 
+def task_scenarios() -> dict:
+    """600 s of path following and of net following on meshed nets (tests/sim/test_compiled_engine.py)."""
+    from netpen.scenario import load_scenario
+
+    path = netpen.default_scenario().with_changes(
+        task="path_following",
+        duration_s=600.0,
+        **{"net": {"kind": "wall", "point_ne_m": [2000.0, 0.0], "bearing_deg": 90.0}},
+        **{"nav_dvl.enabled": True, "nav_dvl.rate_hz": 10.0, "positioning.enabled": True},
+        **{"vehicle.position_ned_m": [0.0, 5.0, 6.0], "vehicle.euler_deg": [0.0, 0.0, -90.0]},
+        **{"path.waypoints_ne_m": [[0.0, 0.0], [60.0, -60.0], [120.0, 0.0]], "path.kind": "spline"},
+        **{"current.speed_mps": 0.2, "current.toward_deg": 45.0, "metrics.settle_s": 0.0},
+    )
+    deformed = netpen.default_scenario().with_changes(
+        duration_s=600.0, **{"net.current_deformation": True, "current.speed_mps": 0.2, "net.sag_m": 0.5}
+    )
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    out = {"path following (spline)": path, "deformed cage (meshed)": deformed}
+    try:
+        import trimesh  # noqa: F401
+
+        out["mesh file (mesh-cage)"] = load_scenario(examples / "mesh-cage.toml").with_changes(
+            duration_s=600.0
+        )
+    except ImportError:
+        pass
+    return out
+
+
+def task_speed(s, engine: str) -> float:
+    """Real-time factor of scenario ``s`` on ``engine`` (after a 1-s warm-up run)."""
+    s = s.with_changes(**{"sim.engine": engine})
+    netpen.simulate(s.with_changes(duration_s=1.0))
+    return netpen.simulate(s).metrics["realtime_factor"]
+
+
 def cold_compile_s(engine: str) -> float:
     """A fresh interpreter with an empty numba cache: the time of a 1-s run is the compile."""
     code = (
@@ -126,6 +166,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
     ap.add_argument("--no-inspection", action="store_true", help="skip the default inspection")
+    ap.add_argument("--no-tasks", action="store_true", help="skip path following and the meshed nets")
     args = ap.parse_args()
 
     compiled_sps, x_c = plant_compiled(600.0)
@@ -147,6 +188,11 @@ def main() -> None:
     if not args.no_inspection:
         engine, mission_s, rtf = inspection()
         print(f"default inspection ({mission_s:,.0f} s of mission, {engine} engine): {rtf:8,.0f}x real time")
+    if not args.no_tasks:
+        print("600 s of other tasks and nets: python engine, compiled engine")
+        for name, s in task_scenarios().items():
+            py, fast = task_speed(s, "python"), task_speed(s, "compiled")
+            print(f"  {name:26s}: {py:8,.0f}x  {fast:8,.0f}x real time  ({fast / py:,.0f}x faster)")
     if not args.no_cold:
         for engine in ("python", "compiled"):
             print(f"  first run's compile time ({engine}, empty cache): {cold_compile_s(engine):.1f} s")

@@ -177,8 +177,9 @@ def test_the_brain_refuses_anything_else():
 
 def test_the_compiled_engines_gnc_tick_reads_no_truth():
     """In the fused kernel the plant state is ``x`` (with ``P``, ``E`` the plant and the water,
-    ``W`` the world's carried state); the brain's functions get only its own records (``F``, the
-    front end's readings, which the sensor functions' readings fill, and its own state arrays).
+    ``W`` the world's carried state, ``net`` the world's net, analytic or meshed); the brain's
+    functions get only its own records (``F``, the front end's readings, which the sensor
+    functions' readings fill, and its own state arrays).
     Ideal sensors make truth and measurement equal at sample times, so a leak would not show in
     the engines' comparison: check every function the brain's side of the kernel reaches."""
     import inspect
@@ -188,12 +189,13 @@ def test_the_compiled_engines_gnc_tick_reads_no_truth():
     from tests.test_single_definition import _reached
 
     entries = (tick.brain_tick, tick.on_dvl, tick.on_thruster_status, frontend.front_attitude,
-               frontend.front_depth)  # fmt: skip
+               frontend.front_depth, frontend.front_navigation_velocity, frontend.front_position)  # fmt: skip
     assert {compiled.brain_tick, compiled.on_dvl, compiled.on_thruster_status, compiled.front_attitude,
-            compiled.front_depth} == set(entries)  # fmt: skip
+            compiled.front_depth, compiled.front_navigation_velocity,
+            compiled.front_position} == set(entries)  # fmt: skip
     brain_side = _reached(entries)
     assert len(brain_side) > 30  # the tick's glue and every law it calls
-    world_names = {"x", "P", "E", "W", "net_f", "truth", "outline", "sensors", "world"}
+    world_names = {"x", "P", "E", "W", "net", "net_f", "truth", "outline", "sensors", "world"}
     for fn in entries:  # what the kernel hands the brain: never the world's state, plant, water or net
         params = set(inspect.signature(fn.py_func if hasattr(fn, "py_func") else fn).parameters)
         assert not params & world_names, (fn.__name__, params)

@@ -31,9 +31,9 @@ BAD = {
         '[sim]\nengine = "compiled"\n[guidance]\nnet_model = "map"\n',
         "sim.engine: 'compiled' cannot run this scenario: guidance.net_model",
     ),
-    "engine cannot run path following": (
-        'task = "path_following"\n[positioning]\nenabled = true\n[sim]\nengine = "compiled"\n',
-        "sim.engine: 'compiled' cannot run this scenario: task",
+    "engine cannot run the operator": (
+        '[sim]\nengine = "compiled"\n[[operator]]\nt_s = 5.0\ncommand = "hold"\n',
+        "sim.engine: 'compiled' cannot run this scenario: operator",
     ),
     "not a vehicle": ('[vehicle.definition]\nname = "x"\n', "vehicle.definition: not a vehicle description"),
 }

@@ -21,6 +21,7 @@ from netpen.brain import (
     mission,
     navigation,
     net_navigation,
+    paths,
     references,
     sea,
     tasks,
@@ -50,6 +51,14 @@ SHARED = {
     "depth_reading": sensors.depth_reading,
     "rk4_advance": dynamics.rk4_advance,  # the plant (2.24), RK4
     "net_ray": net_kernels.net_ray,
+    "mesh_ray": net_kernels.mesh_ray,  # a meshed net's beams (MeshNet.ray_cast)
+    "closest_on_mesh": net_kernels.closest_on_mesh,  # and its ground truth (MeshNet.closest_point)
+    "net_closest_point": net_kernels.net_closest_point,  # an analytic net's (Net.closest_point)
+    "navigation_velocity_reading": sensors.navigation_velocity_reading,  # NavigationDvl
+    "position_reading": sensors.position_reading,  # PositionSensor
+    "path_step": tasks.path_step,  # path following (10.2)
+    "path_closest_theta": paths.path_closest_theta,  # theta* (6.21)
+    "path_point": paths.path_point,  # (6.18), (6.20)
     "depth_rate_update": frontend.depth_rate_update,  # the depth rate's low-pass
     "sea_sample": sea.sea_sample,  # the measured motion spectrum (issue 13)
     "sea_tick": sea.sea_tick,  # the wave filter on the distance, the adaptive margin
@@ -62,6 +71,10 @@ SHARED = {
 GLUE = {
     "front_attitude": frontend.front_attitude,  # an attitude message
     "front_depth": frontend.front_depth,  # a depth message
+    "front_navigation_velocity": frontend.front_navigation_velocity,  # a navigation DVL's message
+    "front_position": frontend.front_position,  # a position fix
+    "path_references": tick.path_references,  # path following's references
+    "path_telemetry": tick.path_telemetry,
     "on_dvl": tick.on_dvl,  # a DVL message (Brain._on_dvl)
     "on_thruster_status": tick.on_thruster_status,  # an ESC report
     "queue_note": tick.queue_note,  # the notes the mission hears, in the order the messages came
@@ -97,7 +110,15 @@ GLUE = {
     "wave_excursion_m": sea.wave_excursion_m,
 }
 # what the compiled engine itself calls of the brain: the messages and the tick, nothing finer
-ENGINE_ENTRY = {"front_attitude", "front_depth", "on_dvl", "on_thruster_status", "brain_tick"}
+ENGINE_ENTRY = {
+    "front_attitude",
+    "front_depth",
+    "front_navigation_velocity",
+    "front_position",
+    "on_dvl",
+    "on_thruster_status",
+    "brain_tick",
+}
 # the python brain's owners of the records (their methods call the glue)
 PYTHON_OWNERS = (
     brain.Brain,
@@ -106,6 +127,8 @@ PYTHON_OWNERS = (
     net_navigation.NetNavigation,
     navigation.NetPlaneEstimator,
     tasks.NetFollowingReferences,
+    tasks.PathReferences,
+    paths.Path,
 )
 
 

@@ -928,11 +928,12 @@ class SimSpec(_Model):
     engine: Literal["python", "compiled"] = "python"
     """"python": the brain and world objects, every feature (the reference); "compiled": one fused
     numba loop, faster, that logs the same trajectory and metrics as the reference
-    (tests/sim/test_compiled_engine.py). It runs net following, reference tracking and the
-    inspection mission with the plane net model, feedforward_rho_m = 0 and compare_net_models off,
-    on a wall, basin or cage net without current deformation or sag, with no navigation DVL, no
-    positioning, no operator schedule and no camera images, faults included; any other scenario is
-    refused when it is loaded, naming the key that stops it (docs/performance.md)."""
+    (tests/sim/test_compiled_engine.py). It runs net following, path following, reference tracking
+    and the inspection mission with the plane net model, feedforward_rho_m = 0 and
+    compare_net_models off, on any net (wall, basin, cage, a cage deformed by the current or
+    sagging, a mesh file), with the navigation DVL and positioning, faults included, and no
+    operator schedule, camera images or payload; any other scenario is refused when it is loaded,
+    naming the key that stops it (docs/performance.md)."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -1150,17 +1151,9 @@ class Scenario(_Model):
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
-        (
-            s.task in ("net_following", "inspection", "reference_tracking"),
-            "task: only net_following, inspection and reference_tracking",
-        ),
         (s.guidance.net_model == "plane", "guidance.net_model: only plane"),
         (s.guidance.feedforward_rho_m == 0.0, "guidance.feedforward_rho_m: only 0"),
         (not s.guidance.compare_net_models, "guidance.compare_net_models: only false"),
-        (s.net.kind in ("wall", "basin", "cage"), "net.kind: only wall, basin or cage"),
-        (not getattr(s.net, "current_deformation", False), "net.current_deformation: only false"),
-        (getattr(s.net, "sag_m", 0.0) == 0.0, "net.sag_m: only 0"),
-        (not s.nav_dvl.enabled and not s.positioning.enabled, "nav_dvl/positioning: not in this engine"),
         (not s.operator, "operator: operator commands need the python engine"),
         (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
         (not s.camera.images, "camera.images: camera images need the python engine"),

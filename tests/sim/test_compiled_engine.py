@@ -1,12 +1,16 @@
 """The compiled engine against the reference (the brain and world objects): same trajectory."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import netpen
-from netpen.scenario import ScenarioError
+from netpen.scenario import ScenarioError, load_scenario
+from tests.golden.cases import cases as golden_cases
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 TOL = 1e-9
 # Log columns allowed to differ between the engines, each with the reason. None today: every
@@ -239,6 +243,59 @@ INSPECTIONS = {
 }
 
 
+# scenarios of their own: path following in open water (positioning and the navigation DVL), and
+# nets the world holds as triangles (a cage the current deforms, a net from a mesh file)
+OPEN_WATER = {
+    "net": {"kind": "wall", "point_ne_m": [2000.0, 0.0], "bearing_deg": 90.0},
+    "nav_dvl.enabled": True,
+    "positioning.enabled": True,
+    "vehicle.position_ned_m": [0.0, 5.0, 6.0],
+    "vehicle.euler_deg": [0.0, 0.0, -90.0],
+    "metrics.settle_s": 0.0,
+}
+SCENARIOS = {
+    "path following: a spline, all SMC, current (the golden case: nav DVL at 10 Hz, positioning)": lambda: (
+        golden_cases()["path_spline_smc"]
+    ),
+    # ... to the path's end ("done"), with integral action (7.10) and the supervisor (7.14)
+    "path following: straight lines, noisy positioning and nav DVL, relative velocity, PID": lambda: (
+        netpen.default_scenario().with_changes(
+            task="path_following",
+            duration_s=90.0,
+            seed=3,
+            **{
+                **OPEN_WATER,
+                "vehicle.position_ned_m": [0.0, 1.0, 6.0],
+                "vehicle.euler_deg": [0.0, 0.0, -120.0],
+            },
+            **{"path.waypoints_ne_m": [[0.0, 0.0], [6.0, -4.0], [12.0, 0.0]], "path.kind": "line"},
+            **{"positioning.noise_std_m": 0.3, "nav_dvl.velocity_noise_std_mps": 0.01},
+            **{"guidance.relative_velocity": True, "guidance.sigma": 0.05, "guidance.speed_mps": 0.3},
+            **{"current.speed_mps": 0.1, "current.toward_deg": 300.0},
+            **{"guidance.speed_supervisor.enabled": True},
+        )
+    ),
+    "a cage deformed by a 0.2 m/s current with sagging walls (a meshed world net)": lambda: (
+        netpen.default_scenario().with_changes(
+            duration_s=60.0, **{"net.current_deformation": True, "current.speed_mps": 0.2, "net.sag_m": 0.5}
+        )
+    ),
+    "a net from a mesh file (examples/mesh-cage.toml), waves": lambda: _mesh_file(),
+}
+
+
+def _mesh_file():
+    pytest.importorskip("trimesh")  # loading a mesh file needs it (pip install 'netpen[mesh]')
+    return load_scenario(EXAMPLES / "mesh-cage.toml").with_changes(
+        duration_s=60.0, **{"waves.hs_m": 0.6, "waves.tp_s": 8.0}
+    )
+
+
+@pytest.mark.parametrize("make", SCENARIOS.values(), ids=SCENARIOS.keys())
+def test_compiled_and_reference_agree_on_paths_and_meshed_nets(make):
+    _assert_same_run(*_both(make()))
+
+
 @pytest.mark.parametrize("changes", INSPECTIONS.values(), ids=INSPECTIONS.keys())
 def test_compiled_and_reference_inspections_agree(changes):
     from netpen.scenario import default_inspection_scenario
@@ -280,8 +337,8 @@ def _assert_same_run(ref, fast) -> None:
     [
         ({"guidance.net_model": "curved"}, "guidance.net_model"),
         ({"guidance.net_model": "map"}, "guidance.net_model"),
-        ({"task": "path_following", "positioning.enabled": True}, "task"),
-        ({"net.current_deformation": True, "current.speed_mps": 0.2}, "net.current_deformation"),
+        ({"guidance.feedforward_rho_m": 1.0}, "guidance.feedforward_rho_m"),
+        ({"guidance.compare_net_models": True}, "guidance.compare_net_models"),
     ],
 )
 def test_what_the_compiled_engine_cannot_run_is_named(changes, field):

@@ -72,7 +72,6 @@ from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS, BrainO
 from netpen.brain.tick import (
     B_ESCAPE,
     B_HAVE_REFS,
-    B_HOVER,
     B_LAST_REFS,
     PHASE_NAMES,
     BrainSetup,
@@ -84,13 +83,14 @@ from netpen.brain.tick import (
     net_references,
     on_dvl,
     on_thruster_status,
+    path_references,
+    path_telemetry,
     reaction_offset_m,
     remember_references,
     telemetry_row,
     tick_end,
     tick_start,
     tick_state,
-    velocity_error,
 )
 from netpen.dvl_geometry import DvlGeometry
 from netpen.messages import (
@@ -295,10 +295,13 @@ class Brain:
         )
         thrusters = cfg.vehicle.thrusters
         a = ThrustAllocator(thrusters)
+        pf = self.path_following
+        # a placeholder path for the other tasks (brain_tick reads it only when following a path)
+        path = (pf or PathReferences(g, Path([[0.0, 0.0], [1.0, 0.0]]), 0.0, self.dt_s)).record
         return BrainSetup(
-            self.navigation.params, self.net_following.record, self.guidance.los.record, self.control.params,
+            self.navigation.params, self.net_following.record, self._los().record, self.control.params,
             self.sea.params, self.current.params, sup is not None, cfg.task == "reference_tracking",
-            self._schedule, mission, plan, self.dt_s,
+            self._schedule, cfg.task == "path_following", path, mission, plan, self.dt_s,
             (a.B_pinv, a.B, a.lo, a.hi),
             np.stack([ThrustAllocator(thrusters, failed=(i,)).B_pinv for i in range(thrusters.count)]),
         )  # fmt: skip
@@ -315,7 +318,7 @@ class Brain:
         nav = self.navigation
         return TickRecords(
             self.front.F.copy(), nav.R.copy(), nav.N.copy(), self.B.copy(), self.control.C.copy(),
-            self.control.laws_state, self.guidance.los.state,
+            self.control.laws_state, self._los().state,
             self.mission.record if self.mission is not None else MissionState(), self.current.state,
             self.sea.state,
         )  # fmt: skip
@@ -643,15 +646,24 @@ class Brain:
             phase = "track"
             schedule_references(self._schedule, t_s, refs)
         elif cfg.task == "path_following":
-            phase, path_refs = self.path_following.step(
-                psi, front.position, self.net_following.hover(float(B[B_HOVER])), self.control.speed_scale,
-                velocity_error(B, F), extra,
-            )  # fmt: skip
-            path_refs.write(refs)
+            pf = self.path_following
+            code, path_crosstrack, pf.los.state = path_references(
+                B, F, pf.record, pf.los.record, pf.los.state, self.control.speed_scale, refs
+            )
+            phase = PHASE_NAMES[code]
         else:
             phase, distance = self._net_references(t_s, refs, extra)
         commands, telemetry = self._tick_end(
-            t_s, phase, refs, phase == "search", B[B_ESCAPE], self.sea.active, distance, band, extra
+            t_s,
+            phase,
+            refs,
+            phase == "search",
+            B[B_ESCAPE],
+            self.sea.active,
+            distance,
+            band,
+            extra,
+            path_crosstrack if cfg.task == "path_following" else None,
         )
         events, done = self._events(), False
         if self.mission is not None:
@@ -696,11 +708,17 @@ class Brain:
         self._last_phase = phase
         return BrainOutput(ThrusterCommand(t_s, commands), telemetry, self._events(), bool(done))
 
-    def _tick_end(self, t_s, phase, refs, search, escape_rad, apply_sea, distance, band, extra):
+    def _los(self):
+        """The LOS law of the task: path following's, else net following's."""
+        path = self.path_following
+        return path.los if self.config.task == "path_following" and path is not None else self.guidance.los
+
+    def _tick_end(self, t_s, phase, refs, search, escape_rad, apply_sea, distance, band, extra,
+                  path_crosstrack_m=None):  # fmt: skip
         """The end of a tick (:func:`~netpen.brain.tick.tick_end`): control, allocation and the
-        telemetry. Returns the thruster commands and the telemetry."""
-        cfg, nav, path, control = self.config, self.navigation, self.path_following, self.control
-        los = path.los if cfg.task == "path_following" and path is not None else self.guidance.los
+        telemetry (path following's with its crosstrack). Returns the thruster commands and the
+        telemetry."""
+        nav, control, los = self.navigation, self.control, self._los()
         current, a, following = self.current.state, control.allocator, self.net_following.record
         have_current = not math.isnan(current.north_mps)
         cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
@@ -712,6 +730,8 @@ class Brain:
             control.achieved, self._tel, following.distance_m, following.yaw_bias_rad, float(distance),
             los.gamma, los.y_int, float(band),
         )  # fmt: skip
+        if path_crosstrack_m is not None:
+            path_telemetry(self._tel, self.front.F, float(path_crosstrack_m))
         return commands, self._telemetry(NAV_STATUS[nav_status], phase, extra)
 
     def _telemetry(self, nav_status: str, phase: str, extra: dict) -> dict[str, float | str]:

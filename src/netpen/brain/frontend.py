@@ -9,8 +9,8 @@ so control can stop trusting a stale value.
 
 The readings are one float array whose every slot has a name (``F[F_YAW]`` is the
 heading), written and read by this module's compiled functions, which the compiled
-engine calls too; :class:`SensorFrontEnd` owns one such array (and the position fix,
-which only the python engine has).
+engine calls too; :class:`SensorFrontEnd` owns one such array (and the last position
+fix as a message).
 """
 
 from __future__ import annotations
@@ -59,8 +59,9 @@ def depth_rate_update(rate_mps: float, last_m: float, last_t_s: float, depth_m: 
     F_VX, F_VY, F_VZ, F_VEL_T,  # velocity over ground at the CO, {b}, m/s, and its time (-inf: none)
     F_WX, F_WY, F_WZ, F_HAVE_WATER,  # velocity through the water at the CO, {b}, m/s
     F_CLOSEST,  # the second-nearest valid DVL return along the boresight, from the CO, m (NaN: none)
-) = range(21)  # fmt: skip
-F_SIZE = 21
+    F_NORTH, F_EAST, F_HAVE_POS,  # the last position fix, m, NED, and whether one has come
+) = range(24)  # fmt: skip
+F_SIZE = 24
 
 
 def front_state() -> np.ndarray:
@@ -74,7 +75,7 @@ def front_state() -> np.ndarray:
     """
     F = np.zeros(F_SIZE)
     F[F_VEL_T] = -math.inf
-    F[F_CLOSEST] = math.nan
+    F[F_CLOSEST] = F[F_NORTH] = F[F_EAST] = math.nan
     return F
 
 
@@ -216,6 +217,38 @@ def front_water_track(F, water_d_mps, p_dvl_b_m) -> bool:
 
 
 @njit
+def front_position(F, north_m, east_m) -> None:
+    """A position fix (acoustic positioning): kept as the latest.
+
+    Parameters
+    ----------
+    F : numpy.ndarray, shape (F_SIZE,)
+        The readings, written in place.
+    north_m, east_m : float
+        The fix, m, NED.
+    """
+    F[F_NORTH], F[F_EAST], F[F_HAVE_POS] = north_m, east_m, 1.0
+
+
+@njit
+def front_navigation_velocity(F, t_s, vx_mps, vy_mps, vz_mps) -> None:
+    """A bottom-locked navigation DVL's velocity: taken when the last velocity is older than half
+    of ``VELOCITY_TIMEOUT_S`` (the net track has priority).
+
+    Parameters
+    ----------
+    F : numpy.ndarray, shape (F_SIZE,)
+        The readings, written in place.
+    t_s : float
+        The reading's time, s.
+    vx_mps, vy_mps, vz_mps : float
+        Velocity over ground at the CO, m/s, body frame {b}.
+    """
+    if t_s - F[F_VEL_T] > 0.5 * VELOCITY_TIMEOUT_S:
+        F[F_VX], F[F_VY], F[F_VZ], F[F_VEL_T] = vx_mps, vy_mps, vz_mps, t_s
+
+
+@njit
 def front_velocity_fresh(F, t_s) -> bool:
     """Whether the velocity over ground is at most ``VELOCITY_TIMEOUT_S`` old.
 
@@ -301,7 +334,7 @@ def front_depth_rate(F, t_s) -> float:
 
 
 class SensorFrontEnd:
-    """The owner of one readings array (``F``, the ``F_*`` slots) and the position fix.
+    """The owner of one readings array (``F``, the ``F_*`` slots) and the last position fix.
 
     Parameters
     ----------
@@ -385,6 +418,7 @@ class SensorFrontEnd:
             Position reading (e.g. of an acoustic positioning system).
         """
         self.position = msg
+        front_position(self.F, float(msg.north_m), float(msg.east_m))
 
     def on_navigation_dvl(self, msg: VelocityMessage) -> None:
         """A bottom-locked navigation DVL: used when the net track is not fresh (the net track has priority).
@@ -396,10 +430,8 @@ class SensorFrontEnd:
         msg : VelocityMessage
             Velocity over ground at the CO, m/s, body frame {b}.
         """
-        F = self.F
-        if msg.t_s - F[F_VEL_T] > 0.5 * VELOCITY_TIMEOUT_S:
-            F[F_VX : F_VZ + 1] = np.asarray(msg.velocity_b_mps, float)
-            F[F_VEL_T] = msg.t_s
+        vx, vy, vz = (float(c) for c in msg.velocity_b_mps)
+        front_navigation_velocity(self.F, float(msg.t_s), vx, vy, vz)
 
     def velocity_fresh(self, t_s: float) -> bool:
         """Whether the velocity over ground is at most ``VELOCITY_TIMEOUT_S`` old.

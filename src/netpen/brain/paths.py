@@ -4,16 +4,260 @@ A path is a polyline or a cubic spline through waypoints (6.17), parameterised
 by theta with theta = j at waypoint j. The crosstrack error (6.20) is measured
 at the closest path point theta* (6.21), positive to the right of the
 direction of travel; the path-tangential angle is gamma_p (6.18).
+
+The geometry is written once, as compiled functions over the record :class:`PathRecord`
+(:func:`path_position`, :func:`path_point`, :func:`path_closest_theta`): :class:`Path` calls
+them, and so does path following's step (:func:`netpen.brain.tasks.path_step`) in both engines.
+The spline is scipy's natural cubic spline (its coefficients, evaluated as scipy's piecewise
+polynomials are), and theta* is found as ``scipy.optimize.minimize_scalar(method="bounded")``
+finds it (Brent's bounded minimisation, the same steps).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.optimize import minimize_scalar
+
+from netpen._jit import njit
+
+GRID_POINTS = 41  # theta*'s coarse search
+THETA_XATOL = 1e-9  # and its refinement's absolute tolerance in theta
+_SQRT_EPS = math.sqrt(2.2e-16)  # minimize_scalar's bounded method's constants
+_GOLDEN_MEAN = 0.5 * (3.0 - math.sqrt(5.0))
+
+
+class PathRecord(NamedTuple):
+    """A path as the compiled functions read it (:attr:`Path.record`).
+
+    Attributes
+    ----------
+    spline : bool
+        A natural cubic spline (else straight segments).
+    waypoints_ne_m : numpy.ndarray, shape (k, 2)
+        [north, east] of each waypoint, m; theta = j at waypoint j.
+    coefficients : numpy.ndarray, shape (4, k - 1, 2)
+        The spline's local cubic coefficients per interval, highest power first (scipy's
+        ``CubicSpline.c``); zeros for straight segments.
+    theta_max : float
+        The last waypoint's theta, k - 1.
+    """
+
+    spline: bool
+    waypoints_ne_m: np.ndarray
+    coefficients: np.ndarray
+    theta_max: float
+
+
+@njit
+def _poly(c, i, j, s, dx) -> float:
+    """scipy's evaluate_poly1: the dx-th derivative of interval i's cubic, component j, at local s."""
+    k = c.shape[0]
+    res, z = 0.0, 1.0
+    for kp in range(k):
+        if kp < dx:
+            continue
+        prefactor = 1.0
+        for m in range(kp, kp - dx, -1):
+            prefactor *= m
+        res = res + c[k - kp - 1, i, j] * z * prefactor
+        if kp < k - 1 and kp >= dx:
+            z *= s
+    return res
+
+
+@njit
+def _interval(P: PathRecord, theta) -> int:
+    """The segment or spline interval theta is in (closed on the right at the last waypoint)."""
+    last = P.waypoints_ne_m.shape[0] - 2
+    if theta >= P.theta_max:
+        return last
+    return min(max(int(math.floor(theta)), 0), last)
+
+
+@njit
+def path_position(P: PathRecord, theta) -> tuple[float, float]:
+    """The path point at parameter ``theta``.
+
+    Parameters
+    ----------
+    P : PathRecord
+        The path.
+    theta : float
+        Path parameter in [0, k - 1].
+
+    Returns
+    -------
+    tuple of float
+        [north, east], m.
+    """
+    w = P.waypoints_ne_m
+    if P.spline:
+        i = _interval(P, theta)
+        s = theta - i
+        return _poly(P.coefficients, i, 0, s, 0), _poly(P.coefficients, i, 1, s, 0)
+    j = min(int(theta), w.shape[0] - 2)
+    return w[j, 0] + (theta - j) * (w[j + 1, 0] - w[j, 0]), w[j, 1] + (theta - j) * (w[j + 1, 1] - w[j, 1])
+
+
+@njit
+def _derivatives(P: PathRecord, theta):
+    """(d p / d theta, d^2 p / d theta^2) at theta, each (north, east)."""
+    w = P.waypoints_ne_m
+    if P.spline:
+        i = _interval(P, theta)
+        s, c = theta - i, P.coefficients
+        return (_poly(c, i, 0, s, 1), _poly(c, i, 1, s, 1)), (_poly(c, i, 0, s, 2), _poly(c, i, 1, s, 2))
+    j = min(int(theta), w.shape[0] - 2)
+    return (w[j + 1, 0] - w[j, 0], w[j + 1, 1] - w[j, 1]), (0.0, 0.0)
+
+
+@njit
+def path_point(P: PathRecord, theta, north_m, east_m):
+    """The path point at ``theta`` and the crosstrack (6.20) of a position from it.
+
+    Parameters
+    ----------
+    P : PathRecord
+        The path.
+    theta : float
+        Path parameter.
+    north_m, east_m : float
+        Position, m, NED.
+
+    Returns
+    -------
+    point_n_m, point_e_m : float
+        The path point, m.
+    gamma_p_rad : float
+        Path-tangential angle (6.18), rad.
+    crosstrack_m : float
+        Crosstrack (6.20), m, positive right of travel.
+    curvature_1pm : float
+        d gamma_p / d arclength, 1/m.
+    """
+    p0, p1 = path_position(P, theta)
+    (a0, a1), (b0, b1) = _derivatives(P, theta)
+    gamma = math.atan2(a1, a0)  # (6.18)
+    r0, r1 = north_m - p0, east_m - p1
+    y_e = -r0 * math.sin(gamma) + r1 * math.cos(gamma)  # (6.20)
+    speed = math.hypot(a0, a1)
+    return p0, p1, gamma, y_e, (a0 * b1 - a1 * b0) / speed**3
+
+
+@njit
+def _distance2(P: PathRecord, theta, north_m, east_m) -> float:
+    p0, p1 = path_position(P, theta)
+    return (p0 - north_m) ** 2 + (p1 - east_m) ** 2
+
+
+@njit
+def path_closest_theta(P: PathRecord, north_m, east_m, theta_guess, window) -> float:
+    """theta* (6.21): the parameter of the path point nearest to a position.
+
+    A 41-point grid search, refined by Brent's bounded minimisation to 1e-9 in theta
+    (``minimize_scalar(method="bounded")``, step for step).
+
+    Parameters
+    ----------
+    P : PathRecord
+        The path.
+    north_m, east_m : float
+        Position, m, NED.
+    theta_guess : float
+        Search only within ``window`` of this parameter (the same branch of a curved path);
+        NaN: the whole path.
+    window : float
+        Half-width of the search interval around ``theta_guess``, in theta.
+
+    Returns
+    -------
+    float
+        theta*.
+    """
+    lo, hi = 0.0, P.theta_max
+    if not math.isnan(theta_guess):
+        lo, hi = max(0.0, theta_guess - window), min(P.theta_max, theta_guess + window)
+    step = (hi - lo) / (GRID_POINTS - 1)
+    best_k, best = 0, math.inf
+    for k in range(GRID_POINTS):
+        t = hi if k == GRID_POINTS - 1 else k * step + lo
+        d2 = _distance2(P, t, north_m, east_m)
+        if d2 < best:
+            best_k, best = k, d2
+    ka, kb = max(best_k - 1, 0), min(best_k + 1, GRID_POINTS - 1)
+    a = hi if ka == GRID_POINTS - 1 else ka * step + lo
+    b = hi if kb == GRID_POINTS - 1 else kb * step + lo
+    # scipy.optimize._optimize._minimize_scalar_bounded, maxiter 500
+    fulc = a + _GOLDEN_MEAN * (b - a)
+    nfc, xf = fulc, fulc
+    rat = e = 0.0
+    x = xf
+    fx = _distance2(P, x, north_m, east_m)
+    num = 1
+    ffulc = fnfc = fx
+    xm = 0.5 * (a + b)
+    tol1 = _SQRT_EPS * abs(xf) + THETA_XATOL / 3.0
+    tol2 = 2.0 * tol1
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+        golden = True
+        if abs(e) > tol1:  # a parabolic fit
+            golden = False
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            r = e
+            e = rat
+            if abs(p) < abs(0.5 * q * r) and p > q * (a - xf) and p < q * (b - xf):
+                rat = (p + 0.0) / q
+                x = xf + rat
+                if (x - a) < tol2 or (b - x) < tol2:
+                    rat = tol1 * (_sign(xm - xf) + (1.0 if xm - xf == 0 else 0.0))
+            else:
+                golden = True
+        if golden:
+            e = a - xf if xf >= xm else b - xf
+            rat = _GOLDEN_MEAN * e
+        si = _sign(rat) + (1.0 if rat == 0 else 0.0)
+        x = xf + si * max(abs(rat), tol1)
+        fu = _distance2(P, x, north_m, east_m)
+        num += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc = nfc, fnfc
+            nfc, fnfc = xf, fx
+            xf, fx = x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc = nfc, fnfc
+                nfc, fnfc = x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:  # noqa: SIM109 (compiled)
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = _SQRT_EPS * abs(xf) + THETA_XATOL / 3.0
+        tol2 = 2.0 * tol1
+        if num >= 500:
+            break
+    return xf
+
+
+@njit
+def _sign(v) -> float:
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
 @dataclass(frozen=True)
@@ -66,8 +310,11 @@ class Path:
         self.waypoints = w
         self.kind = kind
         self.theta_max = float(len(w) - 1)
+        coefficients = np.zeros((4, len(w) - 1, 2))
         if kind == "spline":
-            self._spline = CubicSpline(np.arange(len(w)), w, bc_type="natural")  # C^2 (6.17)
+            spline = CubicSpline(np.arange(len(w)), w, bc_type="natural")  # C^2 (6.17)
+            coefficients = np.ascontiguousarray(spline.c, dtype=float)
+        self.record = PathRecord(kind == "spline", np.ascontiguousarray(w), coefficients, self.theta_max)
 
     def position(self, theta: float) -> np.ndarray:
         """The path point at parameter ``theta``.
@@ -82,16 +329,7 @@ class Path:
         numpy.ndarray, shape (2,)
             [north, east], m.
         """
-        if self.kind == "spline":
-            return self._spline(theta)
-        j = min(int(theta), len(self.waypoints) - 2)
-        return self.waypoints[j] + (theta - j) * (self.waypoints[j + 1] - self.waypoints[j])
-
-    def _derivs(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
-        if self.kind == "spline":
-            return self._spline(theta, 1), self._spline(theta, 2)
-        j = min(int(theta), len(self.waypoints) - 2)
-        return self.waypoints[j + 1] - self.waypoints[j], np.zeros(2)
+        return np.array(path_position(self.record, float(theta)))
 
     def closest(self, p_ne, theta_guess: float | None = None, window: float = 0.5) -> PathPoint:
         """theta* (6.21): the path point nearest to ``p_ne``.
@@ -114,19 +352,8 @@ class Path:
             The closest point with its tangent angle, crosstrack and curvature.
         """
         p = np.asarray(p_ne, float)
-        lo, hi = 0.0, self.theta_max
-        if theta_guess is not None:
-            lo, hi = max(0.0, theta_guess - window), min(self.theta_max, theta_guess + window)
-        grid = np.linspace(lo, hi, 41)
-        d2 = [float(np.sum((self.position(t) - p) ** 2)) for t in grid]
-        k = int(np.argmin(d2))
-        a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-        theta = minimize_scalar(
-            lambda t: float(np.sum((self.position(t) - p) ** 2)),
-            bounds=(a, b),
-            method="bounded",
-            options={"xatol": 1e-9},
-        ).x
+        guess = math.nan if theta_guess is None else float(theta_guess)
+        theta = path_closest_theta(self.record, float(p[0]), float(p[1]), guess, float(window))
         return self.at(theta, p)
 
     def at(self, theta: float, p_ne) -> PathPoint:
@@ -145,14 +372,9 @@ class Path:
             Point, gamma_p (6.18) in rad, crosstrack in m (positive right of travel) and
             curvature in 1/m.
         """
-        pt = self.position(theta)
-        d1, d2 = self._derivs(theta)
-        gamma = math.atan2(d1[1], d1[0])  # (6.18)
-        rel = np.asarray(p_ne, float) - pt
-        y_e = -rel[0] * math.sin(gamma) + rel[1] * math.cos(gamma)  # (6.20)
-        speed = math.hypot(d1[0], d1[1])
-        curvature = (d1[0] * d2[1] - d1[1] * d2[0]) / speed**3
-        return PathPoint(float(theta), pt, gamma, y_e, curvature)
+        p = np.asarray(p_ne, float)
+        p0, p1, gamma, y_e, curvature = path_point(self.record, float(theta), float(p[0]), float(p[1]))
+        return PathPoint(float(theta), np.array([p0, p1]), gamma, y_e, curvature)
 
 
 def curved_path_from_planes(

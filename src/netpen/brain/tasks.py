@@ -17,7 +17,9 @@ hover (phase "wait").
 Net following's step is written once, as the compiled :func:`net_following_step` over
 the record :class:`NetFollowingParams` (the compiled engine calls it too);
 :class:`NetFollowingReferences` owns its parameters, the LOS state and the python-only
-net models (the curved path and the hit map answer through :class:`NetModelInputs`).
+net models (the curved path and the hit map answer through :class:`NetModelInputs`). Path
+following's step likewise: the compiled :func:`path_step` over :class:`PathParams` and the
+path's record (:class:`~netpen.brain.paths.PathRecord`), owned by :class:`PathReferences`.
 """
 
 from __future__ import annotations
@@ -42,10 +44,11 @@ from netpen.brain.guidance import (
 )
 from netpen.brain.navigation import NetEstimate, leading_beams
 from netpen.brain.net_map import NetPointMap
-from netpen.brain.paths import Path, curved_path_from_planes
+from netpen.brain.paths import Path, PathRecord, curved_path_from_planes, path_closest_theta, path_point
 from netpen.brain.references import (
     REF_DEPTH_D,
     REF_PSI_D,
+    REF_PSI_RATE_D,
     REF_RELATIVE,
     REF_SIZE,
     REF_U_D,
@@ -60,6 +63,11 @@ from netpen.messages import PositionMessage
 # net following's phases, by code (0: "init", before attitude and depth arrive)
 NET_PHASES = ("init", "wait", "lost", "follow", "hold")
 WAIT, LOST, FOLLOW, HOLD = 1, 2, 3, 4
+# path following's phases, by code
+PATH_PHASES = ("wait", "track", "done")
+PATH_WAIT, PATH_TRACK, PATH_DONE = range(3)
+PATH_WINDOW = 0.5  # theta* is searched within this of the last tick's (in theta)
+PATH_END_TOLERANCE = 1e-6  # theta* this close to the last waypoint's: the path is done
 
 
 class NetFollowingParams(NamedTuple):
@@ -364,9 +372,84 @@ class NetFollowingReferences:
         return pp.crosstrack_m, psi_d
 
 
+class PathParams(NamedTuple):
+    """What :func:`path_step` reads: the path and the guidance parameters path following uses."""
+
+    path: PathRecord  # the waypoint path, m, north-east
+    heading_offset_rad: float  # alpha of (7.1): the heading relative to the path tangent
+    depth_m: float  # z_d
+    speed_mps: float  # U_d along the path
+    relative_velocity: bool  # references through the water (7.10)
+    dt_s: float  # the brain's tick
+
+
+@njit
+def path_step(p: PathParams, los_p, los_state, theta_prev, psi_rad, have_position, north_m, east_m,
+              hover_heading_rad, speed_scale, u_err, v_err, refs):  # fmt: skip
+    """Path following's references (10.2) from the acoustic position: the phase, and ``refs`` written.
+
+    No position yet: hover on ``hover_heading_rad`` ("wait"). Else the closest path point theta*
+    (6.21) near the last one, psi_d at alpha to its tangent (7.1), the crabbing LOS (7.2)/(7.10)
+    on its crosstrack (6.20) with the supervisor (7.14) and the path's curvature times the speed
+    fed forward as the yaw rate ("track"); at the path's end zero velocity ("done").
+
+    Parameters
+    ----------
+    p : PathParams
+        The path and the guidance parameters.
+    los_p : LosParams
+        The LOS law's parameters (alpha = ``p.heading_offset_rad``).
+    los_state : LosState
+        The LOS law's state.
+    theta_prev : float
+        theta* of the last tick (NaN: none yet, the whole path is searched).
+    psi_rad : float
+        Heading, rad, NED.
+    have_position : bool
+        Whether a position fix has come.
+    north_m, east_m : float
+        The latest position fix, m, NED.
+    hover_heading_rad : float
+        Heading to hold while waiting for a position, rad, NED.
+    speed_scale : float
+        Scale in [0, 1] on the along-path speed.
+    u_err, v_err : float
+        (u - u_d, v - v_d) against the last references, m/s, body frame, for the supervisor (7.14).
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references, written in place.
+
+    Returns
+    -------
+    phase : int
+        PATH_WAIT, PATH_TRACK or PATH_DONE.
+    theta : float
+        theta* of this tick (``theta_prev`` while waiting).
+    crosstrack_m : float
+        The crosstrack (6.20), m, positive right of travel (NaN while waiting).
+    los_state : LosState
+        The LOS law's new state.
+    """
+    if not have_position:
+        hold_references(refs, hover_heading_rad, 0.0, p.depth_m)
+        return PATH_WAIT, theta_prev, math.nan, los_state
+    theta = path_closest_theta(p.path, north_m, east_m, theta_prev, PATH_WINDOW)
+    _, _, gamma_p, y_e, curvature = path_point(p.path, theta, north_m, east_m)
+    psi_d = wrap_angle(gamma_p + p.heading_offset_rad)  # (7.1)
+    for i in range(REF_SIZE):
+        refs[i] = 0.0
+    refs[REF_PSI_D], refs[REF_DEPTH_D], refs[REF_Y_E] = psi_d, p.depth_m, y_e
+    if theta >= p.path.theta_max - PATH_END_TOLERANCE:
+        return PATH_DONE, theta, y_e, los_state
+    u_d, v_d, los_state = los_step(los_p, los_state, psi_rad, psi_d, y_e, p.dt_s, speed_scale, u_err, v_err)
+    refs[REF_U_D], refs[REF_V_D] = u_d, v_d
+    refs[REF_PSI_RATE_D] = curvature * (p.speed_mps * speed_scale)
+    refs[REF_RELATIVE] = 1.0 if p.relative_velocity else 0.0
+    return PATH_TRACK, theta, y_e, los_state
+
+
 class PathReferences:
-    """Path following (10.2): the closest path point, the heading at ``heading_offset_rad`` to the
-    tangent (7.1), and the crabbing LOS on the crosstrack.
+    """Path following (10.2): the owner of :func:`path_step`'s parameters (``record``), of its
+    LOS law and of the last closest point.
 
     Parameters
     ----------
@@ -386,25 +469,32 @@ class PathReferences:
         self.heading_offset_rad = heading_offset_rad
         self.dt_s = dt_s
         self.los = CrabbingLos(params, heading_offset_rad)
+        self.record = PathParams(
+            path.record, float(heading_offset_rad), float(params.depth_m), float(params.speed_mps),
+            bool(params.relative_velocity), float(dt_s),
+        )  # fmt: skip
         self.reset()
 
     def reset(self) -> None:
         """Reset the LOS law and forget the path parameter of the last closest point."""
         self.los.reset()
-        self._theta: float | None = None
+        self.theta = math.nan
 
     def step(
         self,
         psi: float,
         position: PositionMessage | None,
-        hover: References,
+        hover_heading_rad: float,
         speed_scale: float,
         velocity_error: tuple[float, float],
+        refs: np.ndarray,
         extra: dict,
-    ) -> tuple[str, References]:
-        """(phase, references): "wait" (no position yet), "track" or "done".
+    ) -> str:
+        """The phase, with the references written (:func:`path_step`): "wait" (no position yet),
+        "track" or "done".
 
-        Writes ``north_est_m``, ``east_est_m`` and ``ye_path_m`` into ``extra``.
+        Writes ``north_est_m``, ``east_est_m`` and ``ye_path_m`` into ``extra`` once there is a
+        position.
 
         Parameters
         ----------
@@ -412,41 +502,30 @@ class PathReferences:
             Heading, rad, NED.
         position : PositionMessage or None
             Latest acoustic position (north, east in m, NED); None: none yet.
-        hover : References
-            References returned while waiting for a position.
+        hover_heading_rad : float
+            Heading to hold while waiting for a position, rad, NED.
         speed_scale : float
             Scale in [0, 1] on the along-path speed.
         velocity_error : tuple of float
             (u - u_d, v - v_d), m/s, body frame, for the supervisor (7.14).
+        refs : numpy.ndarray, shape (REF_SIZE,)
+            The references, written in place: heading (with the feedforward rate curvature
+            times speed), velocity and depth; zero velocity once the path is done.
         extra : dict
             Telemetry dictionary, filled in place.
 
         Returns
         -------
-        phase : str
-            "wait", "track" or "done" (the end of the path reached: zero velocity).
-        refs : References
-            Heading (with the feedforward rate curvature times speed), velocity and depth references.
+        str
+            "wait", "track" or "done" (the end of the path reached).
         """
-        g = self.params
-        if position is None:
-            return "wait", hover
-        p = np.array([position.north_m, position.east_m])
-        pp = self.path.closest(p, self._theta)
-        self._theta = pp.theta
-        extra["north_est_m"], extra["east_est_m"] = p
-        extra["ye_path_m"] = pp.crosstrack_m
-        psi_d = wrap_angle(pp.gamma_p_rad + self.heading_offset_rad)  # (7.1)
-        if pp.theta >= self.path.theta_max - 1e-6:
-            return "done", References(psi_d, 0.0, 0.0, g.depth_m, pp.crosstrack_m)
-        u_d, v_d = self.los.step(psi, psi_d, pp.crosstrack_m, self.dt_s, speed_scale, velocity_error)
-        along = g.speed_mps * speed_scale
-        return "track", References(
-            psi_d,
-            u_d,
-            v_d,
-            g.depth_m,
-            pp.crosstrack_m,
-            psi_rate_d_radps=pp.curvature_1pm * along,
-            relative_velocity=g.relative_velocity,
-        )
+        have = position is not None
+        north, east = (float(position.north_m), float(position.east_m)) if have else (math.nan, math.nan)
+        phase, self.theta, y_e, self.los.state = path_step(
+            self.record, self.los.record, self.los.state, self.theta, float(psi), have, north, east,
+            float(hover_heading_rad), float(speed_scale), float(velocity_error[0]), float(velocity_error[1]),
+            refs,
+        )  # fmt: skip
+        if have:
+            extra["north_est_m"], extra["east_est_m"], extra["ye_path_m"] = north, east, y_e
+        return PATH_PHASES[phase]

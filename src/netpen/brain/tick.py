@@ -9,10 +9,10 @@ filter ``N`` (:mod:`netpen.brain.estimator`), the control stage ``C``
 last references, the escape heading, the queued notes), each an array whose every slot has a
 name (arrays: a call from python costs no boxing), and the laws' NamedTuple states and
 parameters. :class:`~netpen.brain.brain.Brain` calls them one by one, with what only the python
-brain has in between (the operator, path following, the curved and map net models, the
+brain has in between (the operator, the curved and map net models, the
 payload's findings, mission timing); :func:`brain_tick` is the same tick, call for call, for
-the tasks the compiled engine runs (net following, reference tracking and the inspection,
-``sim/compiled.py``), with the parameters :class:`BrainSetup` the brain builds
+the tasks the compiled engine runs (net following, path following, reference tracking and the
+inspection, ``sim/compiled.py``), with the parameters :class:`BrainSetup` the brain builds
 (:meth:`~netpen.brain.brain.Brain.setup`).
 """
 
@@ -47,9 +47,12 @@ from netpen.brain.estimator import N_REJECT_RUN, N_REJECTED, N_REPEATS, N_TFIT, 
 from netpen.brain.frontend import (
     F_CLOSEST,
     F_DEPTH,
+    F_EAST,
     F_HAVE_ATT,
     F_HAVE_DEPTH,
+    F_HAVE_POS,
     F_HAVE_WATER,
+    F_NORTH,
     F_PITCH,
     F_R,
     F_ROLL,
@@ -110,14 +113,24 @@ from netpen.brain.references import (
     schedule_references,
 )
 from netpen.brain.sea import SeaParams, sea_on, sea_sample, sea_tick, wave_excursion_m, wave_frequency_radps
-from netpen.brain.tasks import NET_PHASES, PLANE, NetFollowingParams, net_following_step
+from netpen.brain.tasks import (
+    NET_PHASES,
+    PATH_PHASES,
+    PLANE,
+    NetFollowingParams,
+    PathParams,
+    net_following_step,
+    path_step,
+)
 from netpen.brain.telemetry import TELEMETRY_KEYS
 from netpen.frames import wrap_angle
 
 # -- the phases a tick reports, by code: net following's, then the mission's (its own codes map
-# onto these), then reference tracking's; path following's and the operator's are the python brain's
+# onto these), then reference tracking's (path following's are among them); the operator's are the
+# python brain's
 PHASE_NAMES = NET_PHASES + tuple(p for p in PHASES if p != "follow") + ("track",)
 MISSION_TO_PHASE = np.array([PHASE_NAMES.index(p) for p in PHASES], np.int64)
+PATH_TO_PHASE = np.array([PHASE_NAMES.index(p) for p in PATH_PHASES], np.int64)
 PHASE_SEARCH = PHASE_NAMES.index("search")
 PHASE_DONE, PHASE_ABORTED = PHASE_NAMES.index("done"), PHASE_NAMES.index("aborted")
 PHASE_TRACK = PHASE_NAMES.index("track")  # reference tracking
@@ -141,8 +154,9 @@ THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_
     B_D_GUIDE,  # the distance guidance reads with the sea laws (wave-filtered, minus the margin), m
     B_HAVE_REFS,  # whether B_LAST_REFS holds a tick's references
     B_N_NOTES,  # notes queued for the mission's next tick
-) = range(7)  # fmt: skip
-B_LAST_REFS = 7  # the last tick's references [REF_SIZE] (the REF_* slots)
+    B_PATH_THETA,  # path following's theta* of the last tick (NaN: none yet)
+) = range(8)  # fmt: skip
+B_LAST_REFS = 8  # the last tick's references [REF_SIZE] (the REF_* slots)
 B_NOTES = B_LAST_REFS + REF_SIZE  # the queued notes, NOTES_MAX rows of (t_s, code, argument)
 NOTES_MAX = 8  # (identical notes are queued once: a tick sees at most a few)
 B_SIZE = B_NOTES + 3 * NOTES_MAX
@@ -159,6 +173,9 @@ B_SIZE = B_NOTES + 3 * NOTES_MAX
     "velocity_stale", "d_fit_m", "nav_time_since_fit_s", "nav_rejected_beams", "mission_band", "tau_ff_x_n",
     "tau_ff_y_n", "d_margin_m", "wave_period_s",
 ))  # fmt: skip
+T_NORTH_EST, T_EAST_EST, T_YE_PATH = (
+    TELEMETRY_KEYS.index(k) for k in ("north_est_m", "east_est_m", "ye_path_m")
+)
 T_S = tuple(TELEMETRY_KEYS.index(f"s_{d}") for d in CONTROL_ORDER)  # by control_tick's DOF order
 T_ALPHA = tuple(TELEMETRY_KEYS.index(f"alpha_{d}") for d in CONTROL_ORDER)
 
@@ -173,7 +190,7 @@ def tick_state() -> np.ndarray:
         The state; slots named by the ``B_*`` constants.
     """
     B = np.zeros(B_SIZE)
-    B[B_ESCAPE] = B[B_D_GUIDE] = math.nan
+    B[B_ESCAPE] = B[B_D_GUIDE] = B[B_PATH_THETA] = math.nan
     return B
 
 
@@ -190,6 +207,8 @@ class BrainSetup(NamedTuple):
     inspection: bool  # the task is the inspection mission
     tracking: bool  # the task is reference tracking ...
     schedule: np.ndarray  # ... of these signals (ReferenceSchedule.record)
+    path_following: bool  # the task is path following (``los`` is then its LOS law's) ...
+    path: PathParams  # ... of this path (a placeholder for the other tasks)
     mission: MissionParams  # the supervisor's parameters (compiled_params; defaults without a mission)
     plan: MissionPlan
     dt_s: float  # the control period
@@ -702,6 +721,61 @@ def mission_references(cmd, B, F, R, N, nav: NavParams, following, los_p, los_st
 
 
 @njit
+def path_references(B, F, path_p, los_p, los_state, speed_scale, refs):
+    """Path following's references for this tick (:func:`~netpen.brain.tasks.path_step`) from the
+    front end's last position fix; theta* is kept in ``B``.
+
+    Parameters
+    ----------
+    B, F : numpy.ndarray
+        The tick state and the readings.
+    path_p : PathParams
+        The path and its guidance parameters.
+    los_p : LosParams
+        Its LOS law's parameters.
+    los_state : LosState
+        Its LOS law's state.
+    speed_scale : float
+        The governor's scale on the along-path speed.
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references, written in place.
+
+    Returns
+    -------
+    phase : int
+        Path following's phase (into :data:`PHASE_NAMES`).
+    crosstrack_m : float
+        The crosstrack to the path, m (NaN without a position).
+    los_state : LosState
+        The LOS law's new state.
+    """
+    u_err, v_err = velocity_error(B, F)
+    phase, B[B_PATH_THETA], y_e, los_state = path_step(
+        path_p, los_p, los_state, B[B_PATH_THETA], F[F_YAW], F[F_HAVE_POS] > 0, F[F_NORTH], F[F_EAST],
+        B[B_HOVER], speed_scale, u_err, v_err, refs,
+    )  # fmt: skip
+    return PATH_TO_PHASE[phase], y_e, los_state
+
+
+@njit
+def path_telemetry(tel, F, crosstrack_m) -> None:
+    """Path following's telemetry, into the tick's row once a position fix has come: the fix and
+    the crosstrack to the path.
+
+    Parameters
+    ----------
+    tel : numpy.ndarray, shape (len(TELEMETRY_KEYS),)
+        The row, written in place.
+    F : numpy.ndarray, shape (F_SIZE,)
+        The readings.
+    crosstrack_m : float
+        The crosstrack to the path, m.
+    """
+    if F[F_HAVE_POS] > 0:
+        tel[T_NORTH_EST], tel[T_EAST_EST], tel[T_YE_PATH] = F[F_NORTH], F[F_EAST], crosstrack_m
+
+
+@njit
 def remember_references(B, refs) -> None:
     """Keep this tick's references for the next (the speed supervisor's velocity error).
 
@@ -874,8 +948,8 @@ def tick_end(ctrl, nav: NavParams, sea_p, C, F, R, N, B, laws_state, sea, refs, 
 @njit
 def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mission, current, sea, events, n,
                refs, tau, forces, commands, achieved, tel):  # fmt: skip
-    """Brain.step for net following, the inspection and reference tracking: the same functions in
-    the same order (the python brain adds what only it has between them).
+    """Brain.step for net following, path following, the inspection and reference tracking: the
+    same functions in the same order (the python brain adds what only it has between them).
 
     Parameters
     ----------
@@ -924,7 +998,7 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
     nav, sea_p, speed_scale, f = setup.nav, setup.sea, C[C_SPEED_SCALE], setup.following
     on = sea_on(sea_p)
     sea = tick_start(B, F, R, N, nav, sea_p, setup.dt_s, t_s, current, sea)
-    band = math.nan
+    band = y_path = math.nan
     if setup.inspection:
         mission, current, n = inspection_notes(
             B, F, R, N, nav, setup.current, setup.mission.abort_on_thruster_failure, C[C_FAILED], t_s,
@@ -940,6 +1014,9 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
     elif setup.tracking:
         phase, distance = PHASE_TRACK, math.nan
         schedule_references(setup.schedule, t_s, refs)
+    elif setup.path_following:
+        phase, y_path, los_state = path_references(B, F, setup.path, setup.los, los_state, speed_scale, refs)
+        distance = math.nan
     else:
         phase, distance, los_state = net_references(
             B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, 1.0, 0.0, PLANE,
@@ -955,4 +1032,6 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         setup.dt_s, B[B_ESCAPE], on, have_current, cn, ce, B_pinv, B_alloc, lo, hi, tau, forces, commands,
         achieved, tel, f.distance_m, f.yaw_bias_rad, distance, los_state.gamma, los_state.y_int, band,
     )  # fmt: skip
+    if setup.path_following:
+        path_telemetry(tel, F, y_path)
     return phase, nav_status, laws_state, los_state, mission, current, sea, n

@@ -1,15 +1,16 @@
-"""The compiled engine: the closed loop of net following, reference tracking and the inspection
-mission in one numba kernel.
+"""The compiled engine: the closed loop of net following, path following, reference tracking
+and the inspection mission in one numba kernel.
 
 ``sim.engine = "compiled"`` is scheduling, the world's side and log packing around the same
 compiled functions the readable engine calls (``tests/test_single_definition.py`` checks it).
 The world's side: the plant (``world/dynamics.py``), the sensors' device models and faults
-(``world/sensors.py``), the ray casts and ground truth on the net (``world/net_kernels.py``),
-what ``World.command`` does with a command, over the records ``Schedule`` and ``SensorSetup``
-and the world's carried state ``W``. The brain's side is the brain's own: what a message does
-and the whole control tick are :mod:`netpen.brain.tick`'s functions (``on_dvl``,
-``on_thruster_status``, ``brain_tick``) and the front end's (``front_attitude``,
-``front_depth``), over the brain's records (``Brain.setup`` and ``Brain.records``): nothing of
+(``world/sensors.py``), the ray casts and ground truth on the net, analytic or meshed
+(``world/net_kernels.py``, the record ``NetKernel``), what ``World.command`` does with a
+command, over the records ``Schedule`` and ``SensorSetup`` and the world's carried state ``W``.
+The brain's side is the brain's own: what a message does and the whole control tick are
+:mod:`netpen.brain.tick`'s functions (``on_dvl``, ``on_thruster_status``, ``brain_tick``) and
+the front end's (``front_attitude``, ``front_depth``, ``front_navigation_velocity``,
+``front_position``), over the brain's records (``Brain.setup`` and ``Brain.records``): nothing of
 the GNC is written here. ``tests/sim/test_compiled_engine.py`` runs both engines on the same
 scenarios, missions included, and compares every logged column to 1e-9 and every metric and
 mission event.
@@ -19,9 +20,8 @@ mission's events go to the streamed run log and events.jsonl (a kill loses at mo
 last chunk) and the progress bar moves; a mission that ends stops the run.
 
 Not here (the scenario is refused at load, naming the field,
-``scenario.compiled_engine_unsupported``): path following, the navigation DVL and positioning,
-the operator, the camera and the payload's reaction, mission timing, the curved and map net
-models, deformed or meshed nets.
+``scenario.compiled_engine_unsupported``): the operator, the camera and the payload's reaction,
+mission timing, the curved and map net models and the feedforward.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.brain.estimator import NAV_STATUS
-from netpen.brain.frontend import front_attitude, front_depth
+from netpen.brain.frontend import front_attitude, front_depth, front_navigation_velocity, front_position
 from netpen.brain.mission import EVENT_DTYPE, events_from_rows
 from netpen.brain.references import REF_SIZE
 from netpen.brain.telemetry import TELEMETRY_KEYS
@@ -42,7 +42,7 @@ from netpen.brain.tick import PHASE_ABORTED, PHASE_DONE, PHASE_NAMES, brain_tick
 from netpen.frames import rotation_from_euler, wrap_angle
 from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, thrust_columns
 from netpen.world.dynamics import rk4_advance, thrust_from_spin, water_motion
-from netpen.world.net_kernels import net_ray, outline_closest
+from netpen.world.net_kernels import net_closest, net_range
 from netpen.world.sensors import (
     DvlFaultTimes,
     DvlModel,
@@ -53,6 +53,8 @@ from netpen.world.sensors import (
     dvl_nan_fields,
     dvl_returns,
     dvl_water_track,
+    navigation_velocity_reading,
+    position_reading,
 )
 
 EVENTS_PER_CHUNK = 4096
@@ -65,6 +67,8 @@ class Schedule(NamedTuple):
     depth: float
     dvl: float
     esc: float
+    nav_dvl: float  # 0: no navigation DVL
+    positioning: float  # 0: no positioning
     control: float
 
 
@@ -83,6 +87,8 @@ class SensorSetup(NamedTuple):
     current_step_n: np.ndarray  # the current after the step, {n}, m/s
     thruster_failed: int  # WorldFaults.thruster_failed, 0-based; -1 for none
     thruster_failed_from_s: float
+    nav_velocity_noise_std_mps: float  # the navigation DVL's (NavigationDvl)
+    position_noise_std_m: float  # the acoustic positioning's (PositionSensor)
 
 
 # -- the world's and the log's carried state W --------------------------------------------------
@@ -99,9 +105,9 @@ def _next_step(count, steps_per_event) -> int:
 
 
 @njit
-def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
-    """DvlSensor._measure with the net's ray cast: (slant ranges, valid, bottom-track velocity,
-    its flag, water-track velocity (NaN without), figure of merit) in {d}."""
+def _dvl_ping(x, t, E, sensors, net, unit_beams, rng):
+    """DvlSensor._measure with the net's ray cast (an analytic or a meshed net): (slant ranges,
+    valid, bottom-track velocity, its flag, water-track velocity (NaN without), figure of merit) in {d}."""
     p_dvl = sensors.p_dvl_b_m
     R = rotation_from_euler(x[3], x[4], x[5])
     o = np.empty(3)
@@ -112,7 +118,7 @@ def _dvl_ping(x, t, E, sensors, net_f, outline, unit_beams, rng):
     for j in range(4):
         for i in range(3):
             dj[i] = R[i, 0] * unit_beams[j, 0] + R[i, 1] * unit_beams[j, 1] + R[i, 2] * unit_beams[j, 2]
-        true_r[j] = net_ray(o, dj, net_f, *outline)
+        true_r[j] = net_range(o, dj, net)
     blackout, stuck, nan_fields = dvl_fault_state(t, sensors.dvl_faults)
     ranges, valid = dvl_returns(true_r, rng, sensors.dvl, blackout, stuck, sensors.dvl_faults.stuck_range_m)
     n_valid = 0
@@ -155,17 +161,16 @@ def _last_ping(W):
 
 
 @njit
-def _log_truth(t, x, W, P, E, d_d_m, net_f, truth, row, thrust_row, ranges_row, water_row) -> None:
-    """The truth half of the runner's log row (_log_row): state, d* and psi*, forces."""
-    wall_depth = net_f[0]
+def _log_truth(t, x, W, P, E, d_d_m, net, row, thrust_row, ranges_row, water_row) -> None:
+    """The truth half of the runner's log row (_log_row): state, d* and psi* (the net's
+    closest point), forces."""
     row[0] = t
     for i in range(6):
         row[1 + i] = x[i]
     row[6] = wrap_angle(x[5])
     for i in range(6):
         row[7 + i] = x[6 + i]
-    c0, c1 = outline_closest(x[0], x[1], *truth)
-    c2 = min(max(x[2], 0.0), wall_depth)
+    c0, c1, c2 = net_closest(x[0], x[1], x[2], net)
     w0, w1, w2 = c0 - x[0], c1 - x[1], c2 - x[2]
     d_true = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     row[13], row[14], row[15] = d_true, d_true - d_d_m, math.atan2(w1, w0)
@@ -184,18 +189,20 @@ def _log_truth(t, x, W, P, E, d_d_m, net_f, truth, row, thrust_row, ranges_row, 
 
 @njit
 def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, W, dt, P, E, schedule,
-              sensors, setup, d_d_m, world_beams, net_f, outline, truth, rngs, logs):  # fmt: skip
+              sensors, setup, d_d_m, world_beams, net, rngs, logs):  # fmt: skip
     """Advance the closed loop from physics step k_start until k_stop (or the end), logging
     one row per control tick, and the mission's events into ``events``; stops early when the
     mission is over. Returns (k, rows written, the brain's NamedTuple states, events written,
     done). The order of events per step is the runner's: attitude, depth, DVL, ESC telemetry,
-    then the control tick and World.command, then RK4. The world's sensors use ``sensors`` and
-    the world's beams; the brain's functions only the brain's records ``setup`` and ``records``."""
+    the navigation DVL and positioning (when fitted), then the control tick and World.command,
+    then RK4. The world's sensors use ``sensors`` and the world's beams; the brain's functions
+    only the brain's records ``setup`` and ``records``."""
     F, R, N, B, C = records
     laws_state, los_state, mission, current, sea = states
     log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav = logs
-    rng_att, rng_depth, rng_dvl = rngs
-    spe = (schedule.attitude, schedule.depth, schedule.dvl, schedule.esc, schedule.control)
+    rng_att, rng_depth, rng_dvl, rng_nav, rng_pos = rngs
+    spe = (schedule.attitude, schedule.depth, schedule.dvl, schedule.esc, schedule.nav_dvl,
+           schedule.positioning, schedule.control)  # fmt: skip
     n_thr = x.shape[0] - 12
     n_cmd = W[W_SIZE : W_SIZE + n_thr].copy()
     refs, tau, achieved = np.empty(REF_SIZE), np.empty(4), np.empty(4)
@@ -220,7 +227,7 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
             else:
                 t_ping = t
                 ranges, valid, velocity, velocity_valid, water, fom = _dvl_ping(
-                    x, t, E, sensors, net_f, outline, world_beams, rng_dvl
+                    x, t, E, sensors, net, world_beams, rng_dvl
                 )
                 _keep_ping(W, t, ranges, valid, velocity, velocity_valid, water, fom)
             _, current, sea = on_dvl(
@@ -231,8 +238,16 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
             counts[3] += 1
             failed = sensors.thruster_failed if t >= sensors.thruster_failed_from_s else -1
             on_thruster_status(B, C, t, float(1 << failed) if failed >= 0 else 0.0, setup.inspection)
-        if k >= _next_step(counts[4], spe[4]):
+        if spe[4] > 0 and k >= _next_step(counts[4], spe[4]):  # NavigationDvl.measure, Brain.handle
             counts[4] += 1
+            front_navigation_velocity(
+                F, t, *navigation_velocity_reading(x[6:12], rng_nav, sensors.nav_velocity_noise_std_mps)
+            )
+        if spe[5] > 0 and k >= _next_step(counts[5], spe[5]):  # PositionSensor.measure, Brain.handle
+            counts[5] += 1
+            front_position(F, *position_reading(x[0:6], rng_pos, sensors.position_noise_std_m))
+        if k >= _next_step(counts[6], spe[6]):
+            counts[6] += 1
             phase, nav, laws_state, los_state, mission, current, sea, n_events = brain_tick(
                 setup, t, F, R, N, B, C, laws_state, los_state, mission, current, sea, events, n_events, refs,
                 tau, forces, commands, achieved, log_tel[rows],
@@ -243,8 +258,9 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
                 n_cmd[sensors.thruster_failed] = 0.0
             if t >= sensors.current_step_at_s:  # the step acts from this tick on
                 E.current_n[:] = sensors.current_step_n
-            _log_truth(t, x, W, P, E, d_d_m, net_f, truth, log[rows], log_thrust[rows], log_ranges[rows],
-                       log_water[rows])  # fmt: skip
+            _log_truth(
+                t, x, W, P, E, d_d_m, net, log[rows], log_thrust[rows], log_ranges[rows], log_water[rows]
+            )
             log_phase[rows], log_nav[rows] = phase, nav
             rows += 1
             if setup.inspection and phase in (PHASE_DONE, PHASE_ABORTED):
@@ -252,8 +268,9 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
                 break
         # physics to the next event
         next_k = total_steps + 1
-        for i in range(5):
-            next_k = min(next_k, _next_step(counts[i], spe[i]))
+        for i in range(7):
+            if spe[i] > 0:
+                next_k = min(next_k, _next_step(counts[i], spe[i]))
         next_k = max(next_k, k + 1)
         x[:] = rk4_advance(x, t, n_cmd, E, dt, next_k - k, P)
         k = next_k
@@ -273,6 +290,8 @@ def _sensor_setup(world) -> SensorSetup:
         *world.faults.current_step_kernel,
         -1 if world.faults.thruster_failed is None else int(world.faults.thruster_failed),
         float(world.faults.thruster_failed_from_s),
+        world.nav_dvl.velocity_noise_std_mps if world.nav_dvl is not None else 0.0,
+        world.positioning.noise_std_m if world.positioning is not None else 0.0,
     )  # fmt: skip
 
 
@@ -297,9 +316,10 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     physics_hz = s.sim.physics_hz
     schedule = Schedule(
         physics_hz / s.attitude_sensor.rate_hz, physics_hz / s.depth_sensor.rate_hz,
-        physics_hz / s.dvl.rate_hz, physics_hz / 2.0, physics_hz / s.sim.control_hz,
+        physics_hz / s.dvl.rate_hz, physics_hz / 2.0,
+        physics_hz / s.nav_dvl.rate_hz if s.nav_dvl.enabled else 0.0,
+        physics_hz / s.positioning.rate_hz if s.positioning.enabled else 0.0, physics_hz / s.sim.control_hz,
     )  # fmt: skip
-    net = world.net
     n_thr = world.vehicle.thrusters.count
     W = np.zeros(W_SIZE + n_thr)
     W[W_RANGES : W_RANGES + 4] = W[W_PING_T] = np.nan
@@ -313,13 +333,14 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     env = world.env._replace(current_n=world.env.current_n.copy())  # a current step writes into it
     args = (
         dt, world.params, env, schedule, _sensor_setup(world), brain.setup(), s.guidance.distance_m,
-        world.dvl.geometry.unit_beams_d(), net.kernel_params, net.outline.kernel_arrays[:6],
-        (net.truth_outline or net.outline).kernel_arrays,
-        (world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng),
+        world.dvl.geometry.unit_beams_d(), world.net.kernel,
+        (world.attitude_sensor.rng, world.depth_sensor.rng, world.dvl.rng, *(
+            sensor.rng if sensor is not None else np.random.default_rng(0)  # never drawn from
+            for sensor in (world.nav_dvl, world.positioning))),
     )  # fmt: skip
     r = brain.records()
     return _Prepared(
-        world.x.copy(), (r.F, r.R, r.N, r.B, r.C), W, np.zeros(5, np.int64),
+        world.x.copy(), (r.F, r.R, r.N, r.B, r.C), W, np.zeros(7, np.int64),
         (r.laws_state, r.los_state, r.mission, r.current, r.sea), np.zeros(EVENTS_PER_CHUNK, EVENT_DTYPE),
         args, bufs, int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
     )  # fmt: skip
@@ -359,7 +380,6 @@ def run_compiled(
         )  # fmt: skip
         for block, names in blocks:
             cols.update({name: block[:, i].copy() for i, name in enumerate(names)})
-        _cone_truth(cols, world.net, s.guidance.distance_m)
         cols["phase"] = [PHASE_NAMES[c] for c in log_ph]
         cols["nav_status"] = [NAV_STATUS[c] for c in log_nav]
         log.append_columns(cols)
@@ -372,17 +392,3 @@ def run_compiled(
         if progress is not None:
             progress(min(k, p.total_steps) * p.dt, s.duration_s)
     return all_events
-
-
-def _cone_truth(cols: dict, net, d_d_m: float) -> None:
-    """The kernel's d* is to the side wall; where a cone bottom could be nearer (closer to the
-    wall's foot than to the wall) take the net's own ground truth, so the log is the
-    reference engine's."""
-    if getattr(net, "bottom", None) != "cone":
-        return
-    near_foot = np.flatnonzero(net.wall_depth_m - cols["down_m"] < cols["d_true_m"])
-    for i in near_foot:
-        d, psi = net.distance_and_bearing(
-            np.array([cols["north_m"][i], cols["east_m"][i], cols["down_m"][i]])
-        )
-        cols["d_true_m"][i], cols["ye_true_m"][i], cols["psi_true_rad"][i] = d, d - d_d_m, psi

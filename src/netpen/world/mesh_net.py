@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import brentq
 
-from netpen._jit import njit
+from netpen.world.net_kernels import MESH_RANGE_M, NetKernel, closest_on_mesh, mesh_ray, no_outline
 from netpen.world.nets import Net, Outline, _line_outline
 
 LOSS_MAX = 0.42
@@ -48,96 +49,6 @@ def volume_loss_target(current_mps: float) -> float:
         Lost fraction of the still-water volume, in [0, 0.42).
     """
     return LOSS_MAX * (1.0 - math.exp(-((max(current_mps, 0.0) / LOSS_U0_MPS) ** LOSS_EXPONENT)))
-
-
-@njit
-def _ray_mesh(o, d, v0, e1, e2, t_max):
-    """Smallest t in (0, t_max] where o + t d meets a triangle (Moller-Trumbore); inf if none."""
-    best = t_max
-    hit = False
-    for i in range(v0.shape[0]):
-        px = d[1] * e2[i, 2] - d[2] * e2[i, 1]
-        py = d[2] * e2[i, 0] - d[0] * e2[i, 2]
-        pz = d[0] * e2[i, 1] - d[1] * e2[i, 0]
-        det = e1[i, 0] * px + e1[i, 1] * py + e1[i, 2] * pz
-        if abs(det) < 1e-12:
-            continue
-        inv = 1.0 / det
-        tx, ty, tz = o[0] - v0[i, 0], o[1] - v0[i, 1], o[2] - v0[i, 2]
-        u = (tx * px + ty * py + tz * pz) * inv
-        if u < 0.0 or u > 1.0:
-            continue
-        qx = ty * e1[i, 2] - tz * e1[i, 1]
-        qy = tz * e1[i, 0] - tx * e1[i, 2]
-        qz = tx * e1[i, 1] - ty * e1[i, 0]
-        v = (d[0] * qx + d[1] * qy + d[2] * qz) * inv
-        if v < 0.0 or u + v > 1.0:
-            continue
-        t = (e2[i, 0] * qx + e2[i, 1] * qy + e2[i, 2] * qz) * inv
-        if 1e-9 < t < best:
-            best = t
-            hit = True
-    return best if hit else np.inf
-
-
-@njit
-def _closest_on_triangle(p, a, ab, ac):
-    """Closest point to p on the triangle a, a + ab, a + ac (Ericson, Real-Time Collision Detection)."""
-    ap = p - a
-    d1 = ab @ ap
-    d2 = ac @ ap
-    if d1 <= 0.0 and d2 <= 0.0:
-        return a
-    bp = ap - ab
-    d3 = ab @ bp
-    d4 = ac @ bp
-    if d3 >= 0.0 and d4 <= d3:
-        return a + ab
-    vc = d1 * d4 - d3 * d2
-    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-        return a + ab * (d1 / (d1 - d3))
-    cp = ap - ac
-    d5 = ab @ cp
-    d6 = ac @ cp
-    if d6 >= 0.0 and d5 <= d6:
-        return a + ac
-    vb = d5 * d2 - d1 * d6
-    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
-        return a + ac * (d2 / (d2 - d6))
-    va = d3 * d6 - d5 * d4
-    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
-        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        return a + ab + (ac - ab) * w
-    denom = 1.0 / (va + vb + vc)
-    return a + ab * (vb * denom) + ac * (vc * denom)
-
-
-@njit
-def _closest_on_mesh(p, v0, e1, e2, centres, radii):
-    """Nearest mesh point; triangles whose bounding sphere is farther than the best so far
-    are skipped (seeded with the triangle of the nearest centre)."""
-    n = v0.shape[0]
-    k = 0
-    best_c = np.inf
-    for i in range(n):
-        dc = (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
-        if dc < best_c:
-            best_c = dc
-            k = i
-    best = _closest_on_triangle(p, v0[k], e1[k], e2[k])
-    best_d = math.sqrt((best[0] - p[0]) ** 2 + (best[1] - p[1]) ** 2 + (best[2] - p[2]) ** 2)
-    for i in range(n):
-        dc = math.sqrt(
-            (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
-        )
-        if dc - radii[i] >= best_d:
-            continue
-        q = _closest_on_triangle(p, v0[i], e1[i], e2[i])
-        d = math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2 + (q[2] - p[2]) ** 2)
-        if d < best_d:
-            best_d = d
-            best = q
-    return best
 
 
 @dataclass(frozen=True)
@@ -184,7 +95,7 @@ class MeshNet:
         object.__setattr__(self, "_centres", np.ascontiguousarray(centres))
         object.__setattr__(self, "_radii", np.ascontiguousarray(radii))
 
-    def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray, t_max: float = 200.0) -> float:
+    def ray_cast(self, origin_n: np.ndarray, direction_n: np.ndarray, t_max: float = MESH_RANGE_M) -> float:
         """Range along a unit ray to the first triangle hit (brute force over the mesh).
 
         Parameters
@@ -202,13 +113,18 @@ class MeshNet:
             Range, m; inf if nothing is hit within ``t_max``, the origin is above the surface or
             the ray leaves the water before it meets the net.
         """
-        o, d = np.asarray(origin_n, float), np.asarray(direction_n, float)
-        if o[2] < 0.0:
-            return math.inf
-        t = _ray_mesh(o, d, self._v0, self._e1, self._e2, t_max)
-        if math.isfinite(t) and d[2] < 0 and o[2] + t * d[2] < 0.0:
-            return math.inf  # the beam leaves the water before it meets the net
-        return t
+        o = np.ascontiguousarray(origin_n, dtype=float)
+        d = np.ascontiguousarray(direction_n, dtype=float)
+        return mesh_ray(o, d, self._v0, self._e1, self._e2, t_max)
+
+    @cached_property
+    def kernel(self) -> NetKernel:
+        """The mesh as compiled code reads it (:class:`~netpen.world.net_kernels.NetKernel`)."""
+        outline = no_outline()
+        return NetKernel(
+            True, np.zeros(5), np.zeros(0), outline[:6], outline,
+            self._v0, self._e1, self._e2, self._centres, self._radii,
+        )  # fmt: skip
 
     def closest_point(self, p_n: np.ndarray) -> np.ndarray:
         """Nearest point of the mesh to a point.
@@ -223,7 +139,7 @@ class MeshNet:
         numpy.ndarray, shape (3,)
             Nearest mesh point in {n}, m.
         """
-        return _closest_on_mesh(
+        return closest_on_mesh(
             np.asarray(p_n, float), self._v0, self._e1, self._e2, self._centres, self._radii
         )
 

@@ -6,18 +6,22 @@ as flat arrays: straight segments (start ``line_A``, direction ``line_e``) and
 minor arcs (centre ``arc_C``, radius ``arc_rho``, outward normal of the chord
 ``arc_n`` at its midpoint ``arc_mid``, ends ``arc_S``/``arc_E``). ``net_f`` is
 [wall depth, bottom (0 none, 1 floor, 2 cone), cone tip depth, centre n, e]
-(``Net.kernel_params``).
+(``Net.kernel_params``). A meshed net (``mesh_net.MeshNet``) is triangles: first vertex ``v0``
+and edges ``e1``, ``e2`` from it. :class:`NetKernel` holds either kind, and :func:`net_range`
+and :func:`net_closest` answer for it: the world's net as the compiled engine reads it.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from netpen._jit import njit
 
 EPS = 1e-9
+MESH_RANGE_M = 200.0  # the longest range a ray is cast on a mesh (MeshNet.ray_cast's default)
 
 
 @njit
@@ -325,3 +329,278 @@ def cone_closest(p0, p1, p2, net_f, rim_r, line_A, line_e, arc_C, arc_rho, arc_n
             p0, p1, p2, net_f, best_a, line_A, line_e, arc_C, arc_rho, arc_n, arc_mid
         )
     return q0, q1, q2
+
+
+# -- meshed nets ------------------------------------------------------------------------------
+@njit
+def _ray_mesh(o, d, v0, e1, e2, t_max):
+    """Smallest t in (0, t_max] where o + t d meets a triangle (Moller-Trumbore); inf if none."""
+    best = t_max
+    hit = False
+    for i in range(v0.shape[0]):
+        px = d[1] * e2[i, 2] - d[2] * e2[i, 1]
+        py = d[2] * e2[i, 0] - d[0] * e2[i, 2]
+        pz = d[0] * e2[i, 1] - d[1] * e2[i, 0]
+        det = e1[i, 0] * px + e1[i, 1] * py + e1[i, 2] * pz
+        if abs(det) < 1e-12:
+            continue
+        inv = 1.0 / det
+        tx, ty, tz = o[0] - v0[i, 0], o[1] - v0[i, 1], o[2] - v0[i, 2]
+        u = (tx * px + ty * py + tz * pz) * inv
+        if u < 0.0 or u > 1.0:
+            continue
+        qx = ty * e1[i, 2] - tz * e1[i, 1]
+        qy = tz * e1[i, 0] - tx * e1[i, 2]
+        qz = tx * e1[i, 1] - ty * e1[i, 0]
+        v = (d[0] * qx + d[1] * qy + d[2] * qz) * inv
+        if v < 0.0 or u + v > 1.0:
+            continue
+        t = (e2[i, 0] * qx + e2[i, 1] * qy + e2[i, 2] * qz) * inv
+        if 1e-9 < t < best:
+            best = t
+            hit = True
+    return best if hit else np.inf
+
+
+@njit
+def _closest_on_triangle(p, a, ab, ac):
+    """Closest point to p on the triangle a, a + ab, a + ac (Ericson, Real-Time Collision Detection)."""
+    ap = p - a
+    d1 = ab @ ap
+    d2 = ac @ ap
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a
+    bp = ap - ab
+    d3 = ab @ bp
+    d4 = ac @ bp
+    if d3 >= 0.0 and d4 <= d3:
+        return a + ab
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        return a + ab * (d1 / (d1 - d3))
+    cp = ap - ac
+    d5 = ab @ cp
+    d6 = ac @ cp
+    if d6 >= 0.0 and d5 <= d6:
+        return a + ac
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        return a + ac * (d2 / (d2 - d6))
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return a + ab + (ac - ab) * w
+    denom = 1.0 / (va + vb + vc)
+    return a + ab * (vb * denom) + ac * (vc * denom)
+
+
+@njit
+def closest_on_mesh(p, v0, e1, e2, centres, radii):
+    """MeshNet.closest_point: the nearest mesh point; triangles whose bounding sphere is farther
+    than the best so far are skipped (seeded with the triangle of the nearest centre).
+
+    Parameters
+    ----------
+    p : numpy.ndarray, shape (3,)
+        Point in {n}, m.
+    v0, e1, e2 : numpy.ndarray, shape (m, 3)
+        Each triangle's first vertex and its two edges from it, {n}, m.
+    centres : numpy.ndarray, shape (m, 3)
+        Each triangle's centroid, {n}, m.
+    radii : numpy.ndarray, shape (m,)
+        Each triangle's bounding-sphere radius about its centroid, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The nearest mesh point in {n}, m.
+    """
+    n = v0.shape[0]
+    k = 0
+    best_c = np.inf
+    for i in range(n):
+        dc = (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
+        if dc < best_c:
+            best_c = dc
+            k = i
+    best = _closest_on_triangle(p, v0[k], e1[k], e2[k])
+    best_d = math.sqrt((best[0] - p[0]) ** 2 + (best[1] - p[1]) ** 2 + (best[2] - p[2]) ** 2)
+    for i in range(n):
+        dc = math.sqrt(
+            (centres[i, 0] - p[0]) ** 2 + (centres[i, 1] - p[1]) ** 2 + (centres[i, 2] - p[2]) ** 2
+        )
+        if dc - radii[i] >= best_d:
+            continue
+        q = _closest_on_triangle(p, v0[i], e1[i], e2[i])
+        d = math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2 + (q[2] - p[2]) ** 2)
+        if d < best_d:
+            best_d = d
+            best = q
+    return best
+
+
+@njit
+def mesh_ray(o, d, v0, e1, e2, t_max) -> float:
+    """MeshNet.ray_cast: range along a unit ray to the first triangle hit below the water line.
+
+    Parameters
+    ----------
+    o : numpy.ndarray, shape (3,)
+        Ray origin in {n}, m.
+    d : numpy.ndarray, shape (3,)
+        Unit ray direction in {n}.
+    v0, e1, e2 : numpy.ndarray, shape (m, 3)
+        Each triangle's first vertex and its two edges from it, {n}, m.
+    t_max : float
+        Longest range searched, m.
+
+    Returns
+    -------
+    float
+        Range, m; inf if nothing is hit within ``t_max``, the origin is above the surface or the
+        ray leaves the water before it meets the net.
+    """
+    if o[2] < 0.0:
+        return math.inf
+    t = _ray_mesh(o, d, v0, e1, e2, t_max)
+    if math.isfinite(t) and d[2] < 0 and o[2] + t * d[2] < 0.0:
+        return math.inf  # the beam leaves the water before it meets the net
+    return t
+
+
+@njit
+def net_closest_point(p0, p1, p2, net_f, rim_r, truth, outline):
+    """Net.closest_point: the nearest point of the side wall (its truth part) or of a net cone.
+
+    Parameters
+    ----------
+    p0, p1, p2 : float
+        Point in {n}, m.
+    net_f : numpy.ndarray, shape (5,)
+        ``Net.kernel_params``.
+    rim_r : numpy.ndarray, shape (CONE_GRID_POINTS,)
+        The cone's rim radii (:func:`cone_rim_radii`), m; read for a cone only.
+    truth : tuple of numpy.ndarray
+        The outline ground truth refers to, all eight arrays (:func:`outline_closest`).
+    outline : tuple of numpy.ndarray
+        The side wall's outline, its first six arrays (:func:`outline_ray`).
+
+    Returns
+    -------
+    tuple of float
+        Nearest net point (north, east, down) in {n}, m; a basin's floor is not net.
+    """
+    q0, q1 = outline_closest(p0, p1, *truth)
+    q2 = min(max(p2, 0.0), net_f[0])
+    if net_f[1] == 2.0:
+        d_wall = math.sqrt((q0 - p0) ** 2 + (q1 - p1) ** 2 + (q2 - p2) ** 2)
+        if net_f[0] - p2 < d_wall:  # the cone could be nearer
+            c0, c1, c2 = cone_closest(p0, p1, p2, net_f, rim_r, *outline)
+            if math.sqrt((c0 - p0) ** 2 + (c1 - p1) ** 2 + (c2 - p2) ** 2) < d_wall:
+                return c0, c1, c2
+    return q0, q1, q2
+
+
+class NetKernel(NamedTuple):
+    """The world's net as compiled code reads it: an analytic net's arrays or a mesh's triangles
+    (the other kind's arrays empty). ``Net.kernel`` and ``MeshNet.kernel`` build it.
+
+    Attributes
+    ----------
+    mesh : bool
+        A meshed net (the triangles answer), else an analytic one.
+    net_f : numpy.ndarray, shape (5,)
+        ``Net.kernel_params``.
+    rim_r : numpy.ndarray
+        A cone's rim radii (:func:`cone_rim_radii`), m.
+    outline : tuple of numpy.ndarray
+        The side wall's outline, six arrays (:func:`outline_ray`).
+    truth : tuple of numpy.ndarray
+        The outline ground truth refers to, eight arrays (:func:`outline_closest`).
+    v0, e1, e2 : numpy.ndarray, shape (m, 3)
+        A mesh's triangles: first vertex and edges, {n}, m.
+    centres : numpy.ndarray, shape (m, 3)
+        Their centroids, {n}, m.
+    radii : numpy.ndarray, shape (m,)
+        Their bounding-sphere radii, m.
+    """
+
+    mesh: bool
+    net_f: np.ndarray
+    rim_r: np.ndarray
+    outline: tuple
+    truth: tuple
+    v0: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+
+def no_outline() -> tuple:
+    """The eight empty outline arrays of a net that has none (a mesh's :class:`NetKernel`).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Six of shape (0, 2) and ``arc_rho`` of shape (0,), in :func:`outline_closest`'s order.
+    """
+    e2 = np.zeros((0, 2))
+    return e2, e2, e2, np.zeros(0), e2, e2, e2, e2
+
+
+def no_mesh() -> tuple:
+    """The empty triangle arrays of an analytic net's :class:`NetKernel` (v0, e1, e2, centres, radii).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Four of shape (0, 3) and one of shape (0,).
+    """
+    e3 = np.zeros((0, 3))
+    return e3, e3, e3, e3, np.zeros(0)
+
+
+@njit
+def net_range(o, d, net) -> float:
+    """The world's DVL beam on either kind of net: ``Net.ray_cast`` or ``MeshNet.ray_cast``.
+
+    Parameters
+    ----------
+    o : numpy.ndarray, shape (3,)
+        Ray origin in {n}, m.
+    d : numpy.ndarray, shape (3,)
+        Unit ray direction in {n}.
+    net : NetKernel
+        The net.
+
+    Returns
+    -------
+    float
+        Range to the first net surface below the water line, m; inf if none.
+    """
+    if net.mesh:
+        return mesh_ray(o, d, net.v0, net.e1, net.e2, MESH_RANGE_M)
+    return net_ray(o, d, net.net_f, *net.outline)
+
+
+@njit
+def net_closest(p0, p1, p2, net):
+    """Ground truth on either kind of net: ``Net.closest_point`` or ``MeshNet.closest_point``.
+
+    Parameters
+    ----------
+    p0, p1, p2 : float
+        Point in {n}, m.
+    net : NetKernel
+        The net.
+
+    Returns
+    -------
+    tuple of float
+        Nearest net point (north, east, down) in {n}, m.
+    """
+    if net.mesh:
+        q = closest_on_mesh(np.array([p0, p1, p2]), net.v0, net.e1, net.e2, net.centres, net.radii)
+        return q[0], q[1], q[2]
+    return net_closest_point(p0, p1, p2, net.net_f, net.rim_r, net.truth, net.outline)

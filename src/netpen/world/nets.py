@@ -15,10 +15,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from netpen.world.net_kernels import cone_closest, cone_rim_radii, net_ray, outline_closest, outline_ray
+from netpen.world.net_kernels import (
+    NetKernel,
+    cone_closest,
+    cone_rim_radii,
+    net_closest_point,
+    net_ray,
+    no_mesh,
+    outline_closest,
+    outline_ray,
+)
 
 
 @dataclass(frozen=True)
@@ -214,23 +224,23 @@ class Net:
         numpy.ndarray, shape (3,)
             Nearest net point in {n}, m; a basin's floor is not net and is left out.
         """
-        p = np.asarray(p_n, float)
-        q = (self.truth_outline or self.outline).closest_point(p[:2])
-        best = np.array([q[0], q[1], min(max(p[2], 0.0), self.wall_depth_m)])
-        if self.bottom == "cone":
-            d_wall = np.linalg.norm(best - p)
-            if self.wall_depth_m - p[2] < d_wall:  # the cone could be nearer
-                cone_pt = self._closest_on_cone(p)
-                if np.linalg.norm(cone_pt - p) < d_wall:
-                    best = cone_pt
-        return best
+        k = self.kernel
+        p0, p1, p2 = (float(c) for c in np.asarray(p_n, float))
+        return np.array(net_closest_point(p0, p1, p2, k.net_f, k.rim_r, k.truth, k.outline))
+
+    @cached_property
+    def kernel(self) -> NetKernel:
+        """The net as compiled code reads it (:class:`~netpen.world.net_kernels.NetKernel`),
+        built once: a cone's rim radii sampled here."""
+        outline = self.outline.kernel_arrays[:6]
+        rim_r = cone_rim_radii(self.kernel_params, *outline) if self.bottom == "cone" else np.zeros(0)
+        truth = (self.truth_outline or self.outline).kernel_arrays
+        return NetKernel(False, self.kernel_params, rim_r, outline, truth, *no_mesh())
 
     def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
-        outline = self.outline.kernel_arrays[:6]
-        if "cone_rim_r" not in self.__dict__:  # the rim sampled once per net
-            object.__setattr__(self, "cone_rim_r", cone_rim_radii(self.kernel_params, *outline))
+        k = self.kernel
         p0, p1, p2 = (float(c) for c in p)
-        return np.array(cone_closest(p0, p1, p2, self.kernel_params, self.cone_rim_r, *outline))
+        return np.array(cone_closest(p0, p1, p2, k.net_f, k.rim_r, *k.outline))
 
     def distance_and_bearing(self, p_n: np.ndarray) -> tuple[float, float]:
         """Ground truth (d*, psi*): distance to the net and the direction of the nearest net point.

@@ -574,7 +574,10 @@ class NavigationDvl:
         VelocityMessage
             [u, v, w] in {b} plus Gaussian noise, m/s.
         """
-        return VelocityMessage(t_s, nu[:3] + self.rng.standard_normal(3) * self.velocity_noise_std_mps)
+        u, v, w = navigation_velocity_reading(
+            np.ascontiguousarray(nu, float), self.rng, self.velocity_noise_std_mps
+        )
+        return VelocityMessage(t_s, np.array([u, v, w]))
 
 
 @dataclass
@@ -607,5 +610,49 @@ class PositionSensor:
         PositionMessage
             North and east in {n} plus Gaussian noise, m.
         """
-        n = self.rng.standard_normal(2) * self.noise_std_m
-        return PositionMessage(t_s, float(eta[0] + n[0]), float(eta[1] + n[1]))
+        north_m, east_m = position_reading(np.ascontiguousarray(eta, float), self.rng, self.noise_std_m)
+        return PositionMessage(t_s, north_m, east_m)
+
+
+@njit
+def navigation_velocity_reading(nu, rng, noise_std_mps: float):
+    """A navigation DVL's reading: the body velocity over ground with Gaussian noise.
+
+    Parameters
+    ----------
+    nu : numpy.ndarray, shape (6,)
+        True body velocity [u, v, w, p, q, r] in {b}, m/s and rad/s.
+    rng : numpy.random.Generator
+        The sensor's noise stream.
+    noise_std_mps : float
+        Noise standard deviation per axis, m/s.
+
+    Returns
+    -------
+    tuple of float
+        (u, v, w) in {b}, m/s.
+    """
+    n = rng.standard_normal(3)
+    return nu[0] + n[0] * noise_std_mps, nu[1] + n[1] * noise_std_mps, nu[2] + n[2] * noise_std_mps
+
+
+@njit
+def position_reading(eta, rng, noise_std_m: float):
+    """An acoustic position fix: the horizontal position with Gaussian noise.
+
+    Parameters
+    ----------
+    eta : numpy.ndarray, shape (6,)
+        True pose [x, y, z, phi, theta, psi] in {n}, m and rad.
+    rng : numpy.random.Generator
+        The sensor's noise stream.
+    noise_std_m : float
+        Noise standard deviation per axis, m.
+
+    Returns
+    -------
+    tuple of float
+        (north, east) in {n}, m.
+    """
+    n = rng.standard_normal(2)
+    return eta[0] + n[0] * noise_std_m, eta[1] + n[1] * noise_std_m
