@@ -1,7 +1,8 @@
 """Camera frames during an inspection: the payload finds planted holes and places them on the net.
 
 A short run (the first minutes of net following at the first band, small images): two holes
-planted ahead of the vehicle, fish in front of the camera. Full inspections with ten random
+planted ahead of the vehicle, fish in front of the camera; the run passes one mooring point, whose
+known arc sets the chart's datum (less than a lap: no closure). Full inspections with ten random
 holes are a benchmark (benchmarks/bench_inspection_findings.py), not a test.
 """
 
@@ -25,7 +26,7 @@ def run(tmp_path_factory):
         "fish_density_per_m3": 0.3,
     }  # fmt: skip
     base["camera"].update({"width_px": 640, "frame_spacing_m": 0.4})
-    base["duration_s"] = 80.0
+    base["duration_s"] = 100.0  # past the mooring point at 38.6 m
     s = netpen.scenario.scenario_from_dict(base, source="test")
     return netpen.simulate(s, out_dir=tmp_path_factory.mktemp("findings"), figures=True)
 
@@ -37,7 +38,8 @@ def test_each_planted_hole_is_found_once_and_nothing_else(run):
     assert described <= set(run.metrics)  # every findings metric the docs describe is computed
     assert run.metrics["findings_recall"] == 1.0 and run.metrics["findings_precision"] == 1.0
     assert len(found) == 2, found  # no finding from the fish, none twice
-    for f, (_, z, w, h) in zip(found, HOLES, strict=True):
+    for f, (a, z, w, h) in zip(found, HOLES, strict=True):
+        assert abs(f.arc_m - a) < 0.3  # the datum from the one landmark (the heading alone: ~0.5 m off)
         assert abs(f.depth_m - z) < 0.1
         assert abs(f.width_m - w) < 0.15 and abs(f.height_m - h) < 0.15
         assert f.sightings >= 3 and f.views >= f.sightings
@@ -45,7 +47,7 @@ def test_each_planted_hole_is_found_once_and_nothing_else(run):
 
 def test_findings_keep_the_holes_spacing_along_the_net(run):
     found = sorted(run.payload.findings(), key=lambda f: f.arc_m)
-    # less than a lap: no closure, so the chart's datum may be off, but the odometry keeps the spacing
+    # the odometry keeps the spacing
     assert abs((found[1].arc_m - found[0].arc_m) - (HOLES[1][0] - HOLES[0][0])) < 0.3
 
 

@@ -116,7 +116,9 @@ def fit_chart(
     2. With ``landmarks`` -- net normal headings at known arcs, e.g. the mooring points, where
        the outline kinks and the heading sweeps fast -- every crossing of a landmark heading (any
        lap) is an anchor (odometry, arc); a band with two or more anchors is interpolated
-       between them, which also takes out the odometry's drift within the lap.
+       between them, which also takes out the odometry's drift within the lap; a band with one
+       takes its datum from it (on a polygonal cage the heading alone puts the datum up to half
+       a side's worth of heading off, measured 0.5 m over a 15 m start).
 
     Parameters
     ----------
@@ -189,6 +191,10 @@ def fit_chart(
         if len(pts) >= 2:
             pts.sort()
             anchors[b] = (np.array([q[0] for q in pts]), np.array([q[1] for q in pts]))
+        elif len(pts) == 1:  # one landmark crossed: it sets the datum, the line keeps its scale
+            s_c, a_c = pts[0]
+            shift = a_c - (line[1][0] + (s_c - lo) * (line[1][1] - line[1][0]) / max(hi - lo, 1e-9))
+            anchors[b] = (line[0], line[1] + shift)
     return Chart(P, anchors, scale)
 
 

@@ -224,9 +224,12 @@ class PayloadConfig:
         Net normal headings at known arcs of the design (a cage: its mooring points), for the
         chart's anchors; empty: none.
     heading_lag_s : float
-        How far the brain's net normal estimate lags the net under the vehicle, s (its filtering;
-        about 1 s for the Kalman estimator at 5 Hz pings, measured in simulation): the chart pairs
-        each heading with the odometry this much earlier.
+        How far the brain's net normal estimate lags the net where the DVL measures it, s (its
+        filtering): the chart pairs each heading with the footprint's odometry this much earlier.
+        0.2 s for the Kalman estimator at 5 Hz pings, measured in simulation against the true
+        normal at the boresight's hit (the time shift that zeroes the mean difference over a lap;
+        benchmarks/bench_inspection_findings.py). The 1 s used before was measured against the
+        normal under the vehicle, which the bow's look-ahead yaw moves off the footprint.
     detector_thread : bool
         Run the detector in a worker thread beside the vehicle's loop (not with a reaction).
     reaction : ReactionConfig or None
@@ -246,7 +249,7 @@ class PayloadConfig:
     perimeter_m: float | None = None
     landmark_headings_rad: tuple[float, ...] = ()
     landmark_arcs_m: tuple[float, ...] = ()
-    heading_lag_s: float = 1.0
+    heading_lag_s: float = 0.2
     detector_thread: bool = True
     reaction: ReactionConfig | None = None
 
