@@ -227,9 +227,11 @@ class PayloadConfig:
         How far the brain's net normal estimate lags the net where the DVL measures it, s (its
         filtering): the chart pairs each heading with the footprint's odometry this much earlier.
         0.2 s for the Kalman estimator at 5 Hz pings, measured in simulation against the true
-        normal at the boresight's hit (the time shift that zeroes the mean difference over a lap;
-        benchmarks/bench_inspection_findings.py). The 1 s used before was measured against the
-        normal under the vehicle, which the bow's look-ahead yaw moves off the footprint.
+        normal at the boresight's hit: the time shift that zeroes the mean difference over a band
+        (``benchmarks/bench_heading_lag.py``: 0.2 s with 0.2 m/s current and Hs 0.5 m, about 0 in
+        the default 0.35 m/s and Hs 1 m, where the vehicle travels slower). The 1 s used before
+        was measured against the normal under the vehicle, which the bow's look-ahead yaw moves
+        off the footprint.
     detector_thread : bool
         Run the detector in a worker thread beside the vehicle's loop (not with a reaction).
     reaction : ReactionConfig or None
