@@ -16,9 +16,10 @@ Reports, from one run:
   trajectories, tests/brain/test_mission_timing.py), and the default's "fastest" keeps the
   planned order and direction there (top-down from the surface; a uniform current round a
   circular cage is a tie), so this is the same mission without the predicted times;
-- path following (a spline on positioning and the navigation DVL) and net following on nets the
+- path following (a spline on positioning and the navigation DVL), net following on nets the
   world holds as triangles (a cage deformed by the current with sagging walls; the mesh file of
-  ``examples/mesh-cage.toml``), 600 s each on both engines: real-time factors
+  ``examples/mesh-cage.toml``) and with the curved net model, the feedforward and the
+  comparison of Fig. 10.1, 600 s each on both engines: real-time factors
   (``--no-tasks`` skips them);
 - the first run's compile time, measured in a fresh process with an empty numba cache
   (``--no-cold`` skips it).
@@ -111,7 +112,8 @@ def inspection() -> tuple[str, float, float]:
 
 
 def task_scenarios() -> dict:
-    """600 s of path following and of net following on meshed nets (tests/sim/test_compiled_engine.py)."""
+    """600 s of path following, of net following on meshed nets and with the curved net model
+    (tests/sim/test_compiled_engine.py)."""
     from netpen.scenario import load_scenario
 
     path = netpen.default_scenario().with_changes(
@@ -126,8 +128,13 @@ def task_scenarios() -> dict:
     deformed = netpen.default_scenario().with_changes(
         duration_s=600.0, **{"net.current_deformation": True, "current.speed_mps": 0.2, "net.sag_m": 0.5}
     )
+    curved = netpen.default_scenario().with_changes(
+        duration_s=600.0,
+        **{"guidance.net_model": "curved", "guidance.feedforward_rho_m": 1.0},
+        **{"guidance.compare_net_models": True},
+    )
     examples = Path(__file__).resolve().parents[1] / "examples"
-    out = {"path following (spline)": path, "deformed cage (meshed)": deformed}
+    out = {"path following (spline)": path, "deformed cage (meshed)": deformed, "curved net model": curved}
     try:
         import trimesh  # noqa: F401
 

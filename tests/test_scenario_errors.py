@@ -110,7 +110,7 @@ def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
         "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: guidance.net_model: "
-        "only plane (use 'python')"
+        "the map model needs the python engine (use 'python')"
     ]
     campaign = tmp_path / "c.toml"
     campaign.write_text(
@@ -130,7 +130,7 @@ def test_run_engine_option_mismatch_is_one_line(tmp_path):
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
-    assert "guidance.net_model: only plane" in lines[0]
+    assert "guidance.net_model: the map model needs the python engine" in lines[0]
 
 
 @pytest.mark.parametrize(

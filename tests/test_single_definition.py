@@ -59,6 +59,12 @@ SHARED = {
     "path_step": tasks.path_step,  # path following (10.2)
     "path_closest_theta": paths.path_closest_theta,  # theta* (6.21)
     "path_point": paths.path_point,  # (6.18), (6.20)
+    "natural_spline_coefficients": paths.natural_spline_coefficients,  # the spline of (6.17)
+    "averaged_plane": navigation.averaged_plane,  # the future and past planes (6.12)-(6.13)
+    "curved_waypoints": paths.curved_waypoints,  # the curved path (6.16)
+    "curved_crosstrack": tasks.curved_crosstrack,  # its crosstrack and heading (6.20)-(6.22)
+    "feedforward_term_m": guidance.feedforward_term_m,  # (7.12)
+    "side_angle_rad": guidance.side_angle_rad,  # alpha of (7.1)
     "depth_rate_update": frontend.depth_rate_update,  # the depth rate's low-pass
     "sea_sample": sea.sea_sample,  # the measured motion spectrum (issue 13)
     "sea_tick": sea.sea_tick,  # the wave filter on the distance, the adaptive margin
@@ -91,6 +97,10 @@ GLUE = {
     "navigation_status": net_navigation.navigation_status,
     "net_references": tick.net_references,  # net following's references
     "net_following_step": tasks.net_following_step,
+    "net_model_inputs": tick.net_model_inputs,  # the net models' answers (the curved path, the feedforward)
+    "model_telemetry": tick.model_telemetry,  # their comparison (Fig. 10.1)
+    "future_and_past_planes": navigation.future_and_past_planes,
+    "curved_path_record": paths.curved_path_record,
     "guidance_distance": tick.guidance_distance,
     "velocity_error": tick.velocity_error,
     "inspection_notes": tick.inspection_notes,  # what the mission hears before its step

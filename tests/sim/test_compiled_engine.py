@@ -281,6 +281,22 @@ SCENARIOS = {
         )
     ),
     "a net from a mesh file (examples/mesh-cage.toml), waves": lambda: _mesh_file(),
+    # the net models of chapter 6: the curved path through the past, present and future planes
+    # (6.16)-(6.22) with the feedforward (7.12) and the comparison of Fig. 10.1 (the golden case) ...
+    "the curved net model, feedforward and the comparison (the golden case)": lambda: golden_cases()[
+        "cage_curved_feedforward"
+    ],
+    # ... and the plane with the feedforward, travelling to port (the other leading beams), in a
+    # current with waves and a realistic DVL, the curved crosstrack logged alongside
+    "the plane with feedforward to port, comparing the curved path; current, waves, realistic DVL": lambda: (
+        netpen.default_scenario().with_changes(
+            duration_s=120.0,
+            **{"guidance.direction": "port", "guidance.feedforward_rho_m": 0.5},
+            **{"guidance.compare_net_models": True, "guidance.along_track_gain_m": 0.4},
+            **{"current.speed_mps": 0.25, "current.toward_deg": 45.0, "waves.hs_m": 0.6, "waves.tp_s": 8.0},
+            **{"dvl.range_noise_std_m": 0.02, "dvl.ping_loss_probability": 0.05, "dvl.fish_density": 0.5},
+        )
+    ),
 }
 
 
@@ -335,10 +351,8 @@ def _assert_same_run(ref, fast) -> None:
 @pytest.mark.parametrize(
     "changes, field",
     [
-        ({"guidance.net_model": "curved"}, "guidance.net_model"),
         ({"guidance.net_model": "map"}, "guidance.net_model"),
-        ({"guidance.feedforward_rho_m": 1.0}, "guidance.feedforward_rho_m"),
-        ({"guidance.compare_net_models": True}, "guidance.compare_net_models"),
+        ({"operator": [{"t_s": 5.0, "command": "hold"}]}, "operator"),
     ],
 )
 def test_what_the_compiled_engine_cannot_run_is_named(changes, field):

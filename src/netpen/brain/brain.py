@@ -35,8 +35,6 @@ from netpen.brain.estimator import NAV_STATUS, EstimatorParams
 from netpen.brain.frontend import (
     F_DEPTH,
     F_HAVE_ATT,
-    F_PITCH,
-    F_ROLL,
     F_YAW,
     SensorFrontEnd,
     front_velocity_stale,
@@ -76,10 +74,11 @@ from netpen.brain.tick import (
     PHASE_NAMES,
     BrainSetup,
     TickRecords,
-    guidance_distance,
     inspection_notes,
     inspection_step,
     mission_references,
+    model_telemetry,
+    net_model_inputs,
     net_references,
     on_dvl,
     on_thruster_status,
@@ -220,8 +219,6 @@ class Brain:
             config.dvl, g.direction, needs_planes, config.net_timeout_s, config.estimator,
             raw_fit=config.net_model == "map",
         )  # fmt: skip
-        # the python-only net models read the raw fit's planes or hits (the plane needs neither)
-        self._net_models = needs_planes or config.net_model == "map"
         self.current = WaterCurrentEstimate()
         self.net_following = NetFollowingReferences(
             g, config.net_model, config.along_track_gain_m, config.map_memory_s, config.compare_net_models,
@@ -349,6 +346,7 @@ class Brain:
         self._manual: tuple[float, np.ndarray] | None = None  # (t received, sticks)
         self._hold: tuple[float, float] | None = None  # (heading, depth) held without a net estimate
         self._last_phase = "init"
+        self._comparison = [math.nan] * 3  # this tick's net models' comparison (net_model_inputs)
         self._findings: list[FindingAlert | FindingVerdict] = []  # the payload's, for the next tick
         self.timing = MissionTimer(self) if self.mission is not None and cfg.mission_plan != "fixed" else None
 
@@ -406,11 +404,10 @@ class Brain:
             valid, np.ascontiguousarray(msg.velocity_d_mps, dtype=float), bool(msg.velocity_valid), water,
             float(msg.figure_of_merit_mps), self.current.state, self.sea.state, self.mission is not None,
         )  # fmt: skip
-        if not self._net_models or F[F_HAVE_ATT] == 0:
+        if self.net_following.net_model != "map" or F[F_HAVE_ATT] == 0:
             return
-        # the python-only net models: the raw fit's future and past planes, the hit map
-        roll, pitch, yaw = float(F[F_ROLL]), float(F[F_PITCH]), float(F[F_YAW])
-        nav.plane.after_fit(fitted, ranges, valid, roll, pitch, yaw)
+        # the python-only hit map: the raw fit's hits
+        nav.plane.after_fit(fitted, ranges, valid)
         self.net_following.on_ping(nav.plane.estimate, valid, self.config.dvl.p_dvl_b_m, self.front.attitude)
 
     # -- operator -------------------------------------------------------------------------
@@ -475,7 +472,7 @@ class Brain:
                 cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(g, **{name: new}))
                 self.net_following.retarget(cfg.guidance)
                 self.sea.params = self._sea_params(cfg)
-                self.navigation.plane.direction = cfg.guidance.direction
+                self.navigation.set_direction(cfg.guidance.direction)
                 if self.mission is not None and name == "distance_m":
                     self.mission.plan = self.mission.plan._replace(distance_m=float(new))
                 if name == "direction":
@@ -499,7 +496,7 @@ class Brain:
         cfg = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, direction=direction))
         self.net_following.retarget(cfg.guidance)
         self.sea.params = self._sea_params(cfg)
-        self.navigation.plane.direction = direction
+        self.navigation.set_direction(direction)
         self.config = cfg
         if self.mission is not None:
             self.mission.plan = self.mission.plan._replace(sign=1.0 if direction == "starboard" else -1.0)
@@ -522,27 +519,27 @@ class Brain:
         return References(heading, 0.0, 0.0, ramp, depth_rate_d_mps=-ASCENT_RATE_MPS)
 
     # -- references -----------------------------------------------------------------------
-    def _model_inputs(self, t_s: float, offset_m: float, diagnostics: dict):
-        """What the python-only net models answer (:meth:`NetFollowingReferences.model_inputs`)."""
-        est = self.navigation.estimate(t_s) if self._net_models else None
-        if est is None:
-            return PLANE
-        distance = guidance_distance(self.B, self.sea.active, est.distance_m, offset_m)
-        return self.net_following.model_inputs(est, distance, diagnostics)
+    def _model_inputs(self, t_s: float, offset_m: float):
+        """What the net models answer (:func:`~netpen.brain.tick.net_model_inputs`, with the
+        python-only hit map's answer); the comparison of Fig. 10.1 kept for the telemetry."""
+        nav = self.navigation
+        map_d, map_psi = self.net_following.map_nearest()
+        model, *self._comparison = net_model_inputs(
+            self.B, nav.R, nav.N, nav.params, self.net_following.record, self.sea.active, t_s, offset_m,
+            map_d, map_psi,
+        )  # fmt: skip
+        return model
 
-    def _net_references(self, t_s: float, refs: np.ndarray, extra: dict) -> tuple[str, float]:
+    def _net_references(self, t_s: float, refs: np.ndarray) -> tuple[str, float]:
         nav, nf, los, sea = self.navigation, self.net_following, self.guidance.los, self.sea
-        diagnostics: dict = {}
-        model = self._model_inputs(t_s, 0.0, diagnostics)
+        model = self._model_inputs(t_s, 0.0)
         phase, distance, los.state = net_references(
             self.B, self.front.F, nav.R, nav.N, nav.params, nf.record, los.record, los.state, sea.active,
             sea.state.speed_factor, self.control.speed_scale, t_s, 1.0, 0.0, model, refs,
         )  # fmt: skip
-        if not math.isnan(distance):  # the diagnostics of a phase that follows the net
-            extra.update(diagnostics)
         return PHASE_NAMES[phase], distance
 
-    def _inspection_references(self, t_s: float, refs: np.ndarray, extra: dict) -> tuple[str, float, float]:
+    def _inspection_references(self, t_s: float, refs: np.ndarray) -> tuple[str, float, float]:
         nav, mission, nf, los = self.navigation, self.mission, self.net_following, self.guidance.los
         B, F, C, sea = self.B, self.front.F, self.control.C, self.sea
         mission.record, self.current.state, n = inspection_notes(
@@ -563,16 +560,13 @@ class Brain:
         mission.keep(n)
         if self.timing is not None:
             self.timing.after(t_s, depth_m, mission.events[n_events:])
-        diagnostics: dict = {}
         model = PLANE
         if cmd.mode == MODE_FOLLOW:
-            model = self._model_inputs(t_s, reaction_offset_m(cmd, nf.record), diagnostics)
+            model = self._model_inputs(t_s, reaction_offset_m(cmd, nf.record))
         phase, distance, los.state = mission_references(
             cmd, B, F, nav.R, nav.N, nav.params, nf.record, los.record, los.state, sea.active,
             sea.state.speed_factor, self.control.speed_scale, t_s, model, refs,
         )  # fmt: skip
-        if not math.isnan(distance):
-            extra.update(diagnostics)
         return PHASE_NAMES[phase], distance, float(mission.record.band + 1)
 
     def _apply_findings(self, t_s: float) -> None:
@@ -640,8 +634,9 @@ class Brain:
             return self._operator_step(t_s, extra)
         refs = self._refs
         distance, band = math.nan, math.nan
+        self._comparison = [math.nan] * 3  # the net models' comparison (net_model_inputs)
         if cfg.task == "inspection":
-            phase, distance, band = self._inspection_references(t_s, refs, extra)
+            phase, distance, band = self._inspection_references(t_s, refs)
         elif cfg.task == "reference_tracking":
             phase = "track"
             schedule_references(self._schedule, t_s, refs)
@@ -652,7 +647,7 @@ class Brain:
             )
             phase = PHASE_NAMES[code]
         else:
-            phase, distance = self._net_references(t_s, refs, extra)
+            phase, distance = self._net_references(t_s, refs)
         commands, telemetry = self._tick_end(
             t_s,
             phase,
@@ -732,6 +727,8 @@ class Brain:
         )  # fmt: skip
         if path_crosstrack_m is not None:
             path_telemetry(self._tel, self.front.F, float(path_crosstrack_m))
+        if not math.isnan(distance):  # the net models' comparison, on a tick that follows the net
+            model_telemetry(self._tel, *self._comparison)
         return commands, self._telemetry(NAV_STATUS[nav_status], phase, extra)
 
     def _telemetry(self, nav_status: str, phase: str, extra: dict) -> dict[str, float | str]:

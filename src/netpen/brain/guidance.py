@@ -33,7 +33,24 @@ def side_angle(direction: Direction) -> float:
     float
         alpha, rad: -pi/2 travelling to starboard, +pi/2 to port.
     """
-    return -math.pi / 2 if direction == "starboard" else math.pi / 2
+    return side_angle_rad(direction == "starboard")
+
+
+@njit
+def side_angle_rad(starboard: bool) -> float:
+    """:func:`side_angle` for a travel direction given as a flag.
+
+    Parameters
+    ----------
+    starboard : bool
+        Travelling to starboard.
+
+    Returns
+    -------
+    float
+        alpha, rad: -pi/2 travelling to starboard, +pi/2 to port.
+    """
+    return -math.pi / 2 if starboard else math.pi / 2
 
 
 @njit

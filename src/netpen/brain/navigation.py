@@ -6,8 +6,9 @@ new estimate and the estimator holds its last one (and says so).
 
 The held estimate is one float array whose every slot has a name (``R[FIT_D]`` is
 the distance), updated by the compiled :func:`plane_fit_update` (the compiled
-engine calls it too); :class:`NetPlaneEstimator` owns one such array and adds the
-future and past planes of (6.12)-(6.13) on the python side.
+engine calls it too), and so are the future and past planes of (6.12)-(6.13)
+(:func:`future_and_past_planes`, into the same array); :class:`NetPlaneEstimator` owns one
+such array.
 """
 
 from __future__ import annotations
@@ -189,33 +190,6 @@ def leading_beams(direction: str) -> tuple[int, int]:
     return (0, 3) if direction == "starboard" else (1, 2)
 
 
-def averaged_fit(points_d: np.ndarray, valid: np.ndarray, keep: tuple[int, int]) -> PlaneFit | None:
-    """(6.12)-(6.13): the average of the exact fits through the two ``keep`` beams and each of the
-    other two.
-
-    The future plane keeps the leading beams, the past plane the trailing ones (6.6.1).
-
-    Parameters
-    ----------
-    points_d : numpy.ndarray, shape (4, 3)
-        Hit points of all four beams, m, {d}.
-    valid : numpy.ndarray of bool, shape (4,)
-        Beam validity.
-    keep : tuple of int
-        Zero-based indices of the two beams every fit passes through.
-
-    Returns
-    -------
-    PlaneFit or None
-        The averaged plane (b, c, d averaged), or None unless all four beams are valid.
-    """
-    if not np.all(valid):
-        return None
-    others = [j for j in range(4) if j not in keep]
-    fits = [fit_plane(points_d[[keep[0], keep[1], j]]) for j in others]
-    return PlaneFit(*(float(np.mean([getattr(f, k) for f in fits])) for k in ("b", "c", "d")))
-
-
 @dataclass(frozen=True)
 class NetEstimate:
     """The brain's view of the net from the latest ping with a fit."""
@@ -236,7 +210,10 @@ class NetEstimate:
 # whether there is one, the time of its fit (s), the distance CO -> net (m), the net-normal
 # heading toward the net (rad, NED), the beams of the last ping, whether that ping made the fit
 FIT_HAVE, FIT_T, FIT_D, FIT_PSI, FIT_BEAMS, FIT_FRESH = range(6)
-FIT_SIZE = 6
+# the future and past planes of the last fit (6.12)-(6.13): their net-normal headings (rad, NED)
+# and distances CO -> plane (m); NaN unless that ping had all four beams (or the planes are off)
+FIT_PSI_FUTURE, FIT_D_FUTURE, FIT_PSI_PAST, FIT_D_PAST = range(6, 10)
+FIT_SIZE = 10
 
 
 def fit_state() -> np.ndarray:
@@ -249,6 +226,7 @@ def fit_state() -> np.ndarray:
     """
     R = np.zeros(FIT_SIZE)
     R[FIT_T] = R[FIT_D] = R[FIT_PSI] = math.nan
+    R[FIT_PSI_FUTURE:FIT_SIZE] = math.nan
     return R
 
 
@@ -298,6 +276,79 @@ def plane_fit_update(R, t_s, ranges_m, valid, roll_rad, pitch_rad, yaw_rad, beam
     return True
 
 
+@njit
+def averaged_plane(points_d, keep_a, keep_b) -> tuple[float, float, float]:
+    """(6.12)-(6.13): the average of the exact fits through the two kept beams and each of the
+    other two.
+
+    The future plane keeps the leading beams, the past plane the trailing ones (6.6.1).
+
+    Parameters
+    ----------
+    points_d : numpy.ndarray, shape (4, 3)
+        Hit points of all four beams, m, {d} (all valid).
+    keep_a, keep_b : int
+        Zero-based indices of the two beams every fit passes through.
+
+    Returns
+    -------
+    b, c : float
+        The averaged slopes of (6.2).
+    d : float
+        The averaged intercept, m, {d}.
+    """
+    three, use = np.empty((3, 3)), np.ones(3, np.bool_)
+    b = c = d = 0.0
+    for j in range(4):
+        if j == keep_a or j == keep_b:  # noqa: SIM109 (compiled)
+            continue
+        for i in range(3):
+            three[0, i], three[1, i], three[2, i] = points_d[keep_a, i], points_d[keep_b, i], points_d[j, i]
+        bj, cj, dj = fit_plane_coefficients(three, use)
+        b, c, d = b + bj, c + cj, d + dj
+    return b / 2.0, c / 2.0, d / 2.0
+
+
+@njit
+def future_and_past_planes(R, fitted, ranges_m, valid, roll_rad, pitch_rad, yaw_rad, beam_vectors_d,
+                           cos_beam_angle, p_dvl_b_m, starboard) -> None:  # fmt: skip
+    """After :func:`plane_fit_update`: the future and past planes (6.12)-(6.13) of a ping that
+    made a fit with all four beams, into ``R`` (NaN otherwise).
+
+    Parameters
+    ----------
+    R : numpy.ndarray, shape (FIT_SIZE,)
+        The held estimate (``FIT_PSI_FUTURE`` ... ``FIT_D_PAST`` written).
+    fitted : bool
+        Whether this ping made a fit.
+    ranges_m : numpy.ndarray, shape (4,)
+        Slant ranges, m.
+    valid : numpy.ndarray of bool, shape (4,)
+        Beam validity.
+    roll_rad, pitch_rad, yaw_rad : float
+        Vehicle attitude at the ping, rad ({d} is aligned with {b}).
+    beam_vectors_d : numpy.ndarray, shape (4, 3)
+        Beam directions with unit boresight component, {d}.
+    cos_beam_angle : float
+        cos of the beam tilt from the boresight.
+    p_dvl_b_m : tuple of float
+        Position of the DVL relative to the CO, m, {b}.
+    starboard : bool
+        Travelling to starboard: the leading beams are 1 and 4 (else 2 and 3), (6.5).
+    """
+    R[FIT_PSI_FUTURE:FIT_SIZE] = math.nan
+    if not (fitted and valid[0] and valid[1] and valid[2] and valid[3]):
+        return
+    points = beam_points_d(ranges_m, beam_vectors_d, cos_beam_angle)
+    R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)
+    lead_a, lead_b, trail_a, trail_b = (0, 3, 1, 2) if starboard else (1, 2, 0, 3)
+    b, c, d = averaged_plane(points, lead_a, lead_b)
+    R[FIT_PSI_FUTURE] = plane_net_heading_rad(b, c, R_nd)
+    R[FIT_D_FUTURE] = plane_distance_m(b, c, d, p_dvl_b_m)
+    b, c, d = averaged_plane(points, trail_a, trail_b)
+    R[FIT_PSI_PAST], R[FIT_D_PAST] = plane_net_heading_rad(b, c, R_nd), plane_distance_m(b, c, d, p_dvl_b_m)
+
+
 class NetPlaneEstimator:
     """Turns DVL pings into a held net estimate (distance, net-normal heading), chapter 6: the owner
     of one held estimate (``R``, the ``FIT_*`` slots of :func:`plane_fit_update`).
@@ -325,7 +376,7 @@ class NetPlaneEstimator:
         """Forget the held estimate and the count of pings without a fit."""
         self.R = fit_state()
         self.pings_without_fit = 0
-        self._fresh_extras: dict = {}
+        self._points_d: np.ndarray | None = None  # the valid hits of the last ping, m, {d}
 
     def update(self, msg: DvlMessage, roll_rad: float, pitch_rad: float, yaw_rad: float):
         """Fit the ping; returns the new estimate, or the held one (``fresh=False``).
@@ -348,17 +399,22 @@ class NetPlaneEstimator:
         """
         ranges = np.asarray(msg.slant_range_m, float)
         valid = np.asarray(msg.beam_valid, np.bool_)
+        roll, pitch, yaw = float(roll_rad), float(pitch_rad), float(yaw_rad)
         fitted = plane_fit_update(
-            self.R, float(msg.t_s), ranges, valid, float(roll_rad), float(pitch_rad), float(yaw_rad),
-            self.beam_vectors_d, self.cos_beam_angle, self.p_dvl_b_m,
+            self.R, float(msg.t_s), ranges, valid, roll, pitch, yaw, self.beam_vectors_d,
+            self.cos_beam_angle, self.p_dvl_b_m,
         )  # fmt: skip
-        self.after_fit(fitted, ranges, valid, roll_rad, pitch_rad, yaw_rad)
+        if self.future_and_past:
+            future_and_past_planes(
+                self.R, fitted, ranges, valid, roll, pitch, yaw, self.beam_vectors_d, self.cos_beam_angle,
+                self.p_dvl_b_m, self.direction == "starboard",
+            )  # fmt: skip
+        self.after_fit(fitted, ranges, valid)
         return self.estimate
 
-    def after_fit(self, fitted: bool, ranges_m: np.ndarray, valid: np.ndarray, roll_rad: float,
-                  pitch_rad: float, yaw_rad: float) -> None:  # fmt: skip
-        """After :func:`plane_fit_update`: the hit points and (with ``future_and_past``) the future
-        and past planes (6.12)-(6.13) of a ping that made a fit.
+    def after_fit(self, fitted: bool, ranges_m: np.ndarray, valid: np.ndarray) -> None:
+        """After :func:`plane_fit_update` (and :func:`future_and_past_planes`): the hit points of a
+        ping that made a fit, for the estimate (the hit map reads them).
 
         Parameters
         ----------
@@ -368,30 +424,13 @@ class NetPlaneEstimator:
             Slant ranges, m.
         valid : numpy.ndarray of bool, shape (4,)
             Beam validity.
-        roll_rad, pitch_rad, yaw_rad : float
-            Vehicle attitude at the ping, rad.
         """
         if not fitted:
             self.pings_without_fit += 1
-            self._fresh_extras = {}
+            self._points_d = None
             return
         self.pings_without_fit = 0
-        all_points = self.geometry.points_from_slant_ranges(ranges_m)
-        extras: dict = {"points_d": all_points[valid]}
-        if self.future_and_past:
-            R_nd = rotation_from_euler(roll_rad, pitch_rad, yaw_rad)
-            p_dvl = self.geometry.p_dvl_b_m
-            ahead = leading_beams(self.direction)
-            behind = tuple(j for j in range(4) if j not in ahead)
-            future = averaged_fit(all_points, valid, ahead)
-            past = averaged_fit(all_points, valid, behind)
-            if future:
-                extras["future_heading_rad"] = net_heading_from_plane(future, R_nd)
-                extras["future_distance_m"] = distance_from_plane(future, p_dvl)
-            if past:
-                extras["past_heading_rad"] = net_heading_from_plane(past, R_nd)
-                extras["past_distance_m"] = distance_from_plane(past, p_dvl)
-        self._fresh_extras = extras
+        self._points_d = self.geometry.points_from_slant_ranges(ranges_m)[valid]
 
     @property
     def estimate(self) -> NetEstimate | None:
@@ -401,7 +440,11 @@ class NetPlaneEstimator:
         if R[FIT_HAVE] == 0:
             return None
         fresh = bool(R[FIT_FRESH] > 0)
+        if not fresh:
+            return NetEstimate(float(R[FIT_T]), float(R[FIT_D]), float(R[FIT_PSI]), int(R[FIT_BEAMS]), fresh)
+        future, past = (None, None) if math.isnan(R[FIT_PSI_FUTURE]) else (R[FIT_PSI_FUTURE], R[FIT_PSI_PAST])
+        future_d, past_d = (None, None) if future is None else (R[FIT_D_FUTURE], R[FIT_D_PAST])
         return NetEstimate(
             float(R[FIT_T]), float(R[FIT_D]), float(R[FIT_PSI]), int(R[FIT_BEAMS]), fresh,
-            **(self._fresh_extras if fresh else {}),
+            *(None if v is None else float(v) for v in (future, past, future_d, past_d)), self._points_d,
         )  # fmt: skip

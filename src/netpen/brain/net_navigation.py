@@ -52,6 +52,7 @@ from netpen.brain.navigation import (
     FIT_T,
     NetEstimate,
     NetPlaneEstimator,
+    future_and_past_planes,
     plane_fit_update,
 )
 from netpen.dvl_geometry import DvlGeometry
@@ -63,6 +64,8 @@ class NavParams(NamedTuple):
 
     kalman: bool  # the Kalman filter answers; else the thesis's raw fit
     raw_fit: bool  # fit every ping with the raw fit too (a net model reads it)
+    future_and_past: bool  # the raw fit's future and past planes too (6.12)-(6.13) ...
+    starboard: bool  # ... for this travel direction (the leading beams of the future plane)
     net_timeout_s: float  # raw fit: no fit for this long, s, is "lost"
     estimator: EstimatorParams
     unit_beams_d: np.ndarray  # (4, 3) unit beam directions, {d}
@@ -131,6 +134,10 @@ def navigation_update(R, N, nav: NavParams, t_s, ranges_m, valid, velocity_d_mps
     if nav.raw_fit:
         fitted = plane_fit_update(R, t_s, ranges_m, valid, roll_rad, pitch_rad, yaw_rad, nav.beam_vectors_d,
                                   nav.cos_beam_angle, nav.p_dvl_b_m)  # fmt: skip
+        if nav.future_and_past:
+            future_and_past_planes(R, fitted, ranges_m, valid, roll_rad, pitch_rad, yaw_rad,
+                                   nav.beam_vectors_d, nav.cos_beam_angle, nav.p_dvl_b_m,
+                                   nav.starboard)  # fmt: skip
     if nav.kalman:
         nav_update(N, t_s, ranges_m, valid, velocity_valid, velocity_d_mps, fom_mps, roll_rad, pitch_rad,
                    yaw_rad, nav.estimator, nav.unit_beams_d, nav.beam_vectors_d, nav.cos_beam_angle,
@@ -313,7 +320,8 @@ class NetNavigation:
         self.plane = NetPlaneEstimator(geometry, direction, future_and_past=future_and_past)
         self.kalman = NetStateEstimator(geometry, estimator) if estimator is not None else None
         self.params = NavParams(
-            estimator is not None, estimator is None or raw_fit, float(net_timeout_s),
+            estimator is not None, estimator is None or raw_fit, bool(future_and_past),
+            direction == "starboard", float(net_timeout_s),
             estimator if estimator is not None else EstimatorParams(), geometry.unit_beams_d(),
             geometry.beam_vectors_d(), math.cos(geometry.beam_angle_rad),
             tuple(float(c) for c in geometry.p_dvl_b_m),
@@ -330,6 +338,17 @@ class NetNavigation:
     def N(self) -> np.ndarray:
         """The filter's state (the ``N_*`` slots; an unused one without a filter)."""
         return self.kalman.N if self.kalman is not None else self._spare_N
+
+    def set_direction(self, direction: str) -> None:
+        """A new travel direction (the leading beams of the future plane).
+
+        Parameters
+        ----------
+        direction : {"starboard", "port"}
+            The travel direction.
+        """
+        self.plane.direction = direction
+        self.params = self.params._replace(starboard=direction == "starboard")
 
     def reset(self) -> None:
         """Reset the plane fit and the filter."""

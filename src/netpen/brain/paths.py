@@ -8,7 +8,8 @@ direction of travel; the path-tangential angle is gamma_p (6.18).
 The geometry is written once, as compiled functions over the record :class:`PathRecord`
 (:func:`path_position`, :func:`path_point`, :func:`path_closest_theta`): :class:`Path` calls
 them, and so does path following's step (:func:`netpen.brain.tasks.path_step`) in both engines.
-The spline is scipy's natural cubic spline (its coefficients, evaluated as scipy's piecewise
+The spline is scipy's natural cubic spline (:func:`natural_spline_coefficients`: its
+coefficients as ``scipy.interpolate.CubicSpline`` computes them, evaluated as scipy's piecewise
 polynomials are), and theta* is found as ``scipy.optimize.minimize_scalar(method="bounded")``
 finds it (Brent's bounded minimisation, the same steps).
 """
@@ -20,7 +21,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from netpen._jit import njit
 
@@ -50,6 +50,56 @@ class PathRecord(NamedTuple):
     waypoints_ne_m: np.ndarray
     coefficients: np.ndarray
     theta_max: float
+
+
+@njit
+def natural_spline_coefficients(waypoints_ne_m):
+    """The natural cubic spline through waypoints at theta = 0, 1, ..., k - 1 (6.17), as
+    ``scipy.interpolate.CubicSpline(theta, waypoints, bc_type="natural").c`` computes it.
+
+    The slopes at the waypoints solve scipy's tridiagonal system as LAPACK's ``dgtsv`` does
+    (the system is diagonally dominant: no row interchanges), then the Hermite coefficients.
+
+    Parameters
+    ----------
+    waypoints_ne_m : numpy.ndarray, shape (k, 2)
+        [north, east] of each waypoint, m; k >= 2.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, k - 1, 2)
+        Each interval's local cubic coefficients, highest power first.
+    """
+    w = waypoints_ne_m
+    n, m = w.shape[0], w.shape[1]
+    slope = np.empty((n - 1, m))
+    for i in range(n - 1):
+        for j in range(m):
+            slope[i, j] = w[i + 1, j] - w[i, j]
+    # the system: diagonal d, upper du, lower dl, right-hand side s (the slopes, solved in place)
+    d, du, dl, s = np.full(n, 4.0), np.ones(n - 1), np.ones(n - 1), np.empty((n, m))
+    d[0] = d[n - 1] = 2.0
+    for j in range(m):
+        s[0, j] = -0.5 * 0.0 + 3.0 * (w[1, j] - w[0, j])  # zero second derivative at the ends
+        s[n - 1, j] = 0.5 * 0.0 + 3.0 * (w[n - 1, j] - w[n - 2, j])
+        for i in range(1, n - 1):
+            s[i, j] = 3.0 * (slope[i - 1, j] + slope[i, j])
+    for i in range(n - 1):  # dgtsv's elimination
+        fact = dl[i] / d[i]
+        d[i + 1] = d[i + 1] - fact * du[i]
+        for j in range(m):
+            s[i + 1, j] = s[i + 1, j] - fact * s[i, j]
+    for j in range(m):  # and its back substitution
+        s[n - 1, j] = s[n - 1, j] / d[n - 1]
+        s[n - 2, j] = (s[n - 2, j] - du[n - 2] * s[n - 1, j]) / d[n - 2]
+        for i in range(n - 3, -1, -1):
+            s[i, j] = (s[i, j] - du[i] * s[i + 1, j] - 0.0 * s[i + 2, j]) / d[i]
+    c = np.empty((4, n - 1, m))
+    for i in range(n - 1):  # CubicHermiteSpline's coefficients
+        for j in range(m):
+            t = s[i, j] + s[i + 1, j] - 2.0 * slope[i, j]
+            c[0, i, j], c[1, i, j], c[2, i, j], c[3, i, j] = t, (slope[i, j] - s[i, j]) - t, s[i, j], w[i, j]
+    return c
 
 
 @njit
@@ -312,8 +362,7 @@ class Path:
         self.theta_max = float(len(w) - 1)
         coefficients = np.zeros((4, len(w) - 1, 2))
         if kind == "spline":
-            spline = CubicSpline(np.arange(len(w)), w, bc_type="natural")  # C^2 (6.17)
-            coefficients = np.ascontiguousarray(spline.c, dtype=float)
+            coefficients = natural_spline_coefficients(np.ascontiguousarray(w))  # C^2 (6.17)
         self.record = PathRecord(kind == "spline", np.ascontiguousarray(w), coefficients, self.theta_max)
 
     def position(self, theta: float) -> np.ndarray:
@@ -377,13 +426,68 @@ class Path:
         return PathPoint(float(theta), np.array([p0, p1]), gamma, y_e, curvature)
 
 
-def curved_path_from_planes(
-    normals_ne: list[np.ndarray], crosstracks_m: list[float], along_track_gain_m: float, direction: str
-) -> Path:
+@njit
+def curved_waypoints(headings_rad, crosstracks_m, along_track_gain_m, starboard):
     """Waypoints (6.16) from the past, present and future planes, relative to the CO.
 
     p0 = y_e,p n_p - Lambda t_p, p1 = y_e n, p2 = y_e,f n_f + Lambda t_f, with n the unit
     horizontal normal toward the net and t = Z x n (starboard; negated for port travel).
+
+    Parameters
+    ----------
+    headings_rad : tuple of float
+        Net-normal headings toward the net of the past, present and future planes, rad, NED.
+    crosstracks_m : tuple of float
+        Each plane's distance minus the desired distance, m.
+    along_track_gain_m : float
+        Lambda of (6.16), m.
+    starboard : bool
+        Travelling to starboard.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 2)
+        The waypoints [north, east], m, in a north-east frame centred on the CO.
+    """
+    sign = 1.0 if starboard else -1.0
+    pts = np.empty((3, 2))
+    for i in range(3):
+        n0, n1 = math.cos(headings_rad[i]), math.sin(headings_rad[i])
+        t0, t1 = sign * -n1, sign * n0
+        y_e, along = crosstracks_m[i], (i - 1) * along_track_gain_m
+        pts[i, 0], pts[i, 1] = y_e * n0 + along * t0, y_e * n1 + along * t1
+    return pts
+
+
+@njit
+def curved_path_record(headings_rad, crosstracks_m, along_track_gain_m, starboard) -> PathRecord:
+    """The curved path of (6.16): the spline through :func:`curved_waypoints`.
+
+    Parameters
+    ----------
+    headings_rad : tuple of float
+        Net-normal headings toward the net of the past, present and future planes, rad, NED.
+    crosstracks_m : tuple of float
+        Each plane's distance minus the desired distance, m.
+    along_track_gain_m : float
+        Lambda of (6.16), m.
+    starboard : bool
+        Travelling to starboard.
+
+    Returns
+    -------
+    PathRecord
+        The spline, m, north-east, centred on the CO.
+    """
+    w = curved_waypoints(headings_rad, crosstracks_m, along_track_gain_m, starboard)
+    return PathRecord(True, w, natural_spline_coefficients(w), 2.0)
+
+
+def curved_path_from_planes(
+    normals_ne: list[np.ndarray], crosstracks_m: list[float], along_track_gain_m: float, direction: str
+) -> Path:
+    """The curved path (6.16) from the past, present and future planes, relative to the CO
+    (:func:`curved_waypoints`).
 
     Parameters
     ----------
@@ -402,9 +506,8 @@ def curved_path_from_planes(
     Path
         A spline through the three waypoints, m, in a north-east frame centred on the CO.
     """
-    sign = 1.0 if direction == "starboard" else -1.0
-    pts = []
-    for i, (n, y_e) in enumerate(zip(normals_ne, crosstracks_m, strict=True)):
-        t = sign * np.array([-n[1], n[0]])
-        pts.append(y_e * n + (i - 1) * along_track_gain_m * t)
-    return Path(np.array(pts), "spline")
+    headings = tuple(math.atan2(float(n[1]), float(n[0])) for n in normals_ne)
+    w = curved_waypoints(
+        headings, tuple(float(y) for y in crosstracks_m), float(along_track_gain_m), direction == "starboard"
+    )
+    return Path(w, "spline")

@@ -16,15 +16,16 @@ hover (phase "wait").
 
 Net following's step is written once, as the compiled :func:`net_following_step` over
 the record :class:`NetFollowingParams` (the compiled engine calls it too);
-:class:`NetFollowingReferences` owns its parameters, the LOS state and the python-only
-net models (the curved path and the hit map answer through :class:`NetModelInputs`). Path
+:class:`NetFollowingReferences` owns its parameters, the LOS state and the hit map; the net
+models answer through :class:`NetModelInputs` (the curved path's crosstrack is the compiled
+:func:`curved_crosstrack`, gathered with the feedforward's future plane by
+:func:`netpen.brain.tick.net_model_inputs`; the hit map's nearest line is python's). Path
 following's step likewise: the compiled :func:`path_step` over :class:`PathParams` and the
 path's record (:class:`~netpen.brain.paths.PathRecord`), owned by :class:`PathReferences`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import NamedTuple
 
@@ -35,16 +36,14 @@ from netpen.brain.guidance import (
     CrabbingLos,
     GuidanceParams,
     NetFollowingGuidance,
-    crosstrack_from_distance,
-    feedforward_crosstrack,
     feedforward_term_m,
     los_step,
     path_crosstrack_m,
-    side_angle,
+    side_angle_rad,
 )
 from netpen.brain.navigation import NetEstimate, leading_beams
 from netpen.brain.net_map import NetPointMap
-from netpen.brain.paths import Path, PathRecord, curved_path_from_planes, path_closest_theta, path_point
+from netpen.brain.paths import Path, PathRecord, curved_path_record, path_closest_theta, path_point
 from netpen.brain.references import (
     REF_DEPTH_D,
     REF_PSI_D,
@@ -81,6 +80,9 @@ class NetFollowingParams(NamedTuple):
     feedforward_rho_m: float  # rho of (7.12); 0: off
     net_timeout_s: float  # no fit for longer: "lost"
     dt_s: float  # the brain's tick
+    curved: bool  # the net model is the curved path (6.16)-(6.22) ...
+    compare_net_models: bool  # ... or its crosstrack is computed for the telemetry only
+    along_track_gain_m: float  # Lambda of (6.16)
 
 
 class NetModelInputs(NamedTuple):
@@ -94,6 +96,39 @@ class NetModelInputs(NamedTuple):
 
 
 PLANE = NetModelInputs()  # the plane model: nothing else to say
+
+
+@njit
+def curved_crosstrack(p: NetFollowingParams, past_heading_rad, heading_rad, future_heading_rad,
+                      past_distance_m, distance_m, future_distance_m) -> tuple[float, float]:  # fmt: skip
+    """The curved-path method (6.16)-(6.22): the spline through the past, present and future
+    planes' points, its closest point to the CO, the crosstrack there and psi_d on its tangent.
+
+    Parameters
+    ----------
+    p : NetFollowingParams
+        The guidance parameters (d_d, the direction, Lambda).
+    past_heading_rad, heading_rad, future_heading_rad : float
+        The three planes' net-normal headings toward the net, rad, NED.
+    past_distance_m, distance_m, future_distance_m : float
+        Their distances from the CO, m.
+
+    Returns
+    -------
+    crosstrack_m : float
+        y_e (6.20) at the closest point, m, positive right of travel.
+    psi_d_rad : float
+        The heading at alpha to the path's tangent (6.22), rad, NED.
+    """
+    path = curved_path_record(
+        (past_heading_rad, heading_rad, future_heading_rad),
+        (past_distance_m - p.distance_m, distance_m - p.distance_m, future_distance_m - p.distance_m),
+        p.along_track_gain_m, p.starboard,
+    )  # fmt: skip
+    # the path runs in the travel direction; the CO is the origin of the waypoint frame
+    theta = path_closest_theta(path, 0.0, 0.0, 1.0, 1.0)
+    _, _, gamma_p, y_e, _ = path_point(path, theta, 0.0, 0.0)
+    return y_e, wrap_angle(gamma_p + side_angle_rad(p.starboard))  # (6.22)
 
 
 @njit
@@ -234,7 +269,8 @@ class NetFollowingReferences:
         self.record = NetFollowingParams(
             float(g.distance_m), float(g.depth_m), g.direction == "starboard",
             float(self.guidance.yaw_bias_rad), bool(g.relative_velocity), float(g.feedforward_rho_m),
-            float(self.net_timeout_s), float(self.dt_s),
+            float(self.net_timeout_s), float(self.dt_s), self.net_model == "curved",
+            bool(self.compare_net_models), float(self.along_track_gain_m),
         )  # fmt: skip
 
     def retarget(self, params: GuidanceParams) -> None:
@@ -250,10 +286,9 @@ class NetFollowingReferences:
         self._set_record()
 
     def reset(self) -> None:
-        """Reset the guidance, empty the map and forget the cached curved path."""
+        """Reset the guidance and empty the map."""
         self.guidance.reset()
         self.net_map.reset()
-        self._curved_cache: tuple[float, tuple[float, float] | None] = (math.nan, None)
 
     def on_ping(self, raw: NetEstimate | None, beam_valid: np.ndarray, p_dvl_b_m, attitude) -> None:
         """The map model keeps every fresh ping's hits in its DVL-odometry frame.
@@ -308,68 +343,18 @@ class NetFollowingReferences:
         """
         return self.guidance.hover(heading_rad)
 
-    def model_inputs(self, est: NetEstimate | None, distance_m: float, extra: dict) -> NetModelInputs:
-        """What the net model says besides the plane (:class:`NetModelInputs`), and the diagnostics
-        of the alternatives the thesis compares in Fig. 10.1 (``psi_f_rad``, ``ye_ff_m`` of (7.12)
-        with rho = 1 m, ``ye_curved_m``) into ``extra``.
-
-        Parameters
-        ----------
-        est : NetEstimate or None
-            The net estimate (the raw fit's carries its future and past planes).
-        distance_m : float
-            The distance guidance reads, m.
-        extra : dict
-            Telemetry dictionary, filled in place.
+    def map_nearest(self) -> tuple[float, float]:
+        """The hit map's answer (:meth:`~netpen.brain.net_map.NetPointMap.nearest`) for
+        :func:`~netpen.brain.tick.net_model_inputs`.
 
         Returns
         -------
-        NetModelInputs
-            :data:`PLANE` for the plane model without feedforward.
+        tuple of float
+            The nearer line's distance, m, and its normal's heading, rad, NED; NaN for another
+            model or without a line.
         """
-        if est is None:
-            return PLANE
-        g = self.params
-        if est.distance_m != distance_m:
-            est = dataclasses.replace(est, distance_m=distance_m)
-        y_plane = crosstrack_from_distance(est.distance_m, g.distance_m, g.direction)
-        wants_curved = self.net_model == "curved" or self.compare_net_models
-        curved = self._curved_crosstrack(est) if wants_curved else None
-        future = math.nan
-        if est.future_heading_rad is not None:
-            future = est.future_heading_rad
-            extra["psi_f_rad"] = est.future_heading_rad
-            extra["ye_ff_m"] = feedforward_crosstrack(y_plane, est.net_heading_rad, future, 1.0, g.direction)
-        if curved is not None:
-            extra["ye_curved_m"] = curved[0]
         near = self.net_map.nearest() if self.net_model == "map" else None
-        map_d, map_psi = near if near is not None else (math.nan, math.nan)
-        curved_y, curved_psi = (
-            curved if self.net_model == "curved" and curved is not None else (math.nan, math.nan)
-        )
-        if math.isnan(future) and math.isnan(map_d) and math.isnan(curved_y):
-            return PLANE
-        return NetModelInputs(float(map_d), float(map_psi), float(future), float(curved_y), float(curved_psi))
-
-    def _curved_crosstrack(self, est: NetEstimate) -> tuple[float, float] | None:
-        """(y_e, psi_d) of the curved-path method (6.16)-(6.22), or None without 4 beams.
-        Computed once per ping."""
-        if est.future_heading_rad is None or est.past_heading_rad is None:
-            return None
-        if self._curved_cache[0] == est.t_fit_s:
-            return self._curved_cache[1]
-        g = self.params
-        headings = (est.past_heading_rad, est.net_heading_rad, est.future_heading_rad)
-        distances = (est.past_distance_m, est.distance_m, est.future_distance_m)
-        normals = [np.array([math.cos(h), math.sin(h)]) for h in headings]
-        path = curved_path_from_planes(
-            normals, [d - g.distance_m for d in distances], self.along_track_gain_m, g.direction
-        )
-        # the path runs in the travel direction; the CO is the origin of the waypoint frame
-        pp = path.closest(np.zeros(2), theta_guess=1.0, window=1.0)
-        psi_d = wrap_angle(pp.gamma_p_rad + side_angle(g.direction))  # (6.22)
-        self._curved_cache = (est.t_fit_s, (pp.crosstrack_m, psi_d))
-        return pp.crosstrack_m, psi_d
+        return (float(near[0]), float(near[1])) if near is not None else (math.nan, math.nan)
 
 
 class PathParams(NamedTuple):

@@ -9,7 +9,7 @@ filter ``N`` (:mod:`netpen.brain.estimator`), the control stage ``C``
 last references, the escape heading, the queued notes), each an array whose every slot has a
 name (arrays: a call from python costs no boxing), and the laws' NamedTuple states and
 parameters. :class:`~netpen.brain.brain.Brain` calls them one by one, with what only the python
-brain has in between (the operator, the curved and map net models, the
+brain has in between (the operator, the map net model's hit map, the
 payload's findings, mission timing); :func:`brain_tick` is the same tick, call for call, for
 the tasks the compiled engine runs (net following, path following, reference tracking and the
 inspection, ``sim/compiled.py``), with the parameters :class:`BrainSetup` the brain builds
@@ -69,7 +69,7 @@ from netpen.brain.frontend import (
     front_velocity_stale,
     front_water_track,
 )
-from netpen.brain.guidance import LosParams
+from netpen.brain.guidance import LosParams, feedforward_term_m, path_crosstrack_m
 from netpen.brain.mission import (
     FOLLOW,
     MODE_BACK_OFF,
@@ -92,6 +92,7 @@ from netpen.brain.mission import NAV_DVL_FROZEN as MISSION_NAV_DVL_FROZEN
 from netpen.brain.mission import NAV_LOST as MISSION_NAV_LOST
 from netpen.brain.mission import NAV_OK as MISSION_NAV_OK
 from netpen.brain.mission import NAV_SEARCHING as MISSION_NAV_SEARCHING
+from netpen.brain.navigation import FIT_D_FUTURE, FIT_D_PAST, FIT_PSI_FUTURE, FIT_PSI_PAST
 from netpen.brain.net_navigation import (
     NavParams,
     fit_distance_m,
@@ -118,7 +119,9 @@ from netpen.brain.tasks import (
     PATH_PHASES,
     PLANE,
     NetFollowingParams,
+    NetModelInputs,
     PathParams,
+    curved_crosstrack,
     net_following_step,
     path_step,
 )
@@ -155,8 +158,10 @@ THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_
     B_HAVE_REFS,  # whether B_LAST_REFS holds a tick's references
     B_N_NOTES,  # notes queued for the mission's next tick
     B_PATH_THETA,  # path following's theta* of the last tick (NaN: none yet)
-) = range(8)  # fmt: skip
-B_LAST_REFS = 8  # the last tick's references [REF_SIZE] (the REF_* slots)
+    # the curved path's answer, computed once per fit: the fit's time (NaN: none), y_e (m), psi_d (rad)
+    B_CURVED_T, B_CURVED_YE, B_CURVED_PSI,
+) = range(11)  # fmt: skip
+B_LAST_REFS = 11  # the last tick's references [REF_SIZE] (the REF_* slots)
 B_NOTES = B_LAST_REFS + REF_SIZE  # the queued notes, NOTES_MAX rows of (t_s, code, argument)
 NOTES_MAX = 8  # (identical notes are queued once: a tick sees at most a few)
 B_SIZE = B_NOTES + 3 * NOTES_MAX
@@ -176,6 +181,7 @@ B_SIZE = B_NOTES + 3 * NOTES_MAX
 T_NORTH_EST, T_EAST_EST, T_YE_PATH = (
     TELEMETRY_KEYS.index(k) for k in ("north_est_m", "east_est_m", "ye_path_m")
 )
+T_PSI_F, T_YE_FF, T_YE_CURVED = (TELEMETRY_KEYS.index(k) for k in ("psi_f_rad", "ye_ff_m", "ye_curved_m"))
 T_S = tuple(TELEMETRY_KEYS.index(f"s_{d}") for d in CONTROL_ORDER)  # by control_tick's DOF order
 T_ALPHA = tuple(TELEMETRY_KEYS.index(f"alpha_{d}") for d in CONTROL_ORDER)
 
@@ -190,7 +196,7 @@ def tick_state() -> np.ndarray:
         The state; slots named by the ``B_*`` constants.
     """
     B = np.zeros(B_SIZE)
-    B[B_ESCAPE] = B[B_D_GUIDE] = B[B_PATH_THETA] = math.nan
+    B[B_ESCAPE] = B[B_D_GUIDE] = B[B_PATH_THETA] = B[B_CURVED_T] = math.nan
     return B
 
 
@@ -503,6 +509,86 @@ def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea,
     scale = speed_scale * along_scale * (speed_factor if sea else 1.0)  # the current speed-up
     return net_following_step(following, los_p, los_state, t_s, F[F_YAW], have, t_fit, fresh, heading,
                               distance, model, B[B_HOVER], scale, u_err, v_err, refs)  # fmt: skip
+
+
+@njit
+def net_model_inputs(B, R, N, nav: NavParams, following, sea, t_s, distance_offset_m, map_distance_m,
+                     map_heading_rad):  # fmt: skip
+    """What the net models other than the plane answer this tick
+    (:class:`~netpen.brain.tasks.NetModelInputs`), and the alternatives the thesis compares in
+    Fig. 10.1 for the telemetry.
+
+    The raw fit's future and past planes (6.12)-(6.13) of a fresh fit with four beams (the filter
+    has none) give psi_f for the feedforward (7.12) and the curved path's crosstrack
+    (:func:`~netpen.brain.tasks.curved_crosstrack`, once per fit, kept in ``B``); the hit map's
+    answer comes in.
+
+    Parameters
+    ----------
+    B, R, N : numpy.ndarray
+        The tick state (the curved path's answer of this fit), the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    following : NetFollowingParams
+        Net following's parameters (the model, d_d, the direction, Lambda).
+    sea : bool
+        The sea laws are on.
+    t_s : float
+        Time, s.
+    distance_offset_m : float
+        A reaction's distance offset, m (:func:`guidance_distance`; 0: none).
+    map_distance_m, map_heading_rad : float
+        The hit map's distance, m, and normal heading, rad, NED (NaN: another model, or no line).
+
+    Returns
+    -------
+    model : NetModelInputs
+        The models' answers (:data:`~netpen.brain.tasks.PLANE` without an estimate).
+    psi_f_rad : float
+        The future plane's heading, rad, NED (NaN: none).
+    ye_ff_m : float
+        The plane's crosstrack with the feedforward (7.12) at rho = 1 m, m (NaN: no future plane).
+    ye_curved_m : float
+        The curved path's crosstrack, m (NaN: not computed).
+    """
+    nan = math.nan
+    have, t_fit, d, heading, _, _ = net_estimate(R, N, nav, t_s)
+    if not have:
+        return PLANE, nan, nan, nan
+    distance = guidance_distance(B, sea, d, distance_offset_m)
+    # the planes of the raw fit's last ping (NaN unless it made a fit with four beams)
+    future = past = nan
+    if not nav.kalman:
+        future, past = R[FIT_PSI_FUTURE], R[FIT_PSI_PAST]
+    ye_ff = curved_y = curved_psi = ye_curved = nan
+    if not math.isnan(future):
+        y_plane = path_crosstrack_m(distance, following.distance_m, following.starboard)  # (7.11)
+        ye_ff = y_plane + feedforward_term_m(heading, future, 1.0, following.starboard)
+        if following.curved or following.compare_net_models:
+            if B[B_CURVED_T] != t_fit:
+                B[B_CURVED_T] = t_fit
+                B[B_CURVED_YE], B[B_CURVED_PSI] = curved_crosstrack(
+                    following, past, heading, future, R[FIT_D_PAST], distance, R[FIT_D_FUTURE]
+                )
+            ye_curved = B[B_CURVED_YE]
+            if following.curved:
+                curved_y, curved_psi = ye_curved, B[B_CURVED_PSI]
+    model = NetModelInputs(map_distance_m, map_heading_rad, future, curved_y, curved_psi)
+    return model, future, ye_ff, ye_curved
+
+
+@njit
+def model_telemetry(tel, psi_f_rad, ye_ff_m, ye_curved_m) -> None:
+    """The net models' comparison (Fig. 10.1), into the tick's row (a tick that follows the net).
+
+    Parameters
+    ----------
+    tel : numpy.ndarray, shape (len(TELEMETRY_KEYS),)
+        The row, written in place.
+    psi_f_rad, ye_ff_m, ye_curved_m : float
+        :func:`net_model_inputs`' answers.
+    """
+    tel[T_PSI_F], tel[T_YE_FF], tel[T_YE_CURVED] = psi_f_rad, ye_ff_m, ye_curved_m
 
 
 @njit
@@ -998,7 +1084,8 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
     nav, sea_p, speed_scale, f = setup.nav, setup.sea, C[C_SPEED_SCALE], setup.following
     on = sea_on(sea_p)
     sea = tick_start(B, F, R, N, nav, sea_p, setup.dt_s, t_s, current, sea)
-    band = y_path = math.nan
+    band = y_path = psi_f = ye_ff = ye_curved = math.nan
+    model = PLANE
     if setup.inspection:
         mission, current, n = inspection_notes(
             B, F, R, N, nav, setup.current, setup.mission.abort_on_thruster_failure, C[C_FAILED], t_s,
@@ -1007,8 +1094,12 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         mission, cmd, n = inspection_step(
             setup.mission, setup.plan, F, R, N, nav, sea_p, sea, C[C_HSCALE], t_s, mission, events, n
         )
+        if cmd.mode == MODE_FOLLOW:
+            model, psi_f, ye_ff, ye_curved = net_model_inputs(
+                B, R, N, nav, f, on, t_s, reaction_offset_m(cmd, f), math.nan, math.nan
+            )
         phase, distance, los_state = mission_references(
-            cmd, B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, PLANE, refs
+            cmd, B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, model, refs
         )
         band = mission.band + 1.0
     elif setup.tracking:
@@ -1018,8 +1109,9 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         phase, y_path, los_state = path_references(B, F, setup.path, setup.los, los_state, speed_scale, refs)
         distance = math.nan
     else:
+        model, psi_f, ye_ff, ye_curved = net_model_inputs(B, R, N, nav, f, on, t_s, 0.0, math.nan, math.nan)
         phase, distance, los_state = net_references(
-            B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, 1.0, 0.0, PLANE,
+            B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, 1.0, 0.0, model,
             refs,
         )  # fmt: skip
     B_pinv, B_alloc, lo, hi = setup.allocation
@@ -1034,4 +1126,6 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
     )  # fmt: skip
     if setup.path_following:
         path_telemetry(tel, F, y_path)
+    if not math.isnan(distance):  # the net models' comparison, on a tick that follows the net
+        model_telemetry(tel, psi_f, ye_ff, ye_curved)
     return phase, nav_status, laws_state, los_state, mission, current, sea, n

@@ -21,7 +21,7 @@ last chunk) and the progress bar moves; a mission that ends stops the run.
 
 Not here (the scenario is refused at load, naming the field,
 ``scenario.compiled_engine_unsupported``): the operator, the camera and the payload's reaction,
-mission timing, the curved and map net models and the feedforward.
+mission timing and the map net model.
 """
 
 from __future__ import annotations
