@@ -180,6 +180,9 @@ class FindingAlert:
         Net normal heading (toward the net) where it is, rad, NED: its azimuth on the net.
     depth_m : float
         Depth of its centre, m.
+    ahead_m : float
+        How far along the net it lies ahead of the camera's axis when raised, in the travel
+        direction, m (negative: behind): the look brings the camera back to it.
     """
 
     t_s: float
@@ -187,6 +190,7 @@ class FindingAlert:
     confidence: float
     azimuth_rad: float
     depth_m: float
+    ahead_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

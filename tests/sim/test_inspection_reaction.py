@@ -209,6 +209,23 @@ def test_the_gate_refuses_an_alert_the_thrusters_cannot_afford():
     assert st.phase == REACT_STOP
 
 
+def test_the_hold_brings_the_camera_back_to_the_finding_the_stop_carried_it_past():
+    p = compiled_params(MissionParams(react=True, inspection_distance_m=2.0))
+    plan = MissionPlan(np.array([3.0]), 3.0, 1.0)
+    buf = np.zeros(64, EVENT_DTYPE)
+    st = MissionState(phase=FOLLOW, since_s=0.0, last_t_s=0.0)
+    st, _ = mission_alert(p, st, 0.0, 1.0, 0.9, 0.0, 3.0, buf, 0, 0.0, 3.0, 0.5)  # 0.5 m ahead
+    assert st.phase == REACT_STOP and st.finding_ahead_m == 0.5
+    speed_scales = []
+    for k in range(1, 400):  # decelerating from 0.3 m/s over 5 s: 0.75 m along, then standing
+        along = max(0.0, 0.3 * (1.0 - 0.1 * k / 5.0))
+        inp = MissionInputs(0.1 * k, 3.0, 0.0, NAV_OK, 3.0, 0.0, 1.0, math.nan, along, 0.0, 0.0)
+        st, cmd, _ = mission_step(p, plan, st, inp, buf, 0)
+        speed_scales.append(cmd.speed_scale)
+    assert st.phase != REACT_STOP and st.drift_m == pytest.approx(0.75, abs=0.02)
+    assert speed_scales[-1] < 0.0  # 0.25 m past the finding: back toward it
+
+
 def test_the_sea_set_measured_while_following_moves_the_look_out_or_refuses_it():
     """The supervisor measures how far the sea sets the vehicle inside the distance it holds
     (reference plus the sea laws' margin) and keeps that outside the inspection distance."""

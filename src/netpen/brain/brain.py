@@ -577,7 +577,7 @@ class Brain:
                 margin = self.sea.margin_m if self.sea.active and self.sea.params.adaptive_distance else 0.0
                 self.mission.alert(
                     t_s, msg.finding, msg.confidence, msg.azimuth_rad, msg.depth_m, margin,
-                    self.config.guidance.distance_m,
+                    self.config.guidance.distance_m, msg.ahead_m,
                 )  # fmt: skip
             elif msg.confirmed:
                 self.mission.note(

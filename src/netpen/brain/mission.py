@@ -210,6 +210,7 @@ class MissionState(NamedTuple):
     react_ok_since_s: float = math.nan  # stopped / at the distance since
     drift_m: float = 0.0  # along the net (in the travel direction) since it stopped, m
     drift_int_m_s: float = 0.0  # its integral (the hold's integral action), m s
+    finding_ahead_m: float = 0.0  # where the finding was, along the net ahead of the camera at the alert, m
     # the sea's measured set toward the net (the reaction's gate and look distance)
     dip_m: float = 0.0  # the worst excursion inside the distance held in this band so far, m
     dip_band: int = -1  # the band dip_m is measured in
@@ -682,6 +683,7 @@ def _with(st, phase, since_s, escape_heading_rad, noted):
         react_ok_since_s=st.react_ok_since_s,
         drift_m=st.drift_m,
         drift_int_m_s=st.drift_int_m_s,
+        finding_ahead_m=st.finding_ahead_m,
         dip_m=st.dip_m,
         dip_band=st.dip_band,
         dip_prev_m=st.dip_prev_m,
@@ -825,17 +827,19 @@ def _settled(ok, t_s, ok_since_s, hold_s):
 
 @njit
 def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, ok_since, finding, drift,
-           drift_int, saturated_s, sea_set_m):  # fmt: skip
+           drift_int, saturated_s, sea_set_m, finding_ahead_m):  # fmt: skip
     """One tick of the reaction to a finding: stop, close in, look, back out, resume.
 
     Each step holds the bow on the net normal (mode follow: the LOS law keeps its crosstrack
     correction, so the distance is held relative to the net). ``react_stop`` asks for no
-    along-net speed until the vehicle stands still; from then on the along-net velocity over
-    the net is integrated into ``drift`` and the along-net speed asked for pulls it back, a PI
-    law: a fraction -(drift + int drift dt / ``react_hold_ti_s``) / ``react_hold_m`` of U_d, at
-    most ``react_hold_scale`` (the integral frozen while saturated). U_d is through the water:
-    without the integral a current along the net carries the vehicle off the finding, and the
-    lap would not resume where it stopped. The distance reference moves at ``react_distance_rate_mps``
+    along-net speed until the vehicle stands still. From the alert on, the along-net velocity
+    over the net is integrated into ``drift``; after the stop the along-net speed asked for
+    brings the camera to the finding (``finding_ahead_m`` along from the camera's axis at the
+    alert: stopping carries the vehicle past it, a metre or two), a PI law: a fraction
+    -(e + int e dt / ``react_hold_ti_s``) / ``react_hold_m`` of U_d with e = drift -
+    ``finding_ahead_m``, at most ``react_hold_scale`` (the integral frozen while saturated). U_d
+    is through the water: without the integral a current along the net carries the vehicle off
+    the finding. The distance reference moves at ``react_distance_rate_mps``
     (:func:`depth_ramp` as a rate limiter) so the distance loop is never asked for a step. A
     step that does not settle in ``react_step_s`` moves on, saying so.
 
@@ -864,8 +868,8 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     if math.isnan(distance_ref):
         distance_ref = plan.distance_m
     elapsed = t - since_s
-    if phase != REACT_STOP and not math.isnan(inp.along_speed_mps):
-        drift += plan.sign * inp.along_speed_mps * dt  # in the travel direction
+    if not math.isnan(inp.along_speed_mps):
+        drift += plan.sign * inp.along_speed_mps * dt  # in the travel direction, since the alert
     too_close_m = p.inspection_distance_m - p.band_tolerance_m
     if phase != REACT_BACK and saturated_s > p.saturation_note_s:
         phase, since_s, n = _go(
@@ -941,18 +945,18 @@ def _react(p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref,
     if phase == REACT_LOOK:  # a look begun on the timeout keeps closing in while it looks
         distance_ref = depth_ramp(distance_ref, near, p.react_distance_rate_mps, dt)
     speed = 0.0
-    if phase != REACT_STOP:
-        demand = -(drift + drift_int / p.react_hold_ti_s) / p.react_hold_m
+    if phase != REACT_STOP:  # hold the camera at the finding: stopping carried it past
+        demand = -(drift - finding_ahead_m + drift_int / p.react_hold_ti_s) / p.react_hold_m
         speed = max(-p.react_hold_scale, min(p.react_hold_scale, demand))
         if speed == demand:  # anti-windup: integrate only while the demand is met
-            drift_int += drift * dt
+            drift_int += (drift - finding_ahead_m) * dt
     return (phase, since_s, n, distance_ref, ok_since, finding, drift, drift_int, phase, target, MODE_FOLLOW,
             speed, distance_ref)  # fmt: skip
 
 
 @njit
 def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events, n, margin_m=0.0,
-                  distance_d_m=math.inf):  # fmt: skip
+                  distance_d_m=math.inf, ahead_m=0.0):  # fmt: skip
     """The payload's alert "a finding worth a look": begin the reaction, or note why not.
 
     Only while following the net (``FOLLOW``), with the reaction on (``p.react``), when the
@@ -992,6 +996,9 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
         The sea laws' adaptive margin on the following distance now, m (0: none raised).
     distance_d_m : float
         The following distance d_d the margin is added to, m.
+    ahead_m : float
+        How far along the net the finding lies ahead of the camera's axis, in the travel
+        direction, m: the reaction's hold brings the camera back to it.
 
     Returns
     -------
@@ -1060,6 +1067,7 @@ def mission_alert(p, st, t_s, finding, confidence, azimuth_rad, depth_m, events,
         react_ok_since_s=math.nan,
         drift_m=0.0,
         drift_int_m_s=0.0,
+        finding_ahead_m=ahead_m,
         dip_m=st.dip_m,
         dip_band=st.dip_band,
         dip_prev_m=st.dip_prev_m,
@@ -1269,7 +1277,7 @@ def mission_step(p, plan, st, inp, events, n):
          cmd_mode, cmd_speed, cmd_distance) = _react(
             p, plan, t, dt, inp, phase, since_s, events, n, target, distance_ref, react_ok_since, finding,
             drift, drift_int, 0.0 if math.isnan(saturated_since) else t - saturated_since,
-            max(dip, dip_prev),
+            max(dip, dip_prev), st.finding_ahead_m,
         )  # fmt: skip
         decided = cmd_phase >= 0
     if not decided and phase == FOLLOW:
@@ -1350,6 +1358,7 @@ def mission_step(p, plan, st, inp, events, n):
         react_ok_since_s=react_ok_since,
         drift_m=drift,
         drift_int_m_s=drift_int,
+        finding_ahead_m=st.finding_ahead_m,
         dip_m=dip,
         dip_band=dip_band,
         dip_prev_m=dip_prev,
@@ -1660,6 +1669,7 @@ class MissionSupervisor:
         depth_m: float,
         margin_m: float = 0.0,
         distance_d_m: float = math.inf,
+        ahead_m: float = 0.0,
     ) -> None:
         """The payload's "a finding worth a look" (:func:`mission_alert`).
 
@@ -1680,9 +1690,12 @@ class MissionSupervisor:
             to close in when the inspection distance plus the margin reaches ``distance_d_m``).
         distance_d_m : float
             The following distance d_d, m.
+        ahead_m : float
+            How far along the net the finding lies ahead of the camera's axis, in the travel
+            direction, m.
         """
         self.record, n = mission_alert(
             self.kernel_params, self.record, float(t), float(finding), float(confidence), float(azimuth_rad),
-            float(depth_m), self._buffer, 0, float(margin_m), float(distance_d_m),
+            float(depth_m), self._buffer, 0, float(margin_m), float(distance_d_m), float(ahead_m),
         )  # fmt: skip
         self._keep(n)

@@ -485,7 +485,8 @@ class InspectionPayload:
             elif ahead <= r.lead_m:
                 c.state = "alerted"
                 self._alerted = c
-                self._outbox.append(FindingAlert(t_s, c.finding, c.confidence, c.azimuth_rad, c.depth_m))
+                alert = FindingAlert(t_s, c.finding, c.confidence, c.azimuth_rad, c.depth_m, ahead)
+                self._outbox.append(alert)
                 break  # one at a time: the mission stops for this one (or notes why not)
 
     def _look_half_height_m(self) -> float:
