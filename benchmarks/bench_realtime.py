@@ -18,8 +18,9 @@ Reports, from one run:
   circular cage is a tie), so this is the same mission without the predicted times;
 - path following (a spline on positioning and the navigation DVL), net following on nets the
   world holds as triangles (a cage deformed by the current with sagging walls; the mesh file of
-  ``examples/mesh-cage.toml``) and with the curved net model, the feedforward and the
-  comparison of Fig. 10.1, 600 s each on both engines: real-time factors
+  ``examples/mesh-cage.toml``), with the curved net model, the feedforward and the
+  comparison of Fig. 10.1, and with the map net model (the hit map, a heading offset of
+  10 deg), 600 s each on both engines: real-time factors
   (``--no-tasks`` skips them);
 - the first run's compile time, measured in a fresh process with an empty numba cache
   (``--no-cold`` skips it).
@@ -112,8 +113,8 @@ def inspection() -> tuple[str, float, float]:
 
 
 def task_scenarios() -> dict:
-    """600 s of path following, of net following on meshed nets and with the curved net model
-    (tests/sim/test_compiled_engine.py)."""
+    """600 s of path following, of net following on meshed nets and with the curved and map net
+    models (tests/sim/test_compiled_engine.py)."""
     from netpen.scenario import load_scenario
 
     path = netpen.default_scenario().with_changes(
@@ -133,8 +134,12 @@ def task_scenarios() -> dict:
         **{"guidance.net_model": "curved", "guidance.feedforward_rho_m": 1.0},
         **{"guidance.compare_net_models": True},
     )
+    hit_map = netpen.default_scenario().with_changes(
+        duration_s=600.0, **{"guidance.net_model": "map", "guidance.look_ahead_yaw_deg": 10.0}
+    )
     examples = Path(__file__).resolve().parents[1] / "examples"
     out = {"path following (spline)": path, "deformed cage (meshed)": deformed, "curved net model": curved}
+    out["map net model"] = hit_map
     try:
         import trimesh  # noqa: F401
 

@@ -27,9 +27,9 @@ BAD = {
         "dvl.rate_hz: 2e+07 Hz is faster than sim.physics_hz = 100 Hz",
     ),
     "physics absurdly fast": ("[sim]\nphysics_hz = 1e9\n", "sim.physics_hz"),
-    "engine cannot run the map net model": (
-        '[sim]\nengine = "compiled"\n[guidance]\nnet_model = "map"\n',
-        "sim.engine: 'compiled' cannot run this scenario: guidance.net_model",
+    "engine cannot run mission timing": (
+        '[sim]\nengine = "compiled"\n[mission]\nplan = "predict"\n',
+        "sim.engine: 'compiled' cannot run this scenario: mission.plan",
     ),
     "engine cannot run the operator": (
         '[sim]\nengine = "compiled"\n[[operator]]\nt_s = 5.0\ncommand = "hold"\n',
@@ -105,32 +105,33 @@ def test_gain_of_another_law_is_rejected(tmp_path):
 
 def test_engine_mismatch_is_one_line_from_inspect_and_sweep(tmp_path):
     mission = tmp_path / "mission.toml"
-    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[guidance]\nnet_model = "map"\n')
+    mission.write_text('task = "inspection"\n[sim]\nengine = "compiled"\n[mission]\nplan = "fastest"\n')
     result = runner.invoke(app, ["inspect", str(mission), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     assert result.stderr.strip().splitlines() == [
-        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: guidance.net_model: "
-        "the map model needs the python engine (use 'python')"
+        "error: mission.toml: sim.engine: 'compiled' cannot run this scenario: mission.plan: mission "
+        'timing needs the python engine (or plan "fixed": on the default inspection the same mission) '
+        "(use 'python')"
     ]
     campaign = tmp_path / "c.toml"
     campaign.write_text(
-        'base = "inspection"\nseeds = [1]\n[set]\n"sim.engine" = "compiled"\n"guidance.net_model" = "map"\n'
+        'base = "inspection"\nseeds = [1]\n[set]\n"sim.engine" = "compiled"\n"mission.plan" = "predict"\n'
     )
     result = runner.invoke(app, ["sweep", str(campaign), "--out", str(tmp_path / "s")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert "sim.engine: 'compiled' cannot run this scenario: guidance.net_model" in lines[0]
+    assert "sim.engine: 'compiled' cannot run this scenario: mission.plan" in lines[0]
 
 
 def test_run_engine_option_mismatch_is_one_line(tmp_path):
     path = tmp_path / "faulty.toml"
-    path.write_text('duration_s = 20.0\n[guidance]\nnet_model = "map"\n')
+    path.write_text('duration_s = 20.0\n[[operator]]\nt_s = 5.0\ncommand = "hold"\n')
     result = runner.invoke(app, ["run", str(path), "--engine", "compiled", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
-    assert "guidance.net_model: the map model needs the python engine" in lines[0]
+    assert "operator: operator commands need the python engine" in lines[0]
 
 
 @pytest.mark.parametrize(

@@ -20,6 +20,7 @@ from netpen.brain import (
     guidance,
     mission,
     navigation,
+    net_map,
     net_navigation,
     paths,
     references,
@@ -100,6 +101,12 @@ GLUE = {
     "net_model_inputs": tick.net_model_inputs,  # the net models' answers (the curved path, the feedforward)
     "model_telemetry": tick.model_telemetry,  # their comparison (Fig. 10.1)
     "future_and_past_planes": navigation.future_and_past_planes,
+    "map_add_ping": net_map.map_add_ping,  # the map net model's hit map: a ping's hits into the ring
+    "map_propagate": net_map.map_propagate,  # its dead reckoning
+    "map_current_line": net_map.map_current_line,  # the line through the hits nearest the ROV
+    "map_ahead_line": net_map.map_ahead_line,  # the next panel's line
+    "fit_line": net_map.fit_line,  # a line through hits
+    "map_nearest": net_map.map_nearest,  # the two-line model's answer
     "curved_path_record": paths.curved_path_record,
     "guidance_distance": tick.guidance_distance,
     "velocity_error": tick.velocity_error,
@@ -139,6 +146,7 @@ PYTHON_OWNERS = (
     tasks.NetFollowingReferences,
     tasks.PathReferences,
     paths.Path,
+    net_map.NetPointMap,
 )
 
 
@@ -237,8 +245,9 @@ def test_the_compiled_engine_calls_the_brain_only_through_its_messages_and_its_t
 def test_the_compiled_engine_restates_no_law():
     source = inspect.getsource(compiled)
     # the marks each law leaves in code: the LOS arctangent, least squares, the STA gain
-    # update and square root, the sliding-mode saturation, Kalman gains, the thrust curve
-    for mark in ("math.atan(", "lstsq", "alpha_dot", "sqrt(abs(", "/ law.phi", "P_d", "abs(f) /"):
+    # update and square root, the sliding-mode saturation, Kalman gains, the thrust curve, the
+    # hit map's line fit
+    for mark in ("math.atan(", "lstsq", "alpha_dot", "sqrt(abs(", "/ law.phi", "P_d", "abs(f) /", "svd("):
         assert mark not in source, mark
     # nor the brain's glue or state: no slots of its own for the brain, no law called directly
     assert not re.search(r"\bS(_[A-Z]|\[)", source)

@@ -929,8 +929,8 @@ class SimSpec(_Model):
     """"python": the brain and world objects, every feature (the reference); "compiled": one fused
     numba loop, faster, that logs the same trajectory and metrics as the reference
     (tests/sim/test_compiled_engine.py). It runs net following, path following, reference tracking
-    and the inspection mission with the plane or curved net model (the feedforward and
-    compare_net_models too), on any net (wall, basin, cage, a cage deformed by the current or
+    and the inspection mission with any net model (plane, curved or the hit map; the feedforward
+    and compare_net_models too), on any net (wall, basin, cage, a cage deformed by the current or
     sagging, a mesh file), with the navigation DVL and positioning, faults included, and no
     operator schedule, camera images or payload; any other scenario is refused when it is loaded,
     naming the key that stops it (docs/performance.md)."""
@@ -1151,7 +1151,6 @@ class Scenario(_Model):
 def compiled_engine_unsupported(s: Scenario) -> str | None:
     """None when ``sim.engine = "compiled"`` can run ``s``, else the field that stops it."""
     checks = [
-        (s.guidance.net_model != "map", "guidance.net_model: the map model needs the python engine"),
         (not s.operator, "operator: operator commands need the python engine"),
         (getattr(s.net, "damage", None) is None, "net.damage: camera images need the python engine"),
         (not s.camera.images, "camera.images: camera images need the python engine"),

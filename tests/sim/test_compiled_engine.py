@@ -297,6 +297,21 @@ SCENARIOS = {
             **{"dvl.range_noise_std_m": 0.02, "dvl.ping_loss_probability": 0.05, "dvl.fish_density": 0.5},
         )
     ),
+    # the hit map (brain/net_map.py): the ring of pings, the dead reckoning, the current and ahead
+    # lines, the nearer one steering (the golden case, with the heading offset) ...
+    "the map net model with a heading offset (the golden case)": lambda: golden_cases()["cage_map_lookahead"],
+    # ... and travelling to port (the other leading beams) on the Kalman estimator (the raw fit kept
+    # for the map) with a short memory, in a current with waves and a realistic DVL
+    "the map net model to port, Kalman estimator, 8 s memory; current, waves, realistic DVL": lambda: (
+        netpen.default_scenario().with_changes(
+            duration_s=120.0,
+            seed=5,
+            **{"guidance.net_model": "map", "guidance.direction": "port", "guidance.map_memory_s": 8.0},
+            **{"navigation.estimator": "kalman"},
+            **{"current.speed_mps": 0.25, "current.toward_deg": 150.0, "waves.hs_m": 0.6, "waves.tp_s": 8.0},
+            **{"dvl.range_noise_std_m": 0.02, "dvl.ping_loss_probability": 0.05, "dvl.fish_density": 0.5},
+        )
+    ),
 }
 
 
@@ -351,7 +366,7 @@ def _assert_same_run(ref, fast) -> None:
 @pytest.mark.parametrize(
     "changes, field",
     [
-        ({"guidance.net_model": "map"}, "guidance.net_model"),
+        ({"mission.plan": "fastest"}, "mission.plan"),
         ({"operator": [{"t_s": 5.0, "command": "hold"}]}, "operator"),
     ],
 )

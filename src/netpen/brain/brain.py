@@ -34,7 +34,6 @@ from netpen.brain.current_estimate import WaterCurrentEstimate
 from netpen.brain.estimator import NAV_STATUS, EstimatorParams
 from netpen.brain.frontend import (
     F_DEPTH,
-    F_HAVE_ATT,
     F_YAW,
     SensorFrontEnd,
     front_velocity_stale,
@@ -296,7 +295,8 @@ class Brain:
         # a placeholder path for the other tasks (brain_tick reads it only when following a path)
         path = (pf or PathReferences(g, Path([[0.0, 0.0], [1.0, 0.0]]), 0.0, self.dt_s)).record
         return BrainSetup(
-            self.navigation.params, self.net_following.record, self._los().record, self.control.params,
+            self.navigation.params, self.net_following.record, self.net_following.map_record,
+            self._los().record, self.control.params,
             self.sea.params, self.current.params, sup is not None, cfg.task == "reference_tracking",
             self._schedule, cfg.task == "path_following", path, mission, plan, self.dt_s,
             (a.B_pinv, a.B, a.lo, a.hi),
@@ -315,6 +315,7 @@ class Brain:
         nav = self.navigation
         return TickRecords(
             self.front.F.copy(), nav.R.copy(), nav.N.copy(), self.B.copy(), self.control.C.copy(),
+            self.net_following.net_map.M.copy(),
             self.control.laws_state, self._los().state,
             self.mission.record if self.mission is not None else MissionState(), self.current.state,
             self.sea.state,
@@ -399,16 +400,13 @@ class Brain:
         valid = np.array(msg.beam_valid, dtype=np.bool_)  # a copy: sanitised in place
         water = msg.water_velocity_d_mps
         water = NO_WATER if water is None else np.ascontiguousarray(water, dtype=float)
-        fitted, self.current.state, self.sea.state = on_dvl(
-            self.B, F, nav.R, nav.N, nav.params, self.current.params, self.sea.params, float(msg.t_s), ranges,
-            valid, np.ascontiguousarray(msg.velocity_d_mps, dtype=float), bool(msg.velocity_valid), water,
+        nf = self.net_following
+        _, self.current.state, self.sea.state = on_dvl(
+            self.B, F, nav.R, nav.N, nf.net_map.M, nav.params, nf.map_record, self.current.params,
+            self.sea.params, float(msg.t_s), ranges, valid,
+            np.ascontiguousarray(msg.velocity_d_mps, dtype=float), bool(msg.velocity_valid), water,
             float(msg.figure_of_merit_mps), self.current.state, self.sea.state, self.mission is not None,
         )  # fmt: skip
-        if self.net_following.net_model != "map" or F[F_HAVE_ATT] == 0:
-            return
-        # the python-only hit map: the raw fit's hits
-        nav.plane.after_fit(fitted, ranges, valid)
-        self.net_following.on_ping(nav.plane.estimate, valid, self.config.dvl.p_dvl_b_m, self.front.attitude)
 
     # -- operator -------------------------------------------------------------------------
     def command(self, cmd: OperatorCommand) -> None:
@@ -520,13 +518,12 @@ class Brain:
 
     # -- references -----------------------------------------------------------------------
     def _model_inputs(self, t_s: float, offset_m: float):
-        """What the net models answer (:func:`~netpen.brain.tick.net_model_inputs`, with the
-        python-only hit map's answer); the comparison of Fig. 10.1 kept for the telemetry."""
-        nav = self.navigation
-        map_d, map_psi = self.net_following.map_nearest()
+        """What the net models answer (:func:`~netpen.brain.tick.net_model_inputs`); the
+        comparison of Fig. 10.1 kept for the telemetry."""
+        nav, nf = self.navigation, self.net_following
         model, *self._comparison = net_model_inputs(
-            self.B, nav.R, nav.N, nav.params, self.net_following.record, self.sea.active, t_s, offset_m,
-            map_d, map_psi,
+            self.B, nav.R, nav.N, nf.net_map.M, nav.params, nf.record, nf.map_record, self.sea.active, t_s,
+            offset_m,
         )  # fmt: skip
         return model
 
@@ -593,7 +590,8 @@ class Brain:
 
         The order is :func:`~netpen.brain.tick.brain_tick`'s: the tick's start, the references
         of the task, control and allocation, the telemetry; with the operator's commands after
-        the start and the python-only tasks and net models in their places.
+        the start and what only the python brain has (mission timing, the payload's findings) in
+        their places.
 
         Parameters
         ----------
@@ -612,15 +610,15 @@ class Brain:
         if not front.ready:
             return BrainOutput(ThrusterCommand(t_s, np.zeros(cfg.vehicle.thrusters.count)), {"phase": "init"})
         t_s = float(t_s)
-        psi = float(F[F_YAW])
-        if self.net_following.net_model == "map" and front.velocity_fresh(t_s):
-            self.net_following.propagate(front.velocity_b, psi)
+        nf = self.net_following
         self.sea.state = tick_start(
             B,
             F,
             nav.R,
             nav.N,
+            nf.net_map.M,
             nav.params,
+            nf.map_record,
             self.sea.params,
             self.dt_s,
             t_s,

@@ -414,7 +414,7 @@ class NetPlaneEstimator:
 
     def after_fit(self, fitted: bool, ranges_m: np.ndarray, valid: np.ndarray) -> None:
         """After :func:`plane_fit_update` (and :func:`future_and_past_planes`): the hit points of a
-        ping that made a fit, for the estimate (the hit map reads them).
+        ping that made a fit, for the estimate (:attr:`NetEstimate.points_d`).
 
         Parameters
         ----------

@@ -18,8 +18,9 @@ Net following's step is written once, as the compiled :func:`net_following_step`
 the record :class:`NetFollowingParams` (the compiled engine calls it too);
 :class:`NetFollowingReferences` owns its parameters, the LOS state and the hit map; the net
 models answer through :class:`NetModelInputs` (the curved path's crosstrack is the compiled
-:func:`curved_crosstrack`, gathered with the feedforward's future plane by
-:func:`netpen.brain.tick.net_model_inputs`; the hit map's nearest line is python's). Path
+:func:`curved_crosstrack`, gathered with the feedforward's future plane and the hit map's
+nearer line, :func:`netpen.brain.net_map.map_nearest`, by
+:func:`netpen.brain.tick.net_model_inputs`). Path
 following's step likewise: the compiled :func:`path_step` over :class:`PathParams` and the
 path's record (:class:`~netpen.brain.paths.PathRecord`), owned by :class:`PathReferences`.
 """
@@ -41,8 +42,8 @@ from netpen.brain.guidance import (
     path_crosstrack_m,
     side_angle_rad,
 )
-from netpen.brain.navigation import NetEstimate, leading_beams
-from netpen.brain.net_map import NetPointMap
+from netpen.brain.navigation import leading_beams
+from netpen.brain.net_map import DEVIATION_M, NEIGHBOURHOOD_M, MapParams, NetPointMap
 from netpen.brain.paths import Path, PathRecord, curved_path_record, path_closest_theta, path_point
 from netpen.brain.references import (
     REF_DEPTH_D,
@@ -260,8 +261,9 @@ class NetFollowingReferences:
         self.net_timeout_s = net_timeout_s
         self.dt_s = dt_s
         self.guidance = NetFollowingGuidance(params)
-        self.net_map = NetPointMap(map_memory_s)
+        self.map_memory_s = map_memory_s
         self._set_record()
+        self.net_map = NetPointMap(self.map_record)
         self.reset()
 
     def _set_record(self) -> None:
@@ -272,6 +274,10 @@ class NetFollowingReferences:
             float(self.net_timeout_s), float(self.dt_s), self.net_model == "curved",
             bool(self.compare_net_models), float(self.along_track_gain_m),
         )  # fmt: skip
+        lead_a, lead_b = leading_beams(g.direction)
+        self.map_record = MapParams(
+            self.net_model == "map", float(self.map_memory_s), NEIGHBOURHOOD_M, DEVIATION_M, lead_a, lead_b
+        )
 
     def retarget(self, params: GuidanceParams) -> None:
         """New guidance parameters from the operator (:meth:`NetFollowingGuidance.retarget`).
@@ -284,49 +290,12 @@ class NetFollowingReferences:
         self.params = params
         self.guidance.retarget(params)
         self._set_record()
+        self.net_map.params = self.map_record  # the leading beams of the new direction
 
     def reset(self) -> None:
         """Reset the guidance and empty the map."""
         self.guidance.reset()
         self.net_map.reset()
-
-    def on_ping(self, raw: NetEstimate | None, beam_valid: np.ndarray, p_dvl_b_m, attitude) -> None:
-        """The map model keeps every fresh ping's hits in its DVL-odometry frame.
-
-        Does nothing for the other models, or without a fresh fit.
-
-        Parameters
-        ----------
-        raw : NetEstimate or None
-            The raw single-ping fit of this ping (its ``points_d`` are the valid hits, m, {d}).
-        beam_valid : numpy.ndarray of bool, shape (4,)
-            Beam validity of the ping.
-        p_dvl_b_m : numpy.ndarray, shape (3,)
-            DVL position relative to the CO, m, {b}.
-        attitude : AttitudeMessage
-            Vehicle attitude at the ping (rad, {b} relative to NED).
-        """
-        if raw is None or not raw.fresh or self.net_model != "map":
-            return
-        lead = np.zeros(4, bool)
-        lead[list(leading_beams(self.params.direction))] = True
-        a = attitude
-        self.net_map.add_ping(
-            raw.t_fit_s, raw.points_d, lead[np.asarray(beam_valid, bool)], p_dvl_b_m,
-            a.roll_rad, a.pitch_rad, a.yaw_rad,
-        )  # fmt: skip
-
-    def propagate(self, velocity_b: np.ndarray, psi: float) -> None:
-        """Dead-reckon the map's frame with the velocity over ground.
-
-        Parameters
-        ----------
-        velocity_b : numpy.ndarray, shape (3,)
-            Velocity over ground at the CO, m/s, body frame {b}.
-        psi : float
-            Heading, rad, NED.
-        """
-        self.net_map.propagate(velocity_b, psi, self.dt_s)
 
     def hover(self, heading_rad: float | None) -> References:
         """References that hold heading and depth with no horizontal motion.
@@ -342,19 +311,6 @@ class NetFollowingReferences:
             psi_d, u_d = v_d = 0, z_d from the parameters.
         """
         return self.guidance.hover(heading_rad)
-
-    def map_nearest(self) -> tuple[float, float]:
-        """The hit map's answer (:meth:`~netpen.brain.net_map.NetPointMap.nearest`) for
-        :func:`~netpen.brain.tick.net_model_inputs`.
-
-        Returns
-        -------
-        tuple of float
-            The nearer line's distance, m, and its normal's heading, rad, NED; NaN for another
-            model or without a line.
-        """
-        near = self.net_map.nearest() if self.net_model == "map" else None
-        return (float(near[0]), float(near[1])) if near is not None else (math.nan, math.nan)
 
 
 class PathParams(NamedTuple):

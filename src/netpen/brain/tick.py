@@ -9,7 +9,7 @@ filter ``N`` (:mod:`netpen.brain.estimator`), the control stage ``C``
 last references, the escape heading, the queued notes), each an array whose every slot has a
 name (arrays: a call from python costs no boxing), and the laws' NamedTuple states and
 parameters. :class:`~netpen.brain.brain.Brain` calls them one by one, with what only the python
-brain has in between (the operator, the map net model's hit map, the
+brain has in between (the operator, the
 payload's findings, mission timing); :func:`brain_tick` is the same tick, call for call, for
 the tasks the compiled engine runs (net following, path following, reference tracking and the
 inspection, ``sim/compiled.py``), with the parameters :class:`BrainSetup` the brain builds
@@ -93,6 +93,7 @@ from netpen.brain.mission import NAV_LOST as MISSION_NAV_LOST
 from netpen.brain.mission import NAV_OK as MISSION_NAV_OK
 from netpen.brain.mission import NAV_SEARCHING as MISSION_NAV_SEARCHING
 from netpen.brain.navigation import FIT_D_FUTURE, FIT_D_PAST, FIT_PSI_FUTURE, FIT_PSI_PAST
+from netpen.brain.net_map import MapParams, map_add_ping, map_nearest, map_propagate
 from netpen.brain.net_navigation import (
     NavParams,
     fit_distance_m,
@@ -126,6 +127,7 @@ from netpen.brain.tasks import (
     path_step,
 )
 from netpen.brain.telemetry import TELEMETRY_KEYS
+from netpen.dvl_geometry import beam_points_d
 from netpen.frames import wrap_angle
 
 # -- the phases a tick reports, by code: net following's, then the mission's (its own codes map
@@ -206,6 +208,7 @@ class BrainSetup(NamedTuple):
 
     nav: NavParams  # the estimators and the brain's DVL geometry
     following: NetFollowingParams  # net following's guidance parameters
+    net_map: MapParams  # the map net model's hit map (netpen.brain.net_map)
     los: LosParams  # its LOS law
     control: ControlParams  # the four laws, the governor, the overrides
     sea: SeaParams  # the wave filter, current feedforward and adaptive margin (brain/sea.py)
@@ -233,6 +236,7 @@ class TickRecords(NamedTuple):
     N: np.ndarray  # the Kalman filter's state (netpen.brain.estimator)
     B: np.ndarray  # this module's tick state
     C: np.ndarray  # the control stage's state (netpen.brain.actuation)
+    M: np.ndarray  # the map net model's hit map (netpen.brain.net_map)
     laws_state: tuple  # the four laws' ControlState, in the control stage's order
     los_state: object  # net following's LosState
     mission: object  # the supervisor's MissionState
@@ -269,10 +273,11 @@ def queue_note(B, t_s, code, argument) -> None:
 
 
 @njit
-def on_dvl(B, F, R, N, nav: NavParams, current_p, sea_p, t_s, ranges_m, valid, velocity_d_mps, velocity_valid,
-           water_d_mps, fom_mps, current, sea, notes):  # fmt: skip
-    """A DVL message (Brain.handle): the nearest returns, the raw fit and the filter, the
-    velocities moved from the transducer to the CO, the water current and the sea's spectrum.
+def on_dvl(B, F, R, N, M, nav: NavParams, map_p: MapParams, current_p, sea_p, t_s, ranges_m, valid,
+           velocity_d_mps, velocity_valid, water_d_mps, fom_mps, current, sea, notes):  # fmt: skip
+    """A DVL message (Brain.handle): the nearest returns, the raw fit and the filter, the hits of a
+    ping that made a raw fit into the hit map (the map net model), the velocities moved from the
+    transducer to the CO, the water current and the sea's spectrum.
 
     Nothing without an attitude (the hits cannot be placed in {n}). NaN ranges flagged valid
     are not valid, and noted for the mission.
@@ -281,8 +286,12 @@ def on_dvl(B, F, R, N, nav: NavParams, current_p, sea_p, t_s, ranges_m, valid, v
     ----------
     B, F, R, N : numpy.ndarray
         The tick state, the readings, the raw fit and the filter (updated in place).
+    M : numpy.ndarray
+        The hit map (:mod:`netpen.brain.net_map`; updated in place when ``map_p.on``).
     nav : NavParams
         The navigation's parameters.
+    map_p : MapParams
+        The hit map's parameters.
     current_p : CurrentParams
         The current estimate's parameters.
     sea_p : SeaParams
@@ -327,6 +336,9 @@ def on_dvl(B, F, R, N, nav: NavParams, current_p, sea_p, t_s, ranges_m, valid, v
     front_closest_return(F, ranges_m, valid, nav.cos_beam_angle, p_dvl[0])
     fitted = navigation_update(R, N, nav, t_s, ranges_m, valid, velocity_d_mps, velocity_valid, fom_mps,
                                F[F_ROLL], F[F_PITCH], F[F_YAW])  # fmt: skip
+    if map_p.on and fitted:
+        map_add_ping(M, map_p, t_s, beam_points_d(ranges_m, nav.beam_vectors_d, nav.cos_beam_angle), valid,
+                     p_dvl, F[F_ROLL], F[F_PITCH], F[F_YAW])  # fmt: skip
     fresh, vx, vy, vz = navigation_velocity(N, nav, velocity_d_mps, velocity_valid)
     if fresh:
         front_net_track(F, t_s, vx, vy, vz, p_dvl)
@@ -373,16 +385,19 @@ def on_thruster_status(B, C, t_s, failed_mask, notes) -> bool:
 
 # -- the tick -------------------------------------------------------------------------------------
 @njit
-def tick_start(B, F, R, N, nav: NavParams, sea_p, dt_s, t_s, current, sea):
-    """The start of a tick: the hover heading (the first tick's), the filter predicted to now,
-    and the sea laws' guidance side (the distance guidance reads, the margin).
+def tick_start(B, F, R, N, M, nav: NavParams, map_p: MapParams, sea_p, dt_s, t_s, current, sea):
+    """The start of a tick: the hit map dead-reckoned on a fresh velocity over ground (the map
+    net model), the hover heading (the first tick's), the filter predicted to now, and the sea
+    laws' guidance side (the distance guidance reads, the margin).
 
     Parameters
     ----------
-    B, F, R, N : numpy.ndarray
-        The tick state, the readings, the raw fit and the filter.
+    B, F, R, N, M : numpy.ndarray
+        The tick state, the readings, the raw fit, the filter and the hit map.
     nav : NavParams
         The navigation's parameters.
+    map_p : MapParams
+        The hit map's parameters.
     sea_p : SeaParams
         The sea laws' parameters.
     dt_s : float
@@ -400,6 +415,8 @@ def tick_start(B, F, R, N, nav: NavParams, sea_p, dt_s, t_s, current, sea):
         The sea laws' new state.
     """
     psi = F[F_YAW]
+    if map_p.on and front_velocity_fresh(F, t_s):
+        map_propagate(M, F[F_VX], F[F_VY], psi, dt_s)
     if B[B_HAVE_HOVER] == 0:
         B[B_HOVER], B[B_HAVE_HOVER] = psi, 1.0
     navigation_predict(N, nav, t_s, psi)
@@ -512,33 +529,34 @@ def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea,
 
 
 @njit
-def net_model_inputs(B, R, N, nav: NavParams, following, sea, t_s, distance_offset_m, map_distance_m,
-                     map_heading_rad):  # fmt: skip
+def net_model_inputs(B, R, N, M, nav: NavParams, following, map_p: MapParams, sea, t_s,
+                     distance_offset_m):  # fmt: skip
     """What the net models other than the plane answer this tick
     (:class:`~netpen.brain.tasks.NetModelInputs`), and the alternatives the thesis compares in
     Fig. 10.1 for the telemetry.
 
     The raw fit's future and past planes (6.12)-(6.13) of a fresh fit with four beams (the filter
     has none) give psi_f for the feedforward (7.12) and the curved path's crosstrack
-    (:func:`~netpen.brain.tasks.curved_crosstrack`, once per fit, kept in ``B``); the hit map's
-    answer comes in.
+    (:func:`~netpen.brain.tasks.curved_crosstrack`, once per fit, kept in ``B``); the hit map
+    answers with its nearer line (:func:`~netpen.brain.net_map.map_nearest`).
 
     Parameters
     ----------
-    B, R, N : numpy.ndarray
-        The tick state (the curved path's answer of this fit), the raw fit and the filter.
+    B, R, N, M : numpy.ndarray
+        The tick state (the curved path's answer of this fit), the raw fit, the filter and the
+        hit map.
     nav : NavParams
         The navigation's parameters.
     following : NetFollowingParams
         Net following's parameters (the model, d_d, the direction, Lambda).
+    map_p : MapParams
+        The hit map's parameters (``on``: the map model answers).
     sea : bool
         The sea laws are on.
     t_s : float
         Time, s.
     distance_offset_m : float
         A reaction's distance offset, m (:func:`guidance_distance`; 0: none).
-    map_distance_m, map_heading_rad : float
-        The hit map's distance, m, and normal heading, rad, NED (NaN: another model, or no line).
 
     Returns
     -------
@@ -573,7 +591,10 @@ def net_model_inputs(B, R, N, nav: NavParams, following, sea, t_s, distance_offs
             ye_curved = B[B_CURVED_YE]
             if following.curved:
                 curved_y, curved_psi = ye_curved, B[B_CURVED_PSI]
-    model = NetModelInputs(map_distance_m, map_heading_rad, future, curved_y, curved_psi)
+    map_d = map_psi = nan
+    if map_p.on:
+        map_d, map_psi = map_nearest(M, map_p)
+    model = NetModelInputs(map_d, map_psi, future, curved_y, curved_psi)
     return model, future, ye_ff, ye_curved
 
 
@@ -1032,8 +1053,8 @@ def tick_end(ctrl, nav: NavParams, sea_p, C, F, R, N, B, laws_state, sea, refs, 
 
 
 @njit
-def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mission, current, sea, events, n,
-               refs, tau, forces, commands, achieved, tel):  # fmt: skip
+def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, M, laws_state, los_state, mission, current, sea, events,
+               n, refs, tau, forces, commands, achieved, tel):  # fmt: skip
     """Brain.step for net following, path following, the inspection and reference tracking: the
     same functions in the same order (the python brain adds what only it has between them).
 
@@ -1045,6 +1066,8 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         Time, s.
     F, R, N, B, C : numpy.ndarray
         The readings, the raw fit, the filter, the tick state and the control stage.
+    M : numpy.ndarray
+        The hit map (the map net model).
     laws_state : tuple of ControlState
         The four laws' states, in the control stage's order.
     los_state : LosState
@@ -1083,7 +1106,7 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         return 0, 0, laws_state, los_state, mission, current, sea, n  # "init"
     nav, sea_p, speed_scale, f = setup.nav, setup.sea, C[C_SPEED_SCALE], setup.following
     on = sea_on(sea_p)
-    sea = tick_start(B, F, R, N, nav, sea_p, setup.dt_s, t_s, current, sea)
+    sea = tick_start(B, F, R, N, M, nav, setup.net_map, sea_p, setup.dt_s, t_s, current, sea)
     band = y_path = psi_f = ye_ff = ye_curved = math.nan
     model = PLANE
     if setup.inspection:
@@ -1096,7 +1119,7 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         )
         if cmd.mode == MODE_FOLLOW:
             model, psi_f, ye_ff, ye_curved = net_model_inputs(
-                B, R, N, nav, f, on, t_s, reaction_offset_m(cmd, f), math.nan, math.nan
+                B, R, N, M, nav, f, setup.net_map, on, t_s, reaction_offset_m(cmd, f)
             )
         phase, distance, los_state = mission_references(
             cmd, B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, model, refs
@@ -1109,7 +1132,7 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, laws_state, los_state, mis
         phase, y_path, los_state = path_references(B, F, setup.path, setup.los, los_state, speed_scale, refs)
         distance = math.nan
     else:
-        model, psi_f, ye_ff, ye_curved = net_model_inputs(B, R, N, nav, f, on, t_s, 0.0, math.nan, math.nan)
+        model, psi_f, ye_ff, ye_curved = net_model_inputs(B, R, N, M, nav, f, setup.net_map, on, t_s, 0.0)
         phase, distance, los_state = net_references(
             B, F, R, N, nav, f, setup.los, los_state, on, sea.speed_factor, speed_scale, t_s, 1.0, 0.0, model,
             refs,

@@ -20,8 +20,8 @@ mission's events go to the streamed run log and events.jsonl (a kill loses at mo
 last chunk) and the progress bar moves; a mission that ends stops the run.
 
 Not here (the scenario is refused at load, naming the field,
-``scenario.compiled_engine_unsupported``): the operator, the camera and the payload's reaction,
-mission timing and the map net model.
+``scenario.compiled_engine_unsupported``): the operator, the camera and the payload's reaction
+and mission timing.
 """
 
 from __future__ import annotations
@@ -197,7 +197,7 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
     the navigation DVL and positioning (when fitted), then the control tick and World.command,
     then RK4. The world's sensors use ``sensors`` and the world's beams; the brain's functions
     only the brain's records ``setup`` and ``records``."""
-    F, R, N, B, C = records
+    F, R, N, B, C, M = records
     laws_state, los_state, mission, current, sea = states
     log, log_thrust, log_ranges, log_water, log_tel, log_phase, log_nav = logs
     rng_att, rng_depth, rng_dvl, rng_nav, rng_pos = rngs
@@ -231,8 +231,8 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
                 )
                 _keep_ping(W, t, ranges, valid, velocity, velocity_valid, water, fom)
             _, current, sea = on_dvl(
-                B, F, R, N, setup.nav, setup.current, setup.sea, t_ping, ranges, valid, velocity,
-                velocity_valid, water, fom, current, sea, setup.inspection,
+                B, F, R, N, M, setup.nav, setup.net_map, setup.current, setup.sea, t_ping, ranges, valid,
+                velocity, velocity_valid, water, fom, current, sea, setup.inspection,
             )  # fmt: skip
         if k >= _next_step(counts[3], spe[3]):  # ThrusterSensor.measure, then Brain.handle
             counts[3] += 1
@@ -249,8 +249,8 @@ def run_chunk(x, records, counts, states, events, k_start, k_stop, total_steps, 
         if k >= _next_step(counts[6], spe[6]):
             counts[6] += 1
             phase, nav, laws_state, los_state, mission, current, sea, n_events = brain_tick(
-                setup, t, F, R, N, B, C, laws_state, los_state, mission, current, sea, events, n_events, refs,
-                tau, forces, commands, achieved, log_tel[rows],
+                setup, t, F, R, N, B, C, M, laws_state, los_state, mission, current, sea, events, n_events,
+                refs, tau, forces, commands, achieved, log_tel[rows],
             )  # fmt: skip
             for i in range(n_thr):  # World.command: the ESC clips; a failed thruster stops
                 n_cmd[i] = min(max(commands[i], -1.0), 1.0)
@@ -298,7 +298,7 @@ def _sensor_setup(world) -> SensorSetup:
 @dataclass
 class _Prepared:
     x: np.ndarray
-    records: tuple  # the brain's state arrays (F, R, N, B, C: netpen.brain.tick.TickRecords)
+    records: tuple  # the brain's state arrays (F, R, N, B, C, M: netpen.brain.tick.TickRecords)
     W: np.ndarray  # the world's and the log's carried state
     counts: np.ndarray
     states: tuple  # the brain's NamedTuple states (laws, LOS, mission, current, sea)
@@ -340,7 +340,7 @@ def _prepare(s, world, brain, chunk_s: float) -> _Prepared:
     )  # fmt: skip
     r = brain.records()
     return _Prepared(
-        world.x.copy(), (r.F, r.R, r.N, r.B, r.C), W, np.zeros(7, np.int64),
+        world.x.copy(), (r.F, r.R, r.N, r.B, r.C, r.M), W, np.zeros(7, np.int64),
         (r.laws_state, r.los_state, r.mission, r.current, r.sea), np.zeros(EVENTS_PER_CHUNK, EVENT_DTYPE),
         args, bufs, int(round(s.duration_s * physics_hz)), int(round(chunk_s * physics_hz)), dt, n_thr,
     )  # fmt: skip
