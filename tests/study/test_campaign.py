@@ -54,8 +54,8 @@ def test_runs_are_grid_times_samples_times_seeds_with_stable_ids():
         ("seeds = []\n", "seeds"),
         ('[engine]\nkind = "spark"\n', "engine.kind"),
         (
-            'base = "inspection"\n[set]\n"sim.engine" = "compiled"\n"guidance.net_model" = "map"\n',
-            "guidance.net_model: only plane",
+            'base = "inspection"\n[set]\n"sim.engine" = "compiled"\n"camera.images" = true\n',
+            "camera.images: camera images need the python engine",
         ),
     ],
 )
