@@ -505,10 +505,12 @@ class ReactionSpec(_Model):
     """The reaction to a finding (``[mission.reaction]``, issue 14): when the payload's detector
     sees a likely hole, the mission stops along-net motion, holds station relative to the net,
     closes to ``inspection_distance_m`` for a confirming look, backs out and resumes where it
-    stopped. A safety gate refuses the look (logged, with the reason) while the thrusters are
-    saturated on average or the sea's adaptive margin leaves no room to close in, and backs out
-    early when they saturate or the net comes closer than inspection_distance_m - 0.2 m; only a
-    finding the camera's vertical field of view covers from inspection_distance_m is looked at.
+    stopped. The look is held the sea's measured set (the worst excursion inside the held distance
+    while following) outside inspection_distance_m. A safety gate refuses the look (logged, with
+    the reason) while the thrusters are saturated on average, or the sea's adaptive margin or its
+    set leaves no room to close in, and backs out early when they saturate or the net comes
+    closer than inspection_distance_m - 0.2 m; only a finding the camera's vertical field of view
+    covers from inspection_distance_m is looked at.
     Needs camera images (python engine)."""
 
     enabled: bool = False
