@@ -699,7 +699,9 @@ class InspectionPayload:
                     float(det.elongation),
                 )
             )
-            if c.reaction is not None:
+            if c.reaction is not None and self.phase != LOOK_PHASE:
+                # a look's frames judge its candidate; what else they show (a fish close to the
+                # camera) is no new candidate to stop for: the lap's frames will see any hole there
                 self._candidate(self.sightings[-1], psi_n)
             if c.thumbnail_px > 0 and det.confidence >= 0.5:
                 h = c.thumbnail_px
