@@ -203,7 +203,6 @@ class NetEstimate:
     past_heading_rad: float | None = None
     future_distance_m: float | None = None
     past_distance_m: float | None = None
-    points_d: np.ndarray | None = None  # (k, 3) the valid hits of this ping in {d}
 
 
 # -- the held estimate: one float array, a name for every slot ------------------------------------
@@ -376,7 +375,6 @@ class NetPlaneEstimator:
         """Forget the held estimate and the count of pings without a fit."""
         self.R = fit_state()
         self.pings_without_fit = 0
-        self._points_d: np.ndarray | None = None  # the valid hits of the last ping, m, {d}
 
     def update(self, msg: DvlMessage, roll_rad: float, pitch_rad: float, yaw_rad: float):
         """Fit the ping; returns the new estimate, or the held one (``fresh=False``).
@@ -394,8 +392,8 @@ class NetPlaneEstimator:
         Returns
         -------
         NetEstimate or None
-            Distance (m), net-normal heading (rad, NED), beams used, optional future/past plane
-            headings and distances, and the hit points (m, {d}); None before the first fit.
+            Distance (m), net-normal heading (rad, NED), beams used and the optional future/past
+            plane headings and distances; None before the first fit.
         """
         ranges = np.asarray(msg.slant_range_m, float)
         valid = np.asarray(msg.beam_valid, np.bool_)
@@ -409,33 +407,13 @@ class NetPlaneEstimator:
                 self.R, fitted, ranges, valid, roll, pitch, yaw, self.beam_vectors_d, self.cos_beam_angle,
                 self.p_dvl_b_m, self.direction == "starboard",
             )  # fmt: skip
-        self.after_fit(fitted, ranges, valid)
+        self.pings_without_fit = 0 if fitted else self.pings_without_fit + 1
         return self.estimate
-
-    def after_fit(self, fitted: bool, ranges_m: np.ndarray, valid: np.ndarray) -> None:
-        """After :func:`plane_fit_update` (and :func:`future_and_past_planes`): the hit points of a
-        ping that made a fit, for the estimate (:attr:`NetEstimate.points_d`).
-
-        Parameters
-        ----------
-        fitted : bool
-            Whether the ping made a new fit.
-        ranges_m : numpy.ndarray, shape (4,)
-            Slant ranges, m.
-        valid : numpy.ndarray of bool, shape (4,)
-            Beam validity.
-        """
-        if not fitted:
-            self.pings_without_fit += 1
-            self._points_d = None
-            return
-        self.pings_without_fit = 0
-        self._points_d = self.geometry.points_from_slant_ranges(ranges_m)[valid]
 
     @property
     def estimate(self) -> NetEstimate | None:
-        """The held estimate (with the future and past planes and the hits of a fresh fit); None
-        before the first fit."""
+        """The held estimate (with the future and past planes of a fresh fit); None before the
+        first fit."""
         R = self.R
         if R[FIT_HAVE] == 0:
             return None
@@ -446,5 +424,5 @@ class NetPlaneEstimator:
         future_d, past_d = (None, None) if future is None else (R[FIT_D_FUTURE], R[FIT_D_PAST])
         return NetEstimate(
             float(R[FIT_T]), float(R[FIT_D]), float(R[FIT_PSI]), int(R[FIT_BEAMS]), fresh,
-            *(None if v is None else float(v) for v in (future, past, future_d, past_d)), self._points_d,
+            *(None if v is None else float(v) for v in (future, past, future_d, past_d)),
         )  # fmt: skip
