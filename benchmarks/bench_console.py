@@ -1,4 +1,4 @@
-"""What the operator's console costs the brain's tick (a benchmark, not a test; issue 12: <= 5 %).
+"""What the operator's console costs the brain's tick (a benchmark, not a test; the budget is <= 5 %).
 
     .venv/bin/python benchmarks/bench_console.py [--sim-s 30] [--blocks 3] [--viewers 2]
 
@@ -157,7 +157,7 @@ def main() -> None:
     print(f"tick time console : mean {1e3 * mean['console']:.3f} ms, median {1e3 * median['console']:.3f} ms")
     print(
         f"console extra tick time: {100 * (mean['console'] / mean['bare'] - 1):+.1f} % (mean), "
-        f"{100 * (median['console'] / median['bare'] - 1):+.1f} % (median); issue 12 allows +5 %"
+        f"{100 * (median['console'] / median['bare'] - 1):+.1f} % (median); the budget is +5 %"
     )
 
 

@@ -105,7 +105,7 @@ CLOCK = {"t_s"}
 def test_the_boundary_is_six_sensor_messages_the_command_and_the_camera_image():
     """The camera's image goes to the inspection payload (netpen.inspection), not to the brain."""
     assert len(SENSOR_MESSAGES) == 6
-    # and the payload's finding alerts and verdicts to the brain (issue 14, the reaction)
+    # and the payload's finding alerts and verdicts to the brain (the reaction)
     assert set(MESSAGE_CLASSES) == {
         *SENSOR_MESSAGES, messages.ThrusterCommand, messages.CameraImage, messages.FindingAlert,
         messages.FindingVerdict,

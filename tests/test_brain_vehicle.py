@@ -1,4 +1,4 @@
-"""The brain's vehicle model is its own, not the world's (issue 10, point 5).
+"""The brain's vehicle model is its own, not the world's.
 
 The world simulates [vehicle] scaled by [world.vehicle_error]; the brain runs with
 [brain]'s file (default: the world's file, unscaled). Checked on the objects the

@@ -1,4 +1,4 @@
-"""Each law is written once, and so is the brain's glue between the laws (issue 10): the
+"""Each law is written once, and so is the brain's glue between the laws: the
 compiled engine composes the brain's and the world's own functions, and the python brain
 calls the same glue. The engine's source holds scheduling, the world's side and log packing:
 no law, no brain state."""
@@ -67,7 +67,7 @@ SHARED = {
     "feedforward_term_m": guidance.feedforward_term_m,  # (7.12)
     "side_angle_rad": guidance.side_angle_rad,  # alpha of (7.1)
     "depth_rate_update": frontend.depth_rate_update,  # the depth rate's low-pass
-    "sea_sample": sea.sea_sample,  # the measured motion spectrum (issue 13)
+    "sea_sample": sea.sea_sample,  # the measured motion spectrum
     "sea_tick": sea.sea_tick,  # the wave filter on the distance, the adaptive margin
     "sea_control": sea.sea_control,  # the wave filter on the feedback, current feedforward
     "mission_step": mission.mission_step,  # the mission supervisor

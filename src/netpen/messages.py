@@ -162,7 +162,7 @@ PayloadMessage = CameraImage
 
 @dataclass(frozen=True, slots=True)
 class FindingAlert:
-    """The inspection payload to the brain: "a finding worth a look" (issue 14, the reaction).
+    """The inspection payload to the brain: "a finding worth a look" (the reaction).
 
     Vehicle-side knowledge only (the payload's detections and odometry). The brain applies it
     at its next tick (:meth:`netpen.brain.brain.Brain.handle`): with the mission's reaction on it

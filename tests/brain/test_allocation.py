@@ -59,7 +59,7 @@ def test_yaw_first_serves_the_turn_before_the_push():
 
 
 def test_surge_priority_holds_the_distance_axis_when_saturated():
-    """Issue 13: facing the net, surge keeps the distance. With surge priority a demand beyond the
+    """Facing the net, surge keeps the distance. With surge priority a demand beyond the
     thrusters keeps all the surge force it can have, and sway gets what is left; shared scaling
     shrinks both alike and loses surge force."""
     tau = np.array([-250.0, 80.0, 0.0, -2.0])

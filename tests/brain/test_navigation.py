@@ -29,7 +29,7 @@ def _ping(distance_m, yaw_offset_rad, roll=0.0, pitch=0.0, noise=0.0, seed=0):
 @given(st.floats(1.0, 5.5), st.floats(-30.0, 30.0), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
 def test_wall_estimate_is_accurate(distance_m, yaw_offset_deg, roll_deg, pitch_deg):
     """Noise-free, |yaw - normal| <= 30 deg, ranges 1-6 m: distance error < 1 cm and
-    net-heading error < 0.5 deg (issue 2 acceptance)."""
+    net-heading error < 0.5 deg."""
     eta, msg = _ping(
         distance_m, math.radians(yaw_offset_deg), math.radians(roll_deg), math.radians(pitch_deg)
     )

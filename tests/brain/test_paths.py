@@ -65,7 +65,7 @@ def test_curved_path_from_identical_planes_is_the_straight_line():
 
 
 def _scipy_theta(spline, q, lo, hi) -> float:
-    """theta* the way Path found it with scipy before it was compiled (issue 10)."""
+    """theta* the way Path found it with scipy before it was compiled."""
     from scipy.optimize import minimize_scalar
 
     grid = np.linspace(lo, hi, 41)

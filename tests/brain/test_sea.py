@@ -1,4 +1,4 @@
-"""The sea laws (issue 13): the wave filter's notch and spectrum, current feedforward and the
+"""The sea laws: the wave filter's notch and spectrum, current feedforward and the
 adaptive margin, each checked for the property it is there for."""
 
 import math

@@ -2,7 +2,7 @@
 
 ``python -m tests.golden.freeze`` runs each on the reference (python) engine and writes
 ``tests/golden/<case>.parquet``; ``tests/sim/test_golden.py`` runs them again and compares
-every logged column. Frozen before the GNC was rewritten once (issue 10); a later
+every logged column. Frozen before the GNC was rewritten once; a later
 change of behaviour re-freezes them in the commit that explains it.
 """
 
@@ -39,7 +39,7 @@ REALISTIC_DVL = {
     "depth_sensor.noise_std_m": 0.01,
     "attitude_sensor.angle_noise_std_deg": 0.2,
 }
-# the seakeeping additions (issue 13) are on in the default inspection; the goldens were frozen
+# the seakeeping additions are on in the default inspection; the goldens were frozen
 # without them
 SEAKEEPING_OFF = {
     "seakeeping.wave_filter": False,
@@ -48,7 +48,7 @@ SEAKEEPING_OFF = {
     "seakeeping.surge_priority": False,
     "seakeeping.current_speedup": False,
 }
-# mission timing and the steps along the net (issue 13) are on in the default inspection; the
+# mission timing and the steps along the net are on in the default inspection; the
 # goldens were frozen without them
 # ... and without the default inspection's heading offset (both came after the goldens)
 MISSION_TIMING_OFF = {

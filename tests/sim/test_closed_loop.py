@@ -1,4 +1,4 @@
-"""Closed-loop acceptance of issue 2: wall following and the default cage."""
+"""Closed loop: wall following and the default cage."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Issue 4 acceptance: an unattended inspection and its fault tests."""
+"""An unattended inspection and its fault tests."""
 
 import math
 import re

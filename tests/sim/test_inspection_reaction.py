@@ -1,4 +1,4 @@
-"""Issue 14 point 5, the reaction: on a finding the mission stops, closes in for a confirming look,
+"""The reaction: on a finding the mission stops, closes in for a confirming look,
 backs out and resumes where it stopped.
 
 One band (3 m) of the default inspection (fish, seakeeping laws) with three planted holes and the

@@ -1,4 +1,4 @@
-"""Issue 3 acceptance: the thesis's full method in closed loop."""
+"""The thesis's full method in closed loop."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""A run folder reproduces its run from anywhere; paths are relative to the scenario file (issue 9)."""
+"""A run folder reproduces its run from anywhere; paths are relative to the scenario file."""
 
 import os
 import shutil

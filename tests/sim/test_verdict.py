@@ -1,4 +1,4 @@
-"""Every run ends with a verdict, and NaN never passes for a result (issue 9)."""
+"""Every run ends with a verdict, and NaN never passes for a result."""
 
 import json
 import math

@@ -1,4 +1,4 @@
-"""Ctrl-C on a running sweep: out within 2 s, saying how to resume (issue 9)."""
+"""Ctrl-C on a running sweep: out within 2 s, saying how to resume."""
 
 import os
 import signal

@@ -1,4 +1,4 @@
-"""Safety is measured against every surface, not only the net being followed (issue 9)."""
+"""Safety is measured against every surface, not only the net being followed."""
 
 import math
 

@@ -193,7 +193,7 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     tau[3], s3 = control_step(laws[3], s3, wrap_angle(psi_rad - refs[REF_PSI_D]),
                               r_radps - refs[REF_PSI_RATE_D], refs[REF_PSI_ACCEL_D], dt_s, C[C_APPLIED + 3],
                               have_applied)  # fmt: skip
-    first = sea and sea_p.surge_priority  # distance keeping first (issue 13)
+    first = sea and sea_p.surge_priority  # distance keeping first
     share = sea_p.sway_share if first else 1.0
     h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, forces, commands, achieved)
     C[C_HSCALE], C[C_HAVE_APPLIED] = h_scale, 1.0

@@ -9,7 +9,7 @@ thruster inside its limits, so the *direction* of the demanded horizontal force
 and moment is never changed, only its size. With ``yaw_first`` (an escape,
 where turning matters more than pushing) the yaw moment is served after the
 vertical demand and the horizontal force gets what is left. With ``sway_share``
-kappa < 1 (netpen's, issue 13: ``seakeeping.surge_priority``) the horizontal demand is
+kappa < 1 (netpen's: ``seakeeping.surge_priority``) the horizontal demand is
 split by priority instead: the surge force and yaw moment with kappa of the sway force
 [X, kappa Y, 0, N] (facing the net, surge is the distance-keeping axis) get the largest
 common scale s_x first, then the rest of the sway force [0, (1 - kappa) Y, 0, 0] (the
@@ -201,7 +201,7 @@ class ThrustAllocator:
             Serve the yaw moment before the horizontal force (escape).
         sway_share : float, optional
             Below 1: serve surge, yaw and this share of sway before the rest of sway (distance
-            keeping first, issue 13); 1: one common scale (the thesis).
+            keeping first); 1: one common scale (the thesis).
 
         Returns
         -------

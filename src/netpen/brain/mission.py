@@ -16,7 +16,7 @@ Every transition is recorded with its time and reason (``events``). Depth bands
 come from a list, or are spaced so that the camera's vertical footprint at the
 following distance overlaps between bands.
 
-One law, compiled (issue 10)
+One law, compiled
 ----------------------------
 The whole decision logic is :func:`mission_step`, a numba-compiled function over
 named records (``NETPEN_NO_JIT=1`` runs the very same code as Python):

@@ -1,4 +1,4 @@
-"""Mission timing (issue 13, point 4): predict how long the inspection takes, and choose the
+"""Mission timing: predict how long the inspection takes, and choose the
 travel direction and band order that finish soonest.
 
 Everything here is the brain's own knowledge: its current estimate

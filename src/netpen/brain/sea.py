@@ -1,4 +1,4 @@
-"""Holding the line in a real sea (issue 13): a wave filter, current and wave feedforward,
+"""Holding the line in a real sea: a wave filter, current and wave feedforward,
 and a safety margin that adapts.
 
 Three laws, each written once as compiled functions over the named records

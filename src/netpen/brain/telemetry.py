@@ -46,7 +46,7 @@ TELEMETRY_KEYS = (
     "ye_curved_m",  # the curved-path crosstrack (6.20)
     "north_est_m",  # path following: acoustic position
     "east_est_m",
-    "tau_ff_x_n",  # the current (and wave) feedforward in the surge and sway demand (issue 13)
+    "tau_ff_x_n",  # the current (and wave) feedforward in the surge and sway demand
     "tau_ff_y_n",
     "d_margin_m",  # the adaptive safety margin on d_d (guidance keeps d_d + this)
     "wave_period_s",  # the period the wave filter is tuned to (NaN: passing through)

@@ -1,7 +1,7 @@
 """The payload's findings and measured net shape against the world (simulation only: truth).
 
 A finding is true when its centre lies within a hole's half extent plus the gate (0.5 m along
-the net, 0.3 m in depth, the acceptance tolerances of issue 14); each hole matches at most one
+the net, 0.3 m in depth, the acceptance tolerances of the inspection); each hole matches at most one
 finding (the nearest), every other finding is false. Arc differences wrap on a closed net.
 """
 
