@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 import netpen
+import netpen.sim.build
+import netpen.sim.log
 from netpen.report.chromium import HEADLESS_FLAGS, chromium_executable
 from netpen.report.html import events_html, load_events, metrics_table_html, verdict_html
 from netpen.sim.metric_info import METRICS, format_value, limit_text
@@ -37,13 +39,14 @@ def _visible_text(page: str) -> str:
     return html.unescape(re.sub(r"<[^>]+>", " ", page))
 
 
-def _chromium_dom(report) -> str:
+def _chromium_dom(report, width: int = 800) -> str:
     with tempfile.TemporaryDirectory() as profile:
         return subprocess.run(
             [
                 CHROMIUM,
                 *HEADLESS_FLAGS,
                 f"--user-data-dir={profile}",
+                f"--window-size={width},1000",
                 "--virtual-time-budget=20000",
                 "--dump-dom",
                 report.as_uri(),
@@ -52,6 +55,13 @@ def _chromium_dom(report) -> str:
             text=True,
             timeout=180,
         ).stdout
+
+
+def _body_attrs(dom: str) -> dict:
+    """The attributes the page's finishing script set on ``<body>``."""
+    body = re.search(r"<body([^>]*)>", dom)
+    assert body, dom[:500]
+    return {k: html.unescape(v) for k, v in re.findall(r'([\w-]+)="([^"]*)"', body.group(1))}
 
 
 def test_report_is_self_contained(report):
@@ -67,9 +77,7 @@ def test_report_is_self_contained(report):
 def test_report_renders_in_headless_chromium(report):
     assert CHROMIUM is not None, "CI must have Chromium (.ci/run installs it)"
     dom = _chromium_dom(report)
-    body = re.search(r"<body([^>]*)>", dom)
-    assert body, dom[:500]
-    attrs = dict(re.findall(r'([\w-]+)="([^"]*)"', body.group(1).replace("&quot;", '"')))
+    attrs = _body_attrs(dom)
     assert attrs.get("data-rendered") == "1", attrs
     assert json.loads(attrs["data-errors"]) == []
     assert int(attrs["data-scene-points"]) > 100  # net, trajectory and hits are there
@@ -166,10 +174,108 @@ def test_mission_time_shows_predicted_against_actual():
     assert "re-predicted after the first lap 3050 s actual / predicted 1.02" in " ".join(text.split())
     assert "mission time / (along-net distance / U_d) 1.52" in " ".join(text.split())
     cols = {"t_s": np.linspace(0.0, 3100.0, 50), "down_m": np.full(50, 3.0), "phase": ["follow"] * 50}
+    # without the events, the two predictions the metrics keep
     names = [tr.name for tr in timeline_figure(cols, [3.0, 12.0], (), metrics).data]
-    assert {"predicted end (first lap): 2900 s", "re-predicted end (after lap 1): 3050 s",
+    assert {"predicted end, when the first lap began", "re-predicted end, after each lap",
             "actual end: 3100 s"} <= set(names)  # fmt: skip
-    # without mission timing: neither the lines nor the rows
+    # without mission timing: neither the marks nor the rows
     plain = {k: metrics[k] for k in ("mission_time_s", "depth_bands_m", "band_time_s")}
     assert "predicted" not in mission_time_html(plain)
     assert not any("end" in (tr.name or "") for tr in timeline_figure(cols, [3.0, 12.0], (), plain).data)
+
+
+# an inspection's prediction events, as the mission supervisor words them (brain/mission.py)
+PREDICTION_TEXTS = [
+    "53.9 s (follow continues): mission predicted: 2959 s (571 s a lap, 0.25 m/s)",
+    "668.0 s follow -> step_depth: lap done; to band 2 at 5.2 m",
+    "668.0 s (step_depth continues): mission time re-predicted 3172 s (laps 1.07 x the prediction)",
+    "1182.0 s (step_depth continues): mission time re-predicted 2922 s (laps 0.99 x the prediction)",
+    "1704.2 s (step_depth continues): mission time re-predicted 2852 s (laps 0.96 x the prediction)",
+    "2274.6 s (step_depth continues): mission time re-predicted 2878 s (laps 0.97 x the prediction)",
+    "2756.4 s (ascend continues): mission time re-predicted 2804 s (laps 0.95 x the prediction)",
+]
+
+
+@pytest.mark.parametrize("source", ["events.jsonl", "metrics"])
+def test_timeline_marks_every_reprediction(tmp_path, source):
+    from netpen.brain.mission import EventCode
+    from netpen.report.html import PREDICTION_STYLE, mission_predictions, timeline_figure
+
+    metrics = {"mission_events": PREDICTION_TEXTS, "mission_time_s": 2828.0}
+    if source == "events.jsonl":  # the typed events the runner writes, with their codes and values
+        events = load_events(tmp_path, metrics)
+        for e in events:
+            if "predicted" in e["reason"]:
+                repredicted = "re-predicted" in e["reason"]
+                e["code"] = int(EventCode.MISSION_REPREDICTED if repredicted else EventCode.MISSION_PREDICTED)
+                e["args"] = [float(e["reason"].split("predicted")[1].strip(": ").split(" s")[0]) + 0.4]
+        (tmp_path / "events.jsonl").write_text("\n".join(json.dumps(e) for e in events))
+    events = load_events(tmp_path, metrics)
+    predictions = mission_predictions(events, metrics)
+    assert [p["kind"] for p in predictions] == ["predicted"] + ["repredicted"] * 5
+    assert [p["lap"] for p in predictions if p["kind"] == "repredicted"] == [1, 2, 3, 4, 5]
+    shift = 0.4 if source == "events.jsonl" else 0.0
+    assert [p["end_s"] for p in predictions] == pytest.approx(
+        np.array([2959, 3172, 2922, 2852, 2878, 2804]) + shift
+    )
+    cols = {"t_s": np.linspace(0.0, 2828.0, 200), "down_m": np.full(200, 3.0), "phase": ["follow"] * 200}
+    fig = timeline_figure(cols, [3.0], (), metrics, predictions)
+    by_name = {tr.name: tr for tr in fig.data}
+    marks = by_name[PREDICTION_STYLE["repredicted"][0]]
+    assert len(marks.x) == 5  # every re-prediction, at the time it was made
+    assert list(marks.x) == pytest.approx([668.0, 1182.0, 1704.2, 2274.6, 2756.4])
+    assert len(by_name[PREDICTION_STYLE["predicted"][0]].x) == 1
+    assert "actual end: 2828 s" in by_name
+
+
+def test_predictions_are_not_also_notes_on_the_depth(tmp_path):
+    from netpen.report.html import timeline_notes
+
+    events = load_events(tmp_path, {"mission_events": PREDICTION_TEXTS})
+    assert len(events) == 7
+    assert timeline_notes(events) == []  # the one transition is no note; the rest are predictions
+    note = {"t_s": 36.4, "from_phase": "search", "to_phase": "search", "reason": "water current"}
+    assert timeline_notes([*events, note]) == [note]
+
+
+@pytest.mark.skipif(CHROMIUM is None and not IN_CI, reason="no Chromium here (.ci/run installs it)")
+@pytest.mark.parametrize("width", [1200, 1400])
+def test_no_plot_label_is_cut_off(report, width):
+    attrs = _body_attrs(_chromium_dom(report, width))
+    assert attrs.get("data-rendered") == "1", attrs
+    assert json.loads(attrs["data-clipped-text"]) == []
+
+
+@pytest.mark.skipif(CHROMIUM is None and not IN_CI, reason="no Chromium here (.ci/run installs it)")
+def test_the_cut_off_check_sees_a_label_past_the_edge(tmp_path):
+    import plotly.graph_objects as go
+
+    from netpen.report.html import FINISH_SCRIPT, STATUS_SCRIPT
+
+    fig = go.Figure(go.Scatter(x=[0, 1], y=[0, 1]))
+    fig.add_annotation(x=1.0, xref="paper", xanchor="left", xshift=400, y=0.5, text="past the edge",
+                       showarrow=False)  # fmt: skip
+    fig.update_layout(width=500, height=300)
+    plot = fig.to_html(full_html=False, include_plotlyjs=True, div_id="p")
+    page = tmp_path / "page.html"
+    page.write_text(f"<html><head>{STATUS_SCRIPT}</head><body>{plot}{FINISH_SCRIPT}</body></html>")
+    attrs = _body_attrs(_chromium_dom(page, 1000))
+    assert json.loads(attrs["data-clipped-text"]) == ["p: past the edge"]
+
+
+def test_scene_axes_have_titles_and_depth_reads_down(report):
+    from netpen.report.html import scene_figure
+    from netpen.sim.build import build_world
+
+    world = build_world(SCENARIO)
+    cols = netpen.sim.log.columns_of(netpen.sim.log.read_log(report.parent))
+    g = world.dvl.geometry
+    scene = scene_figure(cols, world.net, g.unit_beams_d(), g.p_dvl_b_m).layout.scene
+    assert scene.xaxis.title.text == "east [m]" and scene.yaxis.title.text == "north [m]"
+    assert scene.zaxis.title.text == "depth [m, down]"
+    # z is up in the scene (the surface on top); its ticks read as depth, 0 at the surface
+    assert list(scene.zaxis.tickvals) == [-float(x) for x in scene.zaxis.ticktext]
+    assert scene.zaxis.ticktext[0] == "0" and all(float(x) >= 0 for x in scene.zaxis.ticktext)
+    # the camera stands back far enough that the axis titles stay on the canvas
+    eye = scene.camera.eye
+    assert math.hypot(eye.x, eye.y, eye.z) > 2.4

@@ -24,6 +24,7 @@ from matplotlib.patches import Patch  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 from netpen.scenario import Scenario  # noqa: E402
+from netpen.sim.metrics import commanded_heading_metrics  # noqa: E402
 from netpen.world.nets import Net  # noqa: E402
 
 FIGURE_NAMES = ("crosstrack", "heading", "speed", "thrusters", "depth", "track_ne", "track_3d")
@@ -65,7 +66,8 @@ LINE_COLOURS = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00"
 CROSSTRACK_CMAP = LinearSegmentedColormap.from_list(
     "netpen_crosstrack", ["#E08214", "#9A5B22", "#333333", "#2F6A9A", "#4393C3"]
 )
-CROSSTRACK_LABEL = "true crosstrack $y_e^* = d^* - d_d$ [m]\n(− closer to the net, + farther)"
+# three short lines: the label is no longer than the colour bar, so none of it runs off the figure
+CROSSTRACK_LABEL = "true crosstrack $y_e^*$ [m]\n$y_e^* = d^* - d_d$\n− closer to the net, + farther"
 
 
 def phase_colour(phase: str) -> str:
@@ -316,12 +318,7 @@ def band_depths(cols: dict) -> list[float]:
     return out
 
 
-def _save(fig, out: Path, name: str, paths: list[Path]) -> None:
-    p = out / f"{name}.png"
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    paths.append(p)
-
+FIGURE_DPI = 100
 
 # fonts sized for a figure shown at about its own width, side by side in report.html
 STYLE = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10}
@@ -346,13 +343,40 @@ def write_figures(cols: dict, net: Net, s: Scenario, out_dir: str | Path) -> lis
     list of Path
         The files written, named as in ``FIGURE_NAMES``.
     """
+    out = Path(out_dir)
+    paths = []
     with plt.rc_context(STYLE):
-        return _write_figures(cols, net, s, Path(out_dir))
+        for name, fig in make_figures(cols, net, s).items():
+            paths.append(out / f"{name}.png")
+            fig.savefig(paths[-1], dpi=FIGURE_DPI)
+            plt.close(fig)
+    return paths
 
 
-def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
+def make_figures(cols: dict, net: Net, s: Scenario) -> dict:
+    """The run's figures as matplotlib figures, not yet saved (the caller closes them).
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns.
+    net : Net
+        The world's net (outline for the track plots).
+    s : Scenario
+        The scenario that ran (settling time).
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        One figure per name of ``FIGURE_NAMES``, in that order.
+    """
+    with plt.rc_context(STYLE):
+        return _make_figures(cols, net, s)
+
+
+def _make_figures(cols: dict, net: Net, s: Scenario) -> dict:
     t = np.asarray(cols["t_s"], float)
-    paths: list[Path] = []
+    figs: dict = {}
     mask = tracking_mask(cols, s.metrics.settle_s)
     c0, c1, c2 = LINE_COLOURS[0], LINE_COLOURS[1], LINE_COLOURS[6]
 
@@ -362,30 +386,44 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
     ax.plot(t, cols["ye_est_m"], "--", color=c1, lw=0.9, label=r"estimated $y_e = d - d_d$")
     ax.plot(t, cols["ye_true_m"], color=c0, lw=1.0, label=r"true $y_e^* = d^* - d_d$")
     ax.axhline(0, color="k", lw=0.6)
-    ax.set(ylabel="crosstrack error [m]", title="Crosstrack error (y scaled to the tracking phases)")
+    ax.set(
+        ylabel="crosstrack error [m]\n(+ farther from the net)",
+        title="Crosstrack error (y scaled to the tracking phases)",
+    )
     _set_tracking_ylim(ax, cols, [cols["ye_true_m"], cols["ye_est_m"]], mask, "m")
     _line_legend(ax)
-    _save(fig, out, "crosstrack", paths)
+    figs["crosstrack"] = fig
 
     # (b) heading: psi, psi_d and psi* over the run, and the errors that matter
     fig, axes = _time_axes(2, 5.6, cols)
     axes[0].plot(t, _unwrap_deg(cols["yaw_rad"]), color=c0, lw=1.0, label=r"$\psi$")
     axes[0].plot(t, _unwrap_deg(cols["psi_d_rad"]), "--", color=c1, lw=1.0, label=r"$\psi_d$ (from the DVL)")
     axes[0].plot(t, _unwrap_deg(cols["psi_true_rad"]), ":", color=c2, lw=1.0, label=r"$\psi^*$ (true normal)")
-    axes[0].set(ylabel="heading [deg, unwrapped]", title="Heading")
-    err = _wrap_deg(np.asarray(cols["yaw_rad"]) - np.asarray(cols["psi_true_rad"]))
-    # the DVL's estimate of the net normal against the true one: psi_n_est is psi_d less a
-    # deliberate heading offset (guidance.look_ahead_yaw_deg), which is no estimation error
-    normal = np.asarray(cols.get("psi_n_est_rad", cols["psi_d_rad"]))
-    err_d = _wrap_deg(normal - np.asarray(cols["psi_true_rad"]))
-    axes[1].plot(t, err, color=c0, lw=0.9, label=r"$\psi - \psi^*$")
-    axes[1].plot(t, err_d, "--", color=c1, lw=0.9, label=r"$\hat\psi_n - \psi^*$ (estimated normal)")
+    axes[0].set(ylabel="heading [deg, clockwise\nfrom north, unwrapped]", title="Heading")
+    yaw, psi_d = np.asarray(cols["yaw_rad"], float), np.asarray(cols["psi_d_rad"], float)
+    psi_true = np.asarray(cols["psi_true_rad"], float)
+    # the error against the commanded heading is the tracking error; against the true normal it
+    # also holds the deliberate bow offset (guidance.look_ahead_yaw_deg), drawn apart so a 10 deg
+    # offset does not read as a 10 deg error
+    err_cmd = _wrap_deg(yaw - psi_d)
+    err = _wrap_deg(yaw - psi_true)
+    # the DVL's estimate of the net normal against the true one: psi_n_est is psi_d less the
+    # offset, which is no estimation error
+    normal = np.asarray(cols.get("psi_n_est_rad", psi_d), float)
+    err_d = _wrap_deg(normal - psi_true)
+    offset = _wrap_deg(psi_d - normal)
+    axes[1].plot(t, err, color=c2, lw=0.6, alpha=0.5, label=r"$\psi - \psi^*$ (vs true normal)")
+    axes[1].plot(t, err_d, "--", color=c1, lw=0.9, label=r"$\hat\psi_n - \psi^*$ (normal estimate)")
+    axes[1].plot(t, err_cmd, color=c0, lw=0.9, label=r"$\psi - \psi_d$ (vs commanded)")
+    size = commanded_heading_metrics(cols, mask)["heading_offset_commanded_deg"]
+    if np.isfinite(size) and size >= 0.05:
+        axes[1].plot(t, offset, ":", color="k", lw=1.4, label=f"commanded offset {size:.0f}°")
     axes[1].axhline(0, color="k", lw=0.6)
-    axes[1].set(ylabel="heading error [deg]")
-    _set_tracking_ylim(axes[1], cols, [err, err_d], mask, "deg")
+    axes[1].set(ylabel="heading error\n[deg, + clockwise]")
+    _set_tracking_ylim(axes[1], cols, [err_cmd, err, err_d], mask, "deg")
     for ax in axes:
         _line_legend(ax)
-    _save(fig, out, "heading", paths)
+    figs["heading"] = fig
 
     # (c) speed: U vs U_d, and the surge/sway references
     fig, axes = _time_axes(3, 6.8, cols)
@@ -395,8 +433,8 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
         axes,
         (
             (U, U_d, "speed [m/s]", "U"),
-            (cols["u_mps"], cols["u_d_mps"], "surge [m/s]", "u"),
-            (cols["v_mps"], cols["v_d_mps"], "sway [m/s]", "v"),
+            (cols["u_mps"], cols["u_d_mps"], "surge [m/s,\n+ forward]", "u"),
+            (cols["v_mps"], cols["v_d_mps"], "sway [m/s,\n+ starboard]", "v"),
         ),
         strict=True,
     ):
@@ -406,7 +444,7 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
         _set_tracking_ylim(ax, cols, [y, yd], mask, "m/s")
         _line_legend(ax)
     axes[0].set_title("Speed over ground")
-    _save(fig, out, "speed", paths)
+    figs["speed"] = fig
 
     # (d) thruster forces and the generalized force they make
     fig, axes = _time_axes(2, 6.2, cols)
@@ -416,19 +454,24 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
         if key in cols:
             axes[0].plot(t, cols[key], lw=0.7, color=LINE_COLOURS[i - 1], label=f"thruster {i}")
             thrusts.append(cols[key])
-    axes[0].set(ylabel="thrust [N]", title="Thruster forces")
+    axes[0].set(ylabel="thrust [N, + forward\nalong the thruster]", title="Thruster forces")
     _set_tracking_ylim(axes[0], cols, thrusts, mask, "N")
     taus = []
     for j, (key, lab) in enumerate(
-        (("tau_x_n", "X [N]"), ("tau_y_n", "Y [N]"), ("tau_z_n", "Z [N]"), ("tau_n_nm", "N [N m]"))
+        (
+            ("tau_x_n", "X [N, + forward]"),
+            ("tau_y_n", "Y [N, + starboard]"),
+            ("tau_z_n", "Z [N, + down]"),
+            ("tau_n_nm", "N [N m, + clockwise]"),
+        )
     ):
         axes[1].plot(t, cols[key], lw=0.7, color=LINE_COLOURS[j], label=lab)
         taus.append(cols[key])
-    axes[1].set(ylabel="generalized force [N, N m]")
+    axes[1].set(ylabel="generalized force\n[N, N m] in {b}")
     _set_tracking_ylim(axes[1], cols, taus, mask, "N")
     for ax in axes:
         _line_legend(ax)
-    _save(fig, out, "thrusters", paths)
+    figs["thrusters"] = fig
 
     # (e) depth and its error; depth grows downward like in the water
     fig, axes = _time_axes(2, 5.6, cols)
@@ -452,16 +495,18 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
         )
     top = float(np.nanmax(np.r_[down, depth_d])) if np.isfinite(down).any() else 1.0
     axes[0].set_ylim(top + 0.05 * max(top, 1.0) + 0.2, min(0.0, float(np.nanmin(down))))
-    axes[0].set(ylabel="depth [m, down]", title="Depth")
+    axes[0].set(ylabel="depth [m]\n(down +, drawn down)", title="Depth")
     dz = down - depth_d
     axes[1].plot(t, dz, color=c0, lw=0.9, label="depth − reference")
     axes[1].axhline(0, color="k", lw=0.6)
-    axes[1].set(ylabel="depth error [m]")
+    # positive = too deep, drawn below like the depth above it; the label says so, because
+    # an error axis growing downward is not what a reader expects
+    axes[1].set(ylabel="depth error [m]\n(down +, too deep)")
     _set_tracking_ylim(axes[1], cols, [dz], mask, "m")
-    axes[1].invert_yaxis()  # positive = too deep, shown below like the depth above it
+    axes[1].invert_yaxis()
     axes[0].legend(loc="lower left", framealpha=0.9)  # the right margin holds the band labels
     _line_legend(axes[1])
-    _save(fig, out, "depth", paths)
+    figs["depth"] = fig
 
     # (f) north-east track over the net outline, coloured by the true crosstrack error
     ye = np.asarray(cols["ye_true_m"], float)
@@ -483,7 +528,7 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
     ax.legend(loc="upper right", framealpha=0.9)
     ax.grid(alpha=0.3)
     fig.colorbar(lc, ax=ax, extend=extend, shrink=0.8, label=CROSSTRACK_LABEL)
-    _save(fig, out, "track_ne", paths)
+    figs["track_ne"] = fig
 
     # (g) 3-D track, same colours
     fig = plt.figure(figsize=(7.4, 6.4), layout="constrained")
@@ -498,11 +543,11 @@ def _write_figures(cols: dict, net: Net, s: Scenario, out: Path) -> list[Path]:
     lc3 = Line3DCollection(np.stack([pts[:-1], pts[1:]], axis=1), cmap=CROSSTRACK_CMAP, norm=norm, lw=1.4)
     lc3.set_array(np.nan_to_num(ye[::step3][:-1]))
     ax.add_collection3d(lc3)
-    ax.set(xlabel="east [m]", ylabel="north [m]", zlabel="depth [m]", title="Track in 3-D")
+    ax.set(xlabel="east [m]", ylabel="north [m]", zlabel="depth [m, down]", title="Track in 3-D")
     ax.invert_zaxis()
     fig.colorbar(lc3, ax=ax, extend=extend, shrink=0.6, pad=0.08, label=CROSSTRACK_LABEL)
-    _save(fig, out, "track_3d", paths)
-    return paths
+    figs["track_3d"] = fig
+    return figs
 
 
 def crosstrack_norm(ye: np.ndarray, mask: np.ndarray) -> tuple[Normalize, str]:

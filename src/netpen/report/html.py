@@ -7,9 +7,9 @@ are judged by (``sim/metric_info.py``), the interactive 3-D scene (the net, the
 trajectory coloured by the true crosstrack error, DVL hits), mission time in all
 and per band, contacts, the mission timeline, the time plots, the events
 (phase transitions apart from notes), coverage and every value of metrics.json.
-A small script records render status and any script error on ``<body>``
-(``data-rendered``, ``data-scene-points``, ``data-errors``) so a headless browser
-test can check the page.
+A small script records render status, any script error and any plot label cut off at
+its plot's edge on ``<body>`` (``data-rendered``, ``data-scene-points``, ``data-errors``,
+``data-clipped-text``) so a headless browser test can check the page.
 """
 
 from __future__ import annotations
@@ -78,6 +78,25 @@ FINISH_SCRIPT = """
     document.body.setAttribute('data-scene-canvases', String(canvases));
     document.body.setAttribute('data-errors', JSON.stringify(window.__netpenErrors));
     document.body.setAttribute('data-rendered', gd && gd._fullLayout ? '1' : '0');
+    document.body.setAttribute('data-clipped-text', JSON.stringify(clippedText()));
+  }
+  // every SVG label of every plot (titles, ticks, legends, colour bars) that reaches past its
+  // plot's box, where the page cuts it off
+  function clippedText() {
+    var out = [];
+    document.querySelectorAll('.js-plotly-plot').forEach(function (plot) {
+      var box = plot.getBoundingClientRect();
+      plot.querySelectorAll('svg text').forEach(function (el) {
+        var text = (el.textContent || '').trim();
+        var r = el.getBoundingClientRect();
+        if (!text || r.width === 0 || r.height === 0) { return; }
+        if (r.left < box.left - 1 || r.right > box.right + 1 || r.top < box.top - 1 ||
+            r.bottom > box.bottom + 1) {
+          out.push(plot.id + ': ' + text);
+        }
+      });
+    });
+    return out;
   }
   if (document.readyState === 'complete') { setTimeout(finish, 500); }
   else { window.addEventListener('load', function () { setTimeout(finish, 500); }); }
@@ -129,6 +148,12 @@ def _dvl_hits(cols: dict, geometry_beams_b: np.ndarray, p_dvl_b: np.ndarray, eve
             if np.isfinite(r):
                 pts.append(origin + r * (R @ geometry_beams_b[j]))
     return np.array(pts) if pts else np.zeros((0, 3))
+
+
+def _depth_ticks(z_max: float) -> list[float]:
+    """Depths [m] for the 3-D scene's vertical axis: 0 to ``z_max``, at most 5 (short at true scale)."""
+    step = next((s for s in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0) if z_max / s <= 4), 100.0)
+    return [float(z) for z in np.arange(0.0, z_max + 1e-9, step)]
 
 
 def _plotly_colourscale(cmap, n: int = 11) -> list[list]:
@@ -183,12 +208,21 @@ def scene_figure(
                 "cmin": norm.vmin,
                 "cmax": norm.vmax,
                 "width": 6,
+                # under the scene, not beside it: a colour bar and its title at the side take
+                # their width from the scene, which pushed the axis titles off the canvas
                 "colorbar": {
                     "title": {
-                        "text": f"y<sub>e</sub>* = d* − d<sub>d</sub> [m]<br>− closer, + farther{clipped}"
+                        "text": f"true crosstrack y<sub>e</sub>* = d* − d<sub>d</sub> [m]: "
+                        f"− closer to the net, + farther{clipped}",
+                        "side": "top",
                     },
-                    "len": 0.7,
-                    "thickness": 16,
+                    "orientation": "h",
+                    "x": 0.5,
+                    "xanchor": "center",
+                    "y": 0.0,
+                    "yanchor": "top",
+                    "len": 0.8,
+                    "thickness": 14,
                     "tickformat": ".2f",
                 },
             },
@@ -214,15 +248,28 @@ def scene_figure(
                 marker={"size": 1.3, "color": "rgba(170,51,119,0.35)"},
             )
         )
-    axis = {"backgroundcolor": "#f4f4f4", "gridcolor": "#d0d0d0", "showbackground": True}
+    axis = {
+        "backgroundcolor": "#f4f4f4",
+        "gridcolor": "#d0d0d0",
+        "showbackground": True,
+        "tickfont": {"size": 12},
+    }
+    # z is up (the surface on top) but labelled as depth, like every other depth in the report
+    depth_ticks = _depth_ticks(z_max)
     fig.update_layout(
         template="plotly_white",
         scene={
-            "xaxis": {**axis, "title": "east [m]"},
-            "yaxis": {**axis, "title": "north [m]"},
-            "zaxis": {**axis, "title": "up [m]"},
+            "xaxis": {**axis, "title": {"text": "east [m]", "font": {"size": 14}}},
+            "yaxis": {**axis, "title": {"text": "north [m]", "font": {"size": 14}}},
+            "zaxis": {
+                **axis,
+                "title": {"text": "depth [m, down]", "font": {"size": 14}},
+                "tickvals": [-z for z in depth_ticks],
+                "ticktext": [f"{z:g}" for z in depth_ticks],
+            },
             "aspectmode": "data",
-            "camera": {"eye": {"x": 1.55, "y": 1.55, "z": 0.85}},
+            # far enough that the axis titles, drawn outside the tick labels, stay on the canvas
+            "camera": {"eye": {"x": 1.75, "y": 1.75, "z": 0.95}},
         },
         margin={"l": 0, "r": 0, "t": 36, "b": 0},
         height=640,
@@ -232,14 +279,84 @@ def scene_figure(
     return fig
 
 
-PREDICTED_ENDS = (  # metric key, legend label, colour, dash
-    ("predicted_mission_time_s", "predicted end (first lap)", "#D55E00", "dash"),
-    ("repredicted_mission_time_s", "re-predicted end (after lap 1)", "#CC79A7", "dashdot"),
-)
+PREDICTION_STYLE = {  # kind: legend label, colour, marker
+    "predicted": ("predicted end, when the first lap began", "#D55E00", "diamond"),
+    "repredicted": ("re-predicted end, after each lap", "#CC79A7", "circle"),
+}
+ACTUAL_END_COLOUR = "#009E73"
+
+_PREDICTION = re.compile(r"mission (?:time )?(re-)?predicted:? ([-\d.]+) s")
 
 
-def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figure:
-    """The mission timeline: the phases as a strip above depth against time (depth down).
+def mission_predictions(events: list[dict], metrics: dict | None = None) -> list[dict]:
+    """Every prediction of the mission's end the brain made, in time order.
+
+    From the events (``mission predicted`` when the first lap began, ``mission time
+    re-predicted`` after each lap); without such events, the two the metrics keep
+    (``predicted_mission_time_s`` and ``repredicted_mission_time_s``, whose times are unknown).
+
+    Parameters
+    ----------
+    events : list of dict
+        From :func:`load_events` (``t_s``, ``reason``, and where recorded ``code`` and ``args``).
+    metrics : dict, optional
+        The run's metrics, for the fallback.
+
+    Returns
+    -------
+    list of dict
+        ``kind`` ("predicted" or "repredicted"), ``t_s`` (when it was made, s; NaN when
+        unknown), ``end_s`` (the predicted mission time, s) and ``lap`` (laps done before it).
+    """
+    from netpen.brain.mission import EventCode
+
+    out = []
+    for e in events:
+        code, args = e.get("code"), e.get("args") or []
+        if code in (EventCode.MISSION_PREDICTED, EventCode.MISSION_REPREDICTED) and args:
+            kind, end = ("predicted" if code == EventCode.MISSION_PREDICTED else "repredicted"), args[0]
+        elif m := _PREDICTION.search(str(e.get("reason", ""))):
+            kind, end = ("repredicted" if m[1] else "predicted"), m[2]
+        else:
+            continue
+        out.append({"kind": kind, "t_s": float(e.get("t_s", math.nan)), "end_s": float(end)})
+    if not out and metrics:
+        for kind in PREDICTION_STYLE:
+            value = metrics.get(f"{kind}_mission_time_s")
+            if isinstance(value, int | float) and math.isfinite(value):
+                out.append({"kind": kind, "t_s": math.nan, "end_s": float(value)})
+    laps = 0
+    for p in out:
+        laps += p["kind"] == "repredicted"
+        p["lap"] = laps
+    return out
+
+
+def timeline_notes(events: list[dict]) -> list[dict]:
+    """The notes (events without a phase change) the timeline marks on the depth.
+
+    A prediction of the mission's end is left out: the timeline draws it in its own panel.
+
+    Parameters
+    ----------
+    events : list of dict
+        From :func:`load_events`.
+
+    Returns
+    -------
+    list of dict
+        The notes, in time order.
+    """
+    return [
+        e
+        for e in events
+        if e.get("from_phase") == e.get("to_phase") and not _PREDICTION.search(str(e.get("reason", "")))
+    ]
+
+
+def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None, predictions=None) -> go.Figure:
+    """The mission timeline: the phases as a strip above depth against time (depth down), and
+    with mission timing the predicted ends of the mission below.
 
     Parameters
     ----------
@@ -250,9 +367,12 @@ def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figu
     notes : sequence of dict
         Events that did not change the phase (``t_s``, ``reason``), marked on the depth.
     metrics : dict, optional
-        The run's metrics: with mission timing (``predicted_mission_time_s``,
-        ``repredicted_mission_time_s``) the predicted ends of the mission are drawn as vertical
-        lines against the actual end (``mission_time_s``).
+        The run's metrics: the actual end (``mission_time_s``), and the predictions when
+        ``predictions`` is not given.
+    predictions : list of dict, optional
+        From :func:`mission_predictions`: each one is a mark in a third panel, at the time it
+        was made against the end it predicted, with the actual end as a line; by default the
+        two predictions in ``metrics``.
 
     Returns
     -------
@@ -261,7 +381,11 @@ def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figu
     """
     t = np.asarray(cols["t_s"], float)
     down = np.asarray(cols["down_m"], float)
-    fig = make_subplots(rows=2, cols=1, shared_xaxes=True, row_heights=[0.14, 0.86], vertical_spacing=0.03)
+    if predictions is None:
+        predictions = mission_predictions([], metrics)
+    predictions = [p for p in predictions if math.isfinite(p["end_s"])]
+    rows, heights = (3, [0.11, 0.6, 0.29]) if predictions else (2, [0.14, 0.86])
+    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, row_heights=heights, vertical_spacing=0.04)
     by_phase: dict[str, list[tuple[float, float]]] = {}
     for p, a, b in phase_segments(t, cols["phase"]):
         by_phase.setdefault(p, []).append((a, b))
@@ -345,21 +469,6 @@ def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figu
             col=1,
         )
     deepest = float(np.nanmax(np.r_[down, bands])) if np.isfinite(down).any() else 1.0
-    ends = _mission_ends(metrics or {})
-    for label, t_end, colour, dash in ends:
-        fig.add_trace(
-            go.Scatter(
-                x=[t_end, t_end],
-                y=[0.0, deepest * 1.08 + 0.3],
-                mode="lines",
-                name=f"{label}: {t_end:.0f} s",
-                line={"color": colour, "width": 1.5, "dash": dash},
-                legend="legend3",
-                hovertemplate=f"{label}: {t_end:.0f} s<extra></extra>",
-            ),
-            row=2,
-            col=1,
-        )
     fig.update_yaxes(showticklabels=False, fixedrange=True, row=1, col=1)
     fig.update_yaxes(
         title={"text": "depth [m] (down)", "font": {"size": 14}},
@@ -369,10 +478,9 @@ def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figu
         row=2,
         col=1,
     )
-    fig.update_xaxes(title={"text": "time [s]", "font": {"size": 14}}, tickfont={"size": 13}, row=2, col=1)
-    if t.size:  # the bars' autorange pads past the run; a predicted end after it stays in view
-        t_max = max([float(t[-1])] + [e[1] * 1.01 for e in ends])
-        fig.update_xaxes(range=[float(t[0]), t_max])
+    fig.update_xaxes(title={"text": "time [s]", "font": {"size": 14}}, tickfont={"size": 13}, row=rows, col=1)
+    if t.size:  # the bars' autorange pads past the run
+        fig.update_xaxes(range=[float(t[0]), float(t[-1])])
     fig.update_layout(
         template="plotly_white",
         showlegend=True,
@@ -398,33 +506,99 @@ def timeline_figure(cols: dict, bands_m=None, notes=(), metrics=None) -> go.Figu
             "font": {"size": 13},
         },
     )
-    if ends:  # predicted against actual end: a legend of its own under the time axis
-        fig.update_layout(
-            height=490,
-            margin={"b": 100},
-            legend3={
-                "orientation": "h",
-                "x": 0.0,
-                "y": -0.2,
-                "yanchor": "top",
-                "font": {"size": 13},
-                "title": {"text": "mission time: "},
-            },
-        )
+    if predictions:
+        _prediction_panel(fig, predictions, (metrics or {}).get("mission_time_s"), t)
     return fig
 
 
-def _mission_ends(metrics: dict) -> list[tuple[str, float, str, str]]:
-    """(label, t [s], colour, dash) of the predicted mission ends and the actual one; [] without timing."""
-    ends = [
-        (label, float(metrics[key]), colour, dash)
-        for key, label, colour, dash in PREDICTED_ENDS
-        if isinstance(metrics.get(key), int | float) and math.isfinite(metrics[key])
-    ]
-    actual = metrics.get("mission_time_s")
-    if ends and isinstance(actual, int | float) and math.isfinite(actual):
-        ends.append(("actual end", float(actual), "#009E73", "solid"))
-    return ends
+def _prediction_panel(fig: go.Figure, predictions: list[dict], actual, t: np.ndarray) -> None:
+    """The third row of the timeline: each predicted end at the time it was made, the actual end."""
+    t0 = float(t[0]) if t.size else 0.0
+    # each value on the side of its mark away from the step line's rise or fall into it
+    ordered = sorted(predictions, key=lambda p: p["t_s"] if math.isfinite(p["t_s"]) else t0)
+    side = {
+        id(p): "bottom center" if k and ordered[k - 1]["end_s"] > p["end_s"] else "top center"
+        for k, p in enumerate(ordered)
+    }
+    for kind, (label, colour, symbol) in PREDICTION_STYLE.items():
+        mine = [p for p in predictions if p["kind"] == kind]
+        if not mine:
+            continue
+        # a prediction without its time (metrics only) sits at the start of the run
+        x = [p["t_s"] if math.isfinite(p["t_s"]) else t0 for p in mine]
+        text = ["first lap began" if kind == "predicted" else f"after lap {p['lap']}" for p in mine]
+        fig.add_trace(
+            go.Scatter(
+                x=x,
+                y=[p["end_s"] for p in mine],
+                mode="markers+text",
+                name=label,
+                texttemplate="%{y:.0f} s",
+                textposition=[side[id(p)] for p in mine],
+                textfont={"size": 11, "color": "#333333"},
+                cliponaxis=False,
+                marker={
+                    "symbol": symbol,
+                    "size": 10,
+                    "color": colour,
+                    "line": {"color": "#000000", "width": 1},
+                },
+                customdata=text,
+                hovertemplate="%{customdata} (%{x:.0f} s): end predicted at %{y:.0f} s<extra></extra>",
+                legend="legend3",
+            ),
+            row=3,
+            col=1,
+        )
+    fig.add_trace(  # each prediction holds until the next: the brain's view of the end over time
+        go.Scatter(
+            x=[p["t_s"] if math.isfinite(p["t_s"]) else t0 for p in ordered],
+            y=[p["end_s"] for p in ordered],
+            mode="lines",
+            line={"color": "#777777", "width": 1, "shape": "hv"},
+            showlegend=False,
+            hoverinfo="skip",
+        ),
+        row=3,
+        col=1,
+    )
+    ends = [p["end_s"] for p in predictions]
+    if isinstance(actual, int | float) and math.isfinite(actual):
+        fig.add_trace(
+            go.Scatter(
+                x=[t0, float(t[-1]) if t.size else t0],
+                y=[float(actual), float(actual)],
+                mode="lines",
+                name=f"actual end: {actual:.0f} s",
+                line={"color": ACTUAL_END_COLOUR, "width": 1.5},
+                legend="legend3",
+                hovertemplate=f"actual end: {actual:.0f} s<extra></extra>",
+            ),
+            row=3,
+            col=1,
+        )
+        ends.append(float(actual))
+    lo, hi = min(ends), max(ends)
+    pad = max(0.25 * (hi - lo), 50.0)  # room for the value above or below each mark
+    fig.update_yaxes(
+        title={"text": "predicted<br>end [s]", "font": {"size": 14}},
+        range=[lo - pad, hi + pad],
+        tickfont={"size": 13},
+        row=3,
+        col=1,
+    )
+    fig.update_layout(
+        height=600,
+        margin={"b": 100},
+        legend3={
+            "orientation": "h",
+            "x": 0.0,
+            "y": -0.12,
+            "yanchor": "top",
+            "font": {"size": 13},
+            "title": {"text": "mission time: "},
+        },
+    )
 
 
 # -- page parts --------------------------------------------------------------------------------
@@ -673,7 +847,8 @@ def _passed(t_s) -> str:
 
 
 _TRANSITION = re.compile(r"^\s*([-\d.]+) s (\S+) -> (\S+): (.*)$")
-_NOTE = re.compile(r"^\s*([-\d.]+) s \((\S+)\) (.*)$")
+# "12.0 s (follow continues): reason", as sim/metrics.py words a note; "(follow) reason" before it
+_NOTE = re.compile(r"^\s*([-\d.]+) s \((\S+)(?: continues)?\):? (.*)$")
 
 
 def load_events(out_dir: Path, metrics: dict) -> list[dict]:
@@ -964,8 +1139,9 @@ def write_report(
         full_html=False, include_plotlyjs=True, div_id="scene3d-plot"
     )
     events = load_events(out_dir, metrics)
-    notes = [e for e in events if e.get("from_phase") == e.get("to_phase")]
-    timeline = timeline_figure(cols, metrics.get("depth_bands_m"), notes, metrics).to_html(
+    predictions = mission_predictions(events, metrics)
+    notes = timeline_notes(events)
+    timeline = timeline_figure(cols, metrics.get("depth_bands_m"), notes, metrics, predictions).to_html(
         full_html=False, include_plotlyjs=False, div_id="timeline-plot"
     )
     pngs = {p.stem: p for p in sorted(out_dir.glob("*.png")) if p.stem not in FINDINGS_PNGS}

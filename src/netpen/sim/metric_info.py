@@ -72,8 +72,14 @@ METRICS: tuple[MetricInfo, ...] = (
     MetricInfo("distance_error_rms_m", "RMS distance-estimate error", "m", "{:.3f}", "RMS of d_est - d*"),
     MetricInfo("raw_fit_distance_error_rms_m", "RMS distance error of the raw plane fit", "m", "{:.3f}",
                "the thesis's single-ping fit against the truth, on the same run"),
-    MetricInfo("heading_error_rms_deg", "RMS heading error (psi - psi*)", "deg", "{:.2f}",
-               "heading against the true net normal"),
+    MetricInfo("heading_error_commanded_rms_deg", "RMS heading error vs commanded (psi - psi_d)", "deg",
+               "{:.2f}", "heading against the brain's heading reference: the tracking error, without "
+               "the commanded bow offset"),
+    MetricInfo("heading_offset_commanded_deg", "Commanded bow offset from the net normal", "deg", "{:.1f}",
+               "mean |psi_d - psi_n_est|: the heading turned on purpose from the net normal toward the "
+               "travel direction (guidance.look_ahead_yaw_deg)"),
+    MetricInfo("heading_error_rms_deg", "RMS heading error vs the true normal (psi - psi*)", "deg", "{:.2f}",
+               "heading against the true net normal; includes the commanded bow offset"),
     MetricInfo("speed_error_rms_mps", "RMS speed error", "m/s", "{:.3f}", "RMS of |(u, v)| - U_d"),
     MetricInfo("min_clearance_m", "Closest approach to any surface", "m", "{:.2f}",
                "smallest distance to any wall, floor, cone or mesh; negative: passed through",

@@ -164,6 +164,39 @@ def first_lap(cols: dict, net: Net, direction: str, start_s: float) -> tuple[flo
     return float(t[0]), float(t[done[0]])
 
 
+def commanded_heading_metrics(cols: dict, mask: np.ndarray) -> dict:
+    """The heading error against the commanded heading, and the commanded bow offset.
+
+    A deliberate heading offset from the net normal (``guidance.look_ahead_yaw_deg``) is
+    part of psi - psi* but no tracking error: these two numbers keep it apart. The
+    commanded heading is the brain's reference psi_d; the offset is psi_d less the net
+    normal the brain follows (``psi_n_est_rad``).
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns (this reads ``yaw_rad``, ``psi_d_rad`` and ``psi_n_est_rad``).
+    mask : numpy.ndarray of bool
+        Which log rows count.
+
+    Returns
+    -------
+    dict
+        ``heading_error_commanded_rms_deg``: RMS of psi - psi_d, deg; and
+        ``heading_offset_commanded_deg``: mean |psi_d - psi_n_est| (the offset's size whichever
+        way the vehicle travels), deg; NaN where no row counts.
+    """
+    psi_d = np.asarray(cols["psi_d_rad"], float)
+    error = _wrap(np.asarray(cols["yaw_rad"], float) - psi_d)[mask]
+    normal = np.asarray(cols.get("psi_n_est_rad", psi_d), float)
+    offset = np.abs(_wrap(psi_d - normal))[mask]
+    offset = offset[np.isfinite(offset)]
+    return {
+        "heading_error_commanded_rms_deg": math.degrees(_rms(error)),
+        "heading_offset_commanded_deg": math.degrees(float(np.mean(offset))) if offset.size else math.nan,
+    }
+
+
 FOLLOWING_PHASES = ("follow", "hold")  # the mission's and net following's tracking phases
 
 
@@ -273,6 +306,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "distance_error_rms_m": _rms((cols["d_est_m"] - d_true)[settled]),
         "raw_fit_distance_error_rms_m": _rms((cols["d_fit_m"] - d_true)[settled]),
         "heading_error_rms_deg": math.degrees(_rms(_wrap(cols["yaw_rad"] - cols["psi_true_rad"])[settled])),
+        **commanded_heading_metrics(cols, settled),
         "speed_error_rms_mps": _rms((speed - speed_d)[settled]),
         "min_clearance_m": float(clearance.distance_m[nearest]) if nearest is not None else math.nan,
         "closest_surface": clearance.names[int(clearance.surface[nearest])] if nearest is not None else "",
