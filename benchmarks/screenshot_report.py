@@ -1,9 +1,12 @@
 """Screenshots of a run's report.html for the README, taken with headless Chromium.
 
-    python benchmarks/screenshot_report.py runs/inspection/report.html
+    python benchmarks/screenshot_report.py                              # the default run
+    python benchmarks/screenshot_report.py runs/inspection/report.html  # a report made already
 
 writes ``docs/images/report-top.png`` (the verdict, the metrics and the 3-D scene)
-and ``docs/images/report-timeline.png`` (the timeline and the time plots). Only the
+and ``docs/images/report-timeline.png`` (the timeline and the time plots). Without a
+report it first makes the default run, ``netpen inspect``, in a temporary folder
+(``--run-dir`` keeps it), so the pictures show what the current code makes. Only the
 ``chromium`` command line is used (no playwright). Headless Chromium's
 ``--screenshot`` draws the top of the page, and scrolling to an anchor leaves it
 blank, so the second shot opens a temporary copy of the page in which a script
@@ -98,24 +101,56 @@ def shrink(png: Path, max_kb: int) -> None:
     small.save(png, optimize=True)
 
 
+def default_run(run_dir: Path) -> Path:
+    """Make the default run, ``netpen inspect --out run_dir``, and return its report.html.
+
+    The command line itself runs (this interpreter, so the same netpen and environment),
+    exactly as a user would make the report.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run's folder (netpen replaces a previous run's files there).
+
+    Returns
+    -------
+    Path
+        The report.
+    """
+    cmd = [sys.executable, "-c", "from netpen.cli import app; app()", "inspect", "--out", str(run_dir)]
+    print(f"running netpen inspect --out {run_dir}", file=sys.stderr)
+    subprocess.run(cmd, check=True)
+    return run_dir / "report.html"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Take both screenshots; returns the exit status."""
+    """Take both screenshots (making the default run first when no report is given); returns
+    the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("report", type=Path, nargs="?", default=ROOT / "runs" / "inspection" / "report.html")
+    ap.add_argument("report", type=Path, nargs="?", default=None, help="report.html [the default run's]")
+    ap.add_argument(
+        "--run-dir", type=Path, default=None, help="keep the default run here [a temporary folder]"
+    )
     ap.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "images")
     ap.add_argument("--width", type=int, default=1400)
     ap.add_argument("--height", type=int, default=1000)
     ap.add_argument("--max-kb", type=int, default=380)
     args = ap.parse_args(argv)
-    if not args.report.is_file():
-        print(f"{args.report}: no such report (run `netpen inspect --out runs/inspection`)", file=sys.stderr)
-        return 1
-    args.out_dir.mkdir(parents=True, exist_ok=True)
-    for name, anchor in SHOTS:
-        png = args.out_dir / name
-        screenshot(args.report, png, anchor, args.width, args.height)
-        shrink(png, args.max_kb)
-        print(f"{png} ({png.stat().st_size // 1024} KB)")
+    if args.report is not None and args.run_dir is not None:
+        ap.error("give a report or --run-dir, not both")
+    with tempfile.TemporaryDirectory() as tmp:
+        report = args.report
+        if report is None:
+            report = default_run(args.run_dir or Path(tmp) / "inspection")
+        if not report.is_file():
+            print(f"{report}: no such report (run `netpen inspect --out runs/inspection`)", file=sys.stderr)
+            return 1
+        args.out_dir.mkdir(parents=True, exist_ok=True)
+        for name, anchor in SHOTS:
+            png = args.out_dir / name
+            screenshot(report, png, anchor, args.width, args.height)
+            shrink(png, args.max_kb)
+            print(f"{png} ({png.stat().st_size // 1024} KB)")
     return 0
 
 

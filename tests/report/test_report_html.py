@@ -276,6 +276,13 @@ def test_scene_axes_have_titles_and_depth_reads_down(report):
     # z is up in the scene (the surface on top); its ticks read as depth, 0 at the surface
     assert list(scene.zaxis.tickvals) == [-float(x) for x in scene.zaxis.ticktext]
     assert scene.zaxis.ticktext[0] == "0" and all(float(x) >= 0 for x in scene.zaxis.ticktext)
-    # the camera stands back far enough that the axis titles stay on the canvas
+    # the camera stands back far enough that the axis titles stay on the canvas, the colour bar
+    # lies under the scene (beside it, it took the width the titles need) and the page keeps the
+    # scene's box square (the scene fills a plot by its height; a fixed height in a narrow column
+    # pushed the titles off the sides)
     eye = scene.camera.eye
     assert math.hypot(eye.x, eye.y, eye.z) > 2.4
+    fig = scene_figure(cols, world.net, g.unit_beams_d(), g.p_dvl_b_m)
+    trajectory = next(tr for tr in fig.data if (tr.name or "").startswith("trajectory"))
+    assert trajectory.line.colorbar.orientation == "h" and fig.layout.height is None
+    assert re.search(r"#scene3d \{ aspect-ratio: 1 / 1;", report.read_text())

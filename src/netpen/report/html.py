@@ -269,10 +269,9 @@ def scene_figure(
             },
             "aspectmode": "data",
             # far enough that the axis titles, drawn outside the tick labels, stay on the canvas
-            "camera": {"eye": {"x": 1.75, "y": 1.75, "z": 0.95}},
+            "camera": {"eye": {"x": 2.0, "y": 2.0, "z": 1.08}},
         },
         margin={"l": 0, "r": 0, "t": 36, "b": 0},
-        height=640,
         title={"text": "Net, trajectory and DVL hits", "font": {"size": 16}},
         legend={"x": 0.0, "y": 1.0, "font": {"size": 13}, "bgcolor": "rgba(255,255,255,0.8)"},
     )
@@ -1091,6 +1090,7 @@ tr.note td { color: #555555; font-style: italic; }
 figure { margin: 0; } figure img { width: 100%; height: auto; border: 1px solid #eeeeee; }
 figcaption { color: #555555; font-size: 0.9em; margin: 2px 0 8px; }
 #coverage figure { max-width: 1100px; }
+#scene3d { aspect-ratio: 1 / 1; min-height: 460px; max-height: 720px; }
 details { margin-top: 1.5em; } .raw td { word-break: break-word; max-width: 900px; }
 """
 
@@ -1136,7 +1136,13 @@ def write_report(
         scenario = _scenario_of(out_dir)
     settle = scenario.metrics.settle_s if scenario is not None else 0.0
     scene = scene_figure(cols, net, beams_b, p_dvl_b, settle).to_html(
-        full_html=False, include_plotlyjs=True, div_id="scene3d-plot"
+        full_html=False,
+        include_plotlyjs=True,
+        div_id="scene3d-plot",
+        # as tall as its box (CSS keeps the box square): the scene fills a plot by its height,
+        # so a fixed height in a narrow column pushed the axis titles off the sides
+        default_height="100%",
+        config={"responsive": True},
     )
     events = load_events(out_dir, metrics)
     predictions = mission_predictions(events, metrics)
