@@ -13,7 +13,10 @@
     netpen detect IMAGES... --out DIR          holes in net images (annotated images, findings.csv)
     netpen export RUN --format mcap            a run as MCAP for Foxglove
 
-Bad input gets one line on stderr naming the field, and exit code 2.
+Bad input gets one line on stderr naming the field, and exit code 2; so does a command (or a
+scenario) that needs an optional extra which is not installed, naming the extra. ``netpen sweep``
+exits 1 when a run of the campaign failed. SIGINT/SIGTERM during ``run``/``inspect`` stop the run
+cleanly (a readable log.parquet, metrics.json marked interrupted) and exit 130/143.
 """
 
 from __future__ import annotations
@@ -27,18 +30,17 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
+from typer.core import TyperGroup
 
+from netpen._extras import MissingExtraError, missing_extra_message, require
 from netpen.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+from netpen.sim.stop import RunInterrupted, StopRequest, stop_on_signals
 
-app = typer.Typer(
-    add_completion=False,
-    no_args_is_help=True,
-    help="netpen: autonomous DVL net-pen following for ROVs, and its simulator.",
-)
 console = Console()
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 EXIT_BAD_INPUT = 2
+EXIT_RUNS_FAILED = 1  # netpen sweep: the campaign ran, and some of its runs failed
 
 
 def _fail(message: str) -> None:
@@ -46,11 +48,43 @@ def _fail(message: str) -> None:
     raise typer.Exit(EXIT_BAD_INPUT)
 
 
+class _Commands(TyperGroup):
+    """The command group: an optional extra missing anywhere below a command becomes its one line
+    and exit 2 (one place for every command, the ones registered from other modules too)."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except MissingExtraError as exc:
+            _fail(str(exc))
+
+
+app = typer.Typer(
+    cls=_Commands,
+    add_completion=False,
+    no_args_is_help=True,
+    help="netpen: autonomous DVL net-pen following for ROVs, and its simulator.",
+)
+
+
 def _load(path: Path | None) -> Scenario:
     try:
         return load_scenario(path) if path is not None else default_scenario()
     except ScenarioError as exc:
         _fail(str(exc))
+
+
+def _mesh_warnings(s: Scenario) -> list[str]:
+    """A mesh net's file read and checked now (one line and exit 2 for a file that cannot be a
+    net, before anything runs); its warnings (a closed mesh, gaps, upside down) returned."""
+    if s.net.kind != "mesh":
+        return []
+    from netpen.world.mesh_net import MeshFileError, read_mesh_file
+
+    try:
+        return list(read_mesh_file(s.net.path, s.net.scale, s.net.z_up, s.net.offset_ned_m).warnings)
+    except MeshFileError as exc:
+        _fail(f"net.path: {exc}")
 
 
 # what the end-of-run table shows (labels, units and limits: sim/metric_info.py)
@@ -104,10 +138,11 @@ def run(
     ] = None,
 ) -> None:
     """Run a scenario; writes log.parquet, metrics.json, scenario.toml, figures and report.html."""
-    s = _load(scenario)
-    if engine is not None and engine not in ("python", "compiled"):
-        _fail(f"--engine: {engine!r} is not python or compiled")
-    _run(s, out, seed, duration_s, figures, SUMMARY_KEYS, engine)
+    with stop_on_signals() as stop:  # from the start: a signal while loading is noted too
+        s = _load(scenario)
+        if engine is not None and engine not in ("python", "compiled"):
+            _fail(f"--engine: {engine!r} is not python or compiled")
+        _run(s, out, seed, duration_s, figures, SUMMARY_KEYS, engine, stop)
 
 
 @app.command()
@@ -126,15 +161,48 @@ def inspect(
     """Inspect a whole net pen unattended: every depth band, all the way round; report.html at the end."""
     from netpen.scenario import default_inspection_scenario
 
-    s = _load(scenario) if scenario is not None else default_inspection_scenario()
-    if s.task != "inspection":
-        _fail(f'{scenario}: task: netpen inspect needs task = "inspection" (got {s.task!r}); use netpen run')
-    if engine is not None and engine not in ("python", "compiled"):
-        _fail(f"--engine: {engine!r} is not python or compiled")
-    _run(s, out, seed, duration_s, figures, INSPECTION_KEYS + SUMMARY_KEYS, engine)
+    with stop_on_signals() as stop:  # from the start: a signal while loading is noted too
+        s = _load(scenario) if scenario is not None else default_inspection_scenario()
+        if s.task != "inspection":
+            _fail(
+                f'{scenario}: task: netpen inspect needs task = "inspection" (got {s.task!r}); use netpen run'
+            )
+        if engine is not None and engine not in ("python", "compiled"):
+            _fail(f"--engine: {engine!r} is not python or compiled")
+        _run(s, out, seed, duration_s, figures, INSPECTION_KEYS + SUMMARY_KEYS, engine, stop)
 
 
-def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, keys, engine=None) -> None:
+def _interrupted(exc: RunInterrupted, out_dir: Path) -> None:
+    """One line for a run stopped by a signal (where its log is), and the signal's exit code."""
+    why = f"interrupted ({exc.signal_name})"
+    if exc.stage == "starting":
+        err_console.print(f"{why} before the run started: nothing simulated ({out_dir})", markup=False)
+    elif exc.stage == "running":
+        t_end = exc.result.metrics.get("sim_time_s", math.nan) if exc.result is not None else math.nan
+        err_console.print(
+            f"{why} at t = {t_end:.1f} s: the log so far is in {out_dir}/log.parquet, its metrics in "
+            f"{out_dir}/metrics.json",
+            markup=False,
+        )
+    else:
+        err_console.print(
+            f"{why} while writing the report: the run was complete, its log is in {out_dir}/log.parquet",
+            markup=False,
+        )
+    raise typer.Exit(exc.exit_code)
+
+
+def _run(
+    s: Scenario,
+    out: Path | None,
+    seed,
+    duration_s,
+    figures: bool,
+    keys,
+    engine=None,
+    stop: StopRequest | None = None,
+) -> None:
+    stop = stop if stop is not None else StopRequest()
     given = (("seed", seed), ("duration_s", duration_s), ("sim.engine", engine))
     changes = {k: v for k, v in given if v is not None}
     if engine == "compiled" and s.mission.plan != "fixed":
@@ -159,14 +227,16 @@ def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, keys, e
             _fail(str(exc).replace("<with_changes>", "command line"))
     out_dir = out if out is not None else Path("runs") / s.name
     from netpen.sim.metric_info import BY_KEY, format_value, limit_text
-    from netpen.sim.runner import previous_run_files, simulate  # heavy imports only when running
+    from netpen.sim.runner import previous_run_files, require_extras, simulate  # heavy: only to run
     from netpen.sim.verdict import foreseeable_problems
 
+    require_extras(s)  # before the header: a missing extra is the one line
+    problems = _mesh_warnings(s) + foreseeable_problems(s)
     console.print(
         f"[bold]netpen[/] {s.task.replace('_', ' ')}: {s.name} "
         f"(seed {s.seed}, up to {s.duration_s:g} s) -> {out_dir}"
     )
-    for problem in foreseeable_problems(s):
+    for problem in problems:
         err_console.print(f"warning: {problem}", markup=False)
     replaced = previous_run_files(out_dir)
     if replaced:
@@ -191,8 +261,11 @@ def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, keys, e
             )
         except ScenarioError as exc:
             _fail(str(exc))
-        except KeyboardInterrupt:
-            err_console.print(f"interrupted: the log so far is in {out_dir}/log.parquet")
+        except RunInterrupted as exc:
+            bar.stop()
+            _interrupted(exc, out_dir)
+        except KeyboardInterrupt:  # handlers not ours (a host that keeps its own): the log is streamed
+            err_console.print(f"interrupted: the log so far is in {out_dir}/log.parquet or log.arrows")
             raise typer.Exit(130) from None
         end_s = result.metrics["sim_time_s"]
         if s.task == "inspection" and end_s < s.duration_s:  # the mission ended: so does the bar
@@ -210,15 +283,23 @@ def _run(s: Scenario, out: Path | None, seed, duration_s, figures: bool, keys, e
     console.print(f"[bold {colour}]{m['verdict']}[/]", soft_wrap=True)
     written = sorted(p.name for p in out_dir.iterdir())
     console.print(f"wrote {out_dir}/: {', '.join(written)}")
+    if stop:  # after the run had ended: everything is written
+        err_console.print(f"interrupted ({stop.name}) after the run had ended: its outputs are in {out_dir}/")
+        raise typer.Exit(stop.exit_code)
 
 
 @app.command()
 def check(scenario: Annotated[Path, typer.Argument(help="Scenario TOML to validate.")]) -> None:
     """Validate a scenario file without running it; warn about what would make its result meaningless."""
+    from netpen.sim.runner import require_extras
     from netpen.sim.verdict import foreseeable_problems
 
     s = _load(scenario)
-    problems = foreseeable_problems(s)
+    problems = _mesh_warnings(s) + foreseeable_problems(s)
+    try:
+        require_extras(s)
+    except MissingExtraError as exc:  # a valid scenario that this install cannot run
+        problems.append(str(exc))
     for problem in problems:
         err_console.print(f"warning: {scenario}: {problem}", markup=False)
     state = f"ok with {len(problems)} warning(s)" if problems else "ok"
@@ -341,6 +422,22 @@ def sweep(
     for f in failures[:10]:
         console.print(f"[red]failed[/] {f}", markup=True)
     console.print(f"wrote {out}/results/ (one Parquet file a run) and {out}/results.parquet")
+    # a script or CI job must not take a campaign with failed runs for a good one; a resumed
+    # campaign counts the failures it skipped too (they are in its results)
+    ids = {r.run_id for r in c.runs}
+    failed = len(ids & (finished_run_ids(out) - finished_run_ids(out, include_failed=False)))
+    if failed:
+        earlier = failed - summary.failed
+        note = (
+            f", {earlier} of them in an earlier invocation (--retry-failed runs them again)"
+            if earlier
+            else ""
+        )
+        err_console.print(
+            f"{failed} of {len(ids)} run(s) failed{note}; their errors are in {out}/results.parquet",
+            markup=False,
+        )
+        raise typer.Exit(EXIT_RUNS_FAILED)
 
 
 @app.command()
@@ -358,10 +455,7 @@ def tune(
     if engine not in ENGINES:
         _fail(f"--engine: {engine!r} is not one of {', '.join(ENGINES)}")
 
-    try:
-        import optuna  # noqa: F401
-    except ImportError:
-        _fail("netpen tune needs Optuna: pip install 'netpen[tune]'")
+    require("optuna", "netpen tune", "tune")
     try:
         job = load_tune(spec)
     except ScenarioError as exc:
@@ -480,10 +574,9 @@ def detect(
     ] = 0,
 ) -> None:
     """Find holes in net images: annotated images and findings.csv (needs the vision extra)."""
-    try:
-        from netpen.vision.holes import detect_images
-    except ImportError as exc:
-        _fail(f"netpen detect needs the vision extra ({exc.name} is missing): pip install 'netpen[vision]'")
+    from netpen.vision.holes import detect_images
+
+    require("cv2", "netpen detect", "vision")  # the detector is OpenCV's: say so before any work
     if evaluate > 0:
         from netpen.vision.evaluate import evaluate as run_evaluation
 
@@ -521,7 +614,9 @@ def _register_device_commands() -> None:
         from netpen.live.command import live, replay
         from netpen.sil.command import sil
     except ImportError as exc:
-        missing = exc.name or "a device library"
+        if exc.name is not None and exc.name.split(".")[0] == "netpen":
+            raise  # netpen's own module: a bug to show, not an extra to install
+        missing = (exc.name or "a device library").split(".")[0]
         for name in ("sil", "live", "replay"):
             _register_unavailable(name, missing)
         return
@@ -538,7 +633,7 @@ def _register_unavailable(name: str, missing: str) -> None:
     @app.command(name, context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
     def unavailable(ctx: typer.Context) -> None:
         """Needs the live extra (pymavlink, crcmod, pyserial), which is not installed."""
-        _fail(f"netpen {name} needs the live extra ({missing} is missing): pip install 'netpen[live]'")
+        _fail(missing_extra_message(f"netpen {name}", "live", missing))
 
 
 _register_device_commands()

@@ -38,8 +38,11 @@ def export(
     out : pathlib.Path, optional
         The file to write; default ``RUN/log.mcap``.
     """
+    from netpen._extras import require
     from netpen.sim.log import PARQUET_NAME, STREAM_NAME
 
+    # first: without the library nothing else about the command matters
+    require("mcap", "netpen export", "export")
     fmt = format.strip().lower()
     if fmt not in FORMATS:
         _fail(f"unknown format {format!r}; choose one of: {', '.join(FORMATS)}")
@@ -49,9 +52,7 @@ def export(
         _fail(f"{run} has no {PARQUET_NAME} (not a run folder?)")
     if not (run / "scenario.toml").exists():
         _fail(f"{run} has no scenario.toml")
-    try:
-        from netpen.export.mcap_export import export_mcap
-    except ImportError as exc:
-        _fail(f"export to mcap needs the mcap library ({exc.name} is missing): pip install 'netpen[export]'")
+    from netpen.export.mcap_export import export_mcap
+
     path = export_mcap(run, out)
     typer.echo(str(path))

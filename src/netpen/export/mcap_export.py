@@ -518,7 +518,10 @@ def export_mcap(run_dir: str | Path, out_path: str | Path | None = None) -> Path
         When the folder has no log (log.parquet or log.arrows) or no scenario.toml.
     """
     import pyarrow as pa
-    from mcap.writer import Writer
+
+    from netpen._extras import require
+
+    Writer = require("mcap.writer", "export to MCAP (netpen.export)", "export").Writer
 
     from netpen.scenario import load_scenario
     from netpen.sim.build import build_net, dvl_geometry, world_vehicle

@@ -361,16 +361,17 @@ def warm_up(s, world, brain) -> None:
 
 
 def run_compiled(
-    s, world, brain, log, progress=None, chunk_s: float = 600.0, on_events=None
+    s, world, brain, log, progress=None, chunk_s: float = 600.0, on_events=None, stop=None
 ) -> tuple[int, list]:
     """Run scenario ``s`` on the compiled engine; rows go to ``log`` (a RunLog) chunk by
     chunk, the mission's events to ``on_events(events)`` as each chunk ends. Returns the
-    mission's events."""
+    mission's events. ``stop`` (a :class:`netpen.sim.stop.StopRequest`): when set, no further
+    chunk starts (a signal waits for the chunk in flight: the kernel is never unwound)."""
     p = _prepare(s, world, brain, chunk_s)
     noted: set[str] = set()
     all_events: list = []
     k, done = 0, False
-    while k <= p.total_steps and not done:
+    while k <= p.total_steps and not done and not (stop is not None and stop.signum is not None):
         k, rows, n_events, done = _chunk(p, k, k + p.steps_per_chunk)
         log_f, log_thr, log_rng, log_wat, log_tel, log_ph, log_nav = (b[:rows] for b in p.bufs)
         cols: dict[str, object] = {name: log_f[:, i].copy() for i, name in enumerate(STATE_COLUMNS)}

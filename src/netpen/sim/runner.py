@@ -19,14 +19,16 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from netpen._extras import require
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.frames import wrap_angle
 from netpen.operator_input import validate
 from netpen.scenario import Scenario
-from netpen.sim.build import build_brain, build_payload, build_world
+from netpen.sim.build import build_brain, build_payload, build_world, camera_images
 from netpen.sim.log import RANGE_COLUMNS, STATE_COLUMNS, WATER_COLUMNS, RunLog, columns_of, thrust_columns
 from netpen.sim.metrics import compute_metrics, mission_metrics
 from netpen.sim.schedule import PeriodicSchedule
+from netpen.sim.stop import RunInterrupted, StopRequest, stop_on_signals
 from netpen.sim.verdict import run_verdict
 
 ProgressFn = Callable[[float, float], None]  # (sim time done, sim time total)
@@ -96,8 +98,50 @@ def simulate(
     -------
     SimResult
         The scenario, the metrics (as in metrics.json), the log table and the folder.
+
+    Raises
+    ------
+    netpen.sim.stop.RunInterrupted
+        SIGINT or SIGTERM came (handled while the run goes, :func:`~netpen.sim.stop.stop_on_signals`):
+        the log was closed (a readable log.parquet) and metrics.json holds what ran, marked
+        ``interrupted``; a KeyboardInterrupt.
+    netpen._extras.MissingExtraError
+        The scenario needs an extra that is not installed (:func:`require_extras`).
+    netpen.world.mesh_net.MeshFileError
+        A mesh net's file cannot be a net.
     """
-    s = scenario
+    with stop_on_signals() as stop:
+        return _simulate(scenario, out_dir, progress, figures, status, stop)
+
+
+def require_extras(s: Scenario) -> None:
+    """Raise before anything runs when scenario ``s`` needs an optional part that is missing.
+
+    The default install runs every scenario except a python-engine inspection with camera
+    images (``[camera] images``, or ``[net.damage]``): its hole detector is OpenCV's (the
+    ``vision`` extra). An inspection without images (the built-in one) needs nothing more; its
+    payload keeps the odometry, the DVL hits and the net's shape. A mesh net needs the ``mesh``
+    extra, raised where the file is read (:func:`netpen.world.mesh_net.read_mesh_file`).
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario to run.
+
+    Raises
+    ------
+    netpen._extras.MissingExtraError
+        One line naming the feature and the extra.
+    """
+    if s.task == "inspection" and s.sim.engine == "python" and camera_images(s):
+        require("cv2", "the inspection's hole detection ([camera] images, [net.damage])", "vision")
+
+
+def _simulate(s: Scenario, out_dir, progress, figures: bool, status, stop: StopRequest) -> SimResult:
+    """:func:`simulate` inside its signal handlers: ``stop`` is checked between steps (python
+    engine) or chunks (compiled engine) and before each figure; a stop closes the log, writes
+    the metrics of what ran and raises :class:`~netpen.sim.stop.RunInterrupted`."""
+    require_extras(s)
     out = Path(out_dir) if out_dir is not None else None
     world = build_world(s)
     brain = build_brain(s)
@@ -106,6 +150,8 @@ def simulate(
             stale.unlink()
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(s.to_toml(self_contained=True))
+    if stop:
+        raise RunInterrupted(stop, "starting", None, out)
     log = RunLog(out)
     say = status or (lambda text: None)
     say(COMPILING)
@@ -115,24 +161,40 @@ def simulate(
     if s.sim.engine == "compiled":
         from netpen.sim.compiled import run_compiled, warm_up
 
-        warm_up(s, world, brain)  # kernel compile/load is not part of the run's wall time
+        try:
+            warm_up(s, world, brain)  # kernel compile/load is not part of the run's wall time
+        except BaseException:
+            log.close()
+            raise
         say("simulating")
         wall_start = time.perf_counter()
         events_file = _events_file(s, out)
         try:
             events = run_compiled(
-                s, world, brain, log, progress, on_events=lambda evs: _write_events(events_file, evs)
+                s,
+                world,
+                brain,
+                log,
+                progress,
+                on_events=lambda evs: _write_events(events_file, evs),
+                stop=stop,
             )
         finally:
             table = log.close()
             if events_file is not None:
                 events_file.close()
     else:
-        world.warm_up()  # kernel compile/load is not part of the run's wall time
+        try:
+            world.warm_up()  # kernel compile/load is not part of the run's wall time
+        except BaseException:
+            log.close()
+            raise
         say("simulating")
         wall_start = time.perf_counter()
-        table, events, payload = _run_python(s, world, brain, log, out, progress)
+        table, events, payload = _run_python(s, world, brain, log, out, progress, stop)
     wall_time = time.perf_counter() - wall_start
+    if stop:
+        _stopped(s, out, table, events, payload, world, wall_time, stop)
     if progress is not None:  # a mission may end before duration_s: the bar shows where it did
         progress(float(table.column("t_s")[-1].as_py()) if table.num_rows else 0.0, s.duration_s)
     cols = columns_of(table)
@@ -155,43 +217,94 @@ def simulate(
         findings, score, extra = inspection_results(payload, world, s)
         metrics.update(extra)
     metrics["verdict_status"], metrics["verdict"], metrics["verdict_reasons"] = run_verdict(metrics, s, cols)
+    result = SimResult(s, metrics, table, out, payload)
+    if out is None:
+        return result
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+
+    def reporting_stopped() -> None:
+        # each file is whole when this is asked: a stop leaves no half-written figure
+        if stop:
+            metrics["interrupted"] = (
+                f"{stop.name} while writing the figures and report (the run was complete)"
+            )
+            (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            raise RunInterrupted(stop, "reporting", result, out)
+
+    if findings is not None and world.camera is not None:
+        from netpen.sim.inspection_score import write_findings
+
+        write_findings(out, findings, score, payload.looks)
+    if figures:
+        reporting_stopped()
+        from netpen.report.figures import write_figures
+
+        write_figures(cols, world.net, s, out)
+        reporting_stopped()
+        if coverage is not None:
+            from netpen.sim.coverage import write_coverage_figure
+
+            write_coverage_figure(coverage, out / "coverage.png")
+            reporting_stopped()
+        if payload is not None:
+            from netpen.report.findings import write_findings_figures, write_shape_figure
+
+            if world.camera is not None:
+                write_findings_figures(out, payload, findings, world.damage)
+                reporting_stopped()
+            if payload.shape is not None:
+                from netpen.sim.inspection_score import true_shape
+
+                write_shape_figure(out, payload.shape, true_shape(world.net, payload.shape))
+                reporting_stopped()
+        from netpen.report.html import write_report
+
+        geometry = world.dvl.geometry  # where the beams really point (the scene shows the truth)
+        write_report(
+            out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name, scenario=s
+        )
+    return result
+
+
+def _stopped(s: Scenario, out, table, events, payload, world, wall_time: float, stop: StopRequest) -> None:
+    """A run stopped by a signal: the metrics of what ran, marked interrupted, into metrics.json
+    (no findings, figures or report: they need the whole mission, and a stop asked for an end),
+    then :class:`~netpen.sim.stop.RunInterrupted`."""
+    if payload is not None:
+        payload.finish()  # its detector thread
+    if table.num_rows == 0:
+        raise RunInterrupted(stop, "starting", None, out)
+    cols = columns_of(table)
+    t_end = float(cols["t_s"][-1])
+    note = f"{stop.name} at t = {t_end:.1f} s of {s.duration_s:g} s"
+    try:
+        metrics = compute_metrics(cols, s, world.net, wall_time)
+        if s.task == "inspection":
+            from netpen.sim.build import mission_bands
+
+            metrics.update(mission_metrics(events, mission_bands(s), cols))
+        reasons = run_verdict(metrics, s, cols)[2]
+    except Exception as exc:  # a run cut very short can lack what a metric needs
+        metrics = {"sim_time_s": t_end, "metrics_error": f"{type(exc).__name__}: {exc}"}
+        reasons = []
+    metrics["engine"] = s.sim.engine
+    metrics["interrupted"] = note
+    metrics["verdict_status"] = "interrupted"
+    metrics["verdict"] = f"INTERRUPTED ({note}): the metrics cover what ran"
+    metrics["verdict_reasons"] = reasons
     if out is not None:
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        if findings is not None and world.camera is not None:
-            from netpen.sim.inspection_score import write_findings
-
-            write_findings(out, findings, score, payload.looks)
-        if figures:
-            from netpen.report.figures import write_figures
-
-            write_figures(cols, world.net, s, out)
-            if coverage is not None:
-                from netpen.sim.coverage import write_coverage_figure
-
-                write_coverage_figure(coverage, out / "coverage.png")
-            if payload is not None:
-                from netpen.report.findings import write_findings_figures, write_shape_figure
-
-                if world.camera is not None:
-                    write_findings_figures(out, payload, findings, world.damage)
-                if payload.shape is not None:
-                    from netpen.sim.inspection_score import true_shape
-
-                    write_shape_figure(out, payload.shape, true_shape(world.net, payload.shape))
-            from netpen.report.html import write_report
-
-            geometry = world.dvl.geometry  # where the beams really point (the scene shows the truth)
-            write_report(
-                out, cols, world.net, metrics, geometry.unit_beams_d(), geometry.p_dvl_b_m, s.name, scenario=s
-            )
-    return SimResult(s, metrics, table, out, payload)
+    raise RunInterrupted(stop, "running", SimResult(s, metrics, table, out, payload), out)
 
 
-def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progress) -> tuple:
+def _run_python(
+    s: Scenario, world, brain, log: RunLog, out: Path | None, progress, stop: StopRequest | None = None
+) -> tuple:
     """The reference engine: the world and brain objects, message by message. Returns the
     log table, the brain's mission events and the inspection payload (None unless an
     inspection): it gets the sensor messages and the brain's telemetry, and triggers the
-    world's camera when it wants a frame."""
+    world's camera when it wants a frame. A ``stop`` that is set ends the loop before the next
+    step."""
     physics_hz = s.sim.physics_hz
     dt = 1.0 / physics_hz
     total_steps = int(round(s.duration_s * physics_hz))
@@ -218,9 +331,10 @@ def _run_python(s: Scenario, world, brain, log: RunLog, out: Path | None, progre
     )
     payload = build_payload(s) if s.task == "inspection" else None
     camera = world.camera is not None and payload is not None
+    stop = stop if stop is not None else StopRequest()
     k = 0
     try:
-        while k <= total_steps:
+        while k <= total_steps and stop.signum is None:
             t = k * dt
             for schedule, sample in sensors:
                 if schedule.fire_if_due(k):

@@ -43,6 +43,7 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, ClassVar, Literal
 
+from netpen._extras import missing_extra_message
 from netpen.scenario import ScenarioError
 
 Engine = Literal["process", "dask", "ray"]
@@ -342,7 +343,7 @@ class DaskExecutor(Executor):
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError("engine 'dask' needs the extra: pip install 'netpen[dask]'") from exc
+            raise EngineError(missing_extra_message("engine 'dask'", "dask", "distributed")) from exc
         if not self.address:
             self._cluster = LocalCluster(
                 n_workers=self.workers,
@@ -415,7 +416,7 @@ class RayExecutor(Executor):
         try:
             import ray
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError("engine 'ray' needs the extra: pip install 'netpen[ray]'") from exc
+            raise EngineError(missing_extra_message("engine 'ray'", "ray", "ray")) from exc
         ray.init(
             address=self.address or None,
             num_cpus=None if self.address else self.workers,

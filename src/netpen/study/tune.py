@@ -278,8 +278,9 @@ def run_tuning(
     Writes ``best.toml`` (the best parameters as a scenario snippet), ``history.csv``
     (every trial: parameters, objective, metrics) and ``history.png``.
     """
-    import optuna
+    from netpen._extras import require
 
+    optuna = require("optuna", "gain tuning (netpen tune)", "tune")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     spec = job.spec
     out = Path(out_dir)

@@ -56,9 +56,14 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 from scipy import ndimage
+
+from netpen._extras import deferred_import
+
+# OpenCV (the vision extra) loads at the first detection: the settings and findings above it are
+# plain dataclasses that the inspection payload imports on the default install
+cv2 = deferred_import("cv2", "hole detection (netpen.vision)", "vision")
 
 NOISE_MIN_FREQ = 0.3  # cycles/px: above this the spectrum's median is the sensor noise
 MIN_MESH_SNR = 4.0  # the mesh's band energy over the noise's, for a loss of it to be evidence

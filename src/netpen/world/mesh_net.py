@@ -316,8 +316,159 @@ def deformed_cage(net: Net, current_mps: float, toward_deg: float, **mesh_kw) ->
     )
 
 
+# A mesh file's plausible size: the largest side of its bounding box, after net.scale, m. A net pen
+# is metres to about a hundred metres across (a 40-200 m circumference cage is 13-64 m wide and
+# 10-50 m deep; the largest offshore pens about 110 m); a test-basin net is a few metres. Outside
+# these bounds the file is almost surely in other units: a CAD export in millimetres puts a 10 m
+# net at 10,000, one in kilometres at 0.01.
+MESH_EXTENT_BOUNDS_M = (1.0, 1000.0)
+MESH_SUFFIXES = (".obj", ".stl", ".ply")
+# edges of one face only, deeper than this below the net's top: gaps in the wall the DVL sees through
+GAP_DEPTH_M = 0.5
+
+
+class MeshFileError(ValueError):
+    """A mesh file that cannot be a net; the message is one line naming the file and the fault."""
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """A mesh file read and checked (:func:`read_mesh_file`).
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray, shape (n, 3)
+        Vertices in {n}: scaled, z down (flipped when the file is z-up), offset, m.
+    faces : numpy.ndarray of int, shape (m, 3)
+        Vertex indices of each triangle (polygons are split into triangles).
+    extent_m : numpy.ndarray, shape (3,)
+        Size of the bounding box along x, y, z, m.
+    closed : bool
+        Every edge is shared by two triangles (a solid, not an open net).
+    warnings : tuple of str
+        What makes the file doubtful as a net without making it unusable, one line each.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    extent_m: np.ndarray
+    closed: bool
+    warnings: tuple[str, ...]
+
+
+def read_mesh_file(path, scale: float = 1.0, z_up: bool = False, offset_ned_m=(0.0, 0.0, 0.0)) -> MeshFile:
+    """Read an OBJ/STL/PLY file as a net and check it (needs the ``mesh`` extra: trimesh).
+
+    Errors (:class:`MeshFileError`): an unknown suffix, an empty or unreadable file, no
+    triangles (random bytes or text read as a mesh give none), non-finite coordinates, face
+    indices outside the vertices, only degenerate triangles, or a size outside
+    :data:`MESH_EXTENT_BOUNDS_M` (another unit than metres: ``net.scale`` fixes it).
+    Warnings: a closed mesh (a solid: a net pen is open at its top), gaps in the wall (edges of
+    one triangle below the top), a net that lies above the surface (a z-up file read as NED).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The mesh file.
+    scale : float
+        Factor from the file's units to metres.
+    z_up : bool
+        The file is z-up (z is flipped) rather than NED.
+    offset_ned_m : array_like, shape (3,)
+        Added to the (scaled) vertices in {n}, m.
+
+    Returns
+    -------
+    MeshFile
+        The triangles (scaled, z down, offset) and the warnings.
+
+    Raises
+    ------
+    MeshFileError
+        The file cannot be a net (one line: the file and the fault).
+    netpen._extras.MissingExtraError
+        trimesh is not installed.
+    """
+    from pathlib import Path
+
+    from netpen._extras import require
+
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise MeshFileError(f"{p}: not an OBJ, STL or PLY file (suffix {p.suffix or 'none'!r})")
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise MeshFileError(f"{p}: cannot be read ({exc.strerror})") from None
+    if size == 0:
+        raise MeshFileError(f"{p}: empty file")
+    trimesh = require("trimesh", "a net from a mesh file (net.kind = 'mesh')", "mesh")
+    kind = suffix[1:].upper()
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # trimesh warns about what the checks below report
+            m = trimesh.load(p, force="mesh")
+    except Exception as exc:  # trimesh raises what its parsers raise: any of it means unreadable
+        detail = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+        raise MeshFileError(f"{p}: not a readable {kind} file ({detail})") from None
+    faces = np.asarray(getattr(m, "faces", np.zeros((0, 3))), dtype=np.int64)
+    v = np.asarray(getattr(m, "vertices", np.zeros((0, 3))), dtype=float)
+    if faces.ndim != 2 or faces.shape[0] == 0:
+        raise MeshFileError(f"{p}: no triangles: not {kind} mesh data (text, random bytes or only points?)")
+    if faces.shape[1] != 3:
+        raise MeshFileError(f"{p}: faces of {faces.shape[1]} vertices, not triangles")
+    if not np.all(np.isfinite(v)):
+        raise MeshFileError(f"{p}: coordinates that are not finite numbers (NaN or inf)")
+    if faces.min() < 0 or faces.max() >= len(v):
+        raise MeshFileError(f"{p}: faces that index vertices it does not have")
+    v = v * scale
+    if z_up:
+        v[:, 2] = -v[:, 2]
+    v = v + np.asarray(offset_ned_m, float)
+    tri = v[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    if not np.any(area2 > 0.0):
+        raise MeshFileError(f"{p}: every triangle is degenerate (zero area)")
+    extent = v.max(axis=0) - v.min(axis=0)
+    largest = float(extent.max())
+    lo, hi = MESH_EXTENT_BOUNDS_M
+    if not lo <= largest <= hi:
+        hint = (
+            f"millimetres? net.scale = {scale / 1000:g}"
+            if largest > hi
+            else f"kilometres? net.scale = {scale * 1000:g}"
+        )
+        raise MeshFileError(
+            f"{p}: {largest:.4g} m across (net.scale {scale:g}); a net is {lo:g} to {hi:g} m: "
+            f"in other units ({hint})"
+        )
+    # boundary edges: used by one triangle only
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    unique, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = unique[counts == 1]
+    closed = boundary.shape[0] == 0
+    warns = []
+    upside_down = float(v[:, 2].max()) <= 0.0
+    if upside_down:
+        warns.append(f"{p}: the whole net lies above the surface (down <= 0): a z-up file? net.z_up = true")
+    if closed:
+        warns.append(f"{p}: the mesh is closed (a solid?); a net pen is open at its top: every face is net")
+    elif not upside_down:  # upside down, the top would be the bottom: no gaps to tell
+        top = float(v[:, 2].min())
+        gaps = int(np.count_nonzero(np.all(v[boundary, 2] > top + GAP_DEPTH_M, axis=1)))
+        if gaps:
+            warns.append(
+                f"{p}: {gaps} open edge(s) more than {GAP_DEPTH_M:g} m below the top: gaps in the net "
+                "the DVL sees through"
+            )
+    return MeshFile(v, faces, extent, closed, tuple(warns))
+
+
 def mesh_from_file(path, scale: float = 1.0, offset_ned_m=(0.0, 0.0, 0.0), z_up: bool = False) -> MeshNet:
-    """A net from an OBJ/STL/PLY file (needs the optional ``trimesh``: pip install netpen[mesh]).
+    """A net from an OBJ/STL/PLY file (needs the ``mesh`` extra: trimesh).
 
     Parameters
     ----------
@@ -335,18 +486,18 @@ def mesh_from_file(path, scale: float = 1.0, offset_ned_m=(0.0, 0.0, 0.0), z_up:
     MeshNet
         Kind "mesh"; centre the mean horizontal vertex position, outline from the vertices within
         0.5 m of the shallowest one, wall depth the deepest vertex.
+
+    Raises
+    ------
+    MeshFileError
+        The file cannot be a net (:func:`read_mesh_file`).
+    netpen._extras.MissingExtraError
+        trimesh is not installed.
     """
-    try:
-        import trimesh
-    except ImportError as exc:  # pragma: no cover - depends on the extra
-        raise ImportError("loading a net mesh needs trimesh: pip install 'netpen[mesh]'") from exc
-    m = trimesh.load(path, force="mesh")
-    v = np.asarray(m.vertices, float) * scale
-    if z_up:
-        v[:, 2] = -v[:, 2]
-    v = v + np.asarray(offset_ned_m, float)
+    read = read_mesh_file(path, scale, z_up, offset_ned_m)
+    v = read.vertices
     c = v[:, :2].mean(axis=0)
     top = v[v[:, 2] <= v[:, 2].min() + 0.5, :2]
     ang = np.arctan2(top[:, 1] - c[1], top[:, 0] - c[0])
     outline = _line_outline(top[np.argsort(ang)], True)
-    return MeshNet("mesh", v, np.asarray(m.faces), c, float(v[:, 2].max()), outline)
+    return MeshNet("mesh", v, read.faces, c, float(v[:, 2].max()), outline)
