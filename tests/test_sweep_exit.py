@@ -35,6 +35,6 @@ def test_a_failed_run_makes_the_sweep_exit_1(tmp_path):
 
 
 def test_a_sweep_of_good_runs_exits_0(tmp_path):
-    r = _sweep(tmp_path, 'seeds = [1, 2]\n[set]\nduration_s = 5.0\n')
+    r = _sweep(tmp_path, "seeds = [1, 2]\n[set]\nduration_s = 5.0\n")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "failed" not in r.stderr
