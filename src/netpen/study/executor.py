@@ -43,7 +43,6 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, ClassVar, Literal
 
-from netpen._extras import missing_extra_message
 from netpen.scenario import ScenarioError
 
 Engine = Literal["process", "dask", "ray"]
@@ -343,7 +342,7 @@ class DaskExecutor(Executor):
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError(missing_extra_message("engine 'dask'", "dask", "distributed")) from exc
+            raise EngineError("engine 'dask' needs the extra: pip install 'netpen[dask]'") from exc
         if not self.address:
             self._cluster = LocalCluster(
                 n_workers=self.workers,
@@ -416,7 +415,7 @@ class RayExecutor(Executor):
         try:
             import ray
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError(missing_extra_message("engine 'ray'", "ray", "ray")) from exc
+            raise EngineError("engine 'ray' needs the extra: pip install 'netpen[ray]'") from exc
         ray.init(
             address=self.address or None,
             num_cpus=None if self.address else self.workers,
