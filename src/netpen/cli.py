@@ -50,7 +50,18 @@ def _fail(message: str) -> None:
 
 class _Commands(TyperGroup):
     """The command group: an optional extra missing anywhere below a command becomes its one line
-    and exit 2 (one place for every command, the ones registered from other modules too)."""
+    and exit 2 (one place for every command, the ones registered from other modules too); the
+    device commands load when asked for (:data:`_DEVICE_COMMANDS`)."""
+
+    def list_commands(self, ctx):
+        names = [n for n in super().list_commands(ctx) if n not in _DEVICE_COMMANDS]
+        at = names.index("export") if "export" in names else len(names)
+        return names[:at] + list(_DEVICE_COMMANDS) + names[at:]
+
+    def get_command(self, ctx, name):
+        if name in _DEVICE_COMMANDS and name not in self.commands:
+            self.commands[name] = _device_command(name)
+        return super().get_command(ctx, name)
 
     def invoke(self, ctx):
         try:
@@ -606,37 +617,43 @@ def detect(
     console.print(f"wrote {out}/findings.csv and an annotated image per input")
 
 
-def _register_device_commands() -> None:
-    """``netpen sil``, ``netpen live`` and ``netpen replay``: the devices' protocols need the
-    live extra (pymavlink, crcmod, pyserial); without it each command is there and says how
-    to get it."""
+# The device commands import their modules when asked for, not at every netpen start: the live
+# runner brings in the brain, the world and numba (seconds), and its protocols need the live extra
+# (pymavlink, crcmod, pyserial). So ``netpen inspect`` starts (and takes its signal handlers) in
+# well under a second, and without the extra each command is there and says how to get it.
+_DEVICE_COMMANDS = {
+    "sil": ("netpen.sil.command", "sil"),
+    "live": ("netpen.live.command", "live"),
+    "replay": ("netpen.live.command", "replay"),
+}
+
+
+def _device_command(name: str):
+    """The click command of a device command, its module imported now (a stand-in without the
+    live extra)."""
+    import importlib
+
+    module, attr = _DEVICE_COMMANDS[name]
+    sub = typer.Typer(add_completion=False)
     try:
-        from netpen.live.command import live, replay
-        from netpen.sil.command import sil
+        fn = getattr(importlib.import_module(module), attr)
     except ImportError as exc:
         if exc.name is not None and exc.name.split(".")[0] == "netpen":
             raise  # netpen's own module: a bug to show, not an extra to install
         missing = (exc.name or "a device library").split(".")[0]
-        for name in ("sil", "live", "replay"):
-            _register_unavailable(name, missing)
-        return
-    for command in (sil, live, replay):
-        app.command(help=_summary(command))(command)
+
+        @sub.command(name, context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+        def unavailable(ctx: typer.Context) -> None:
+            """Needs the live extra (pymavlink, crcmod, pyserial), which is not installed."""
+            _fail(missing_extra_message(f"netpen {name}", "live", missing))
+    else:
+        sub.command(name, help=_summary(fn))(fn)
+    return typer.main.get_command(sub)
 
 
 def _summary(fn) -> str:
     """A command's help: its docstring's first paragraph (the numpydoc sections are for the API)."""
     return (fn.__doc__ or "").strip().split("\n\n")[0]
-
-
-def _register_unavailable(name: str, missing: str) -> None:
-    @app.command(name, context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-    def unavailable(ctx: typer.Context) -> None:
-        """Needs the live extra (pymavlink, crcmod, pyserial), which is not installed."""
-        _fail(missing_extra_message(f"netpen {name}", "live", missing))
-
-
-_register_device_commands()
 
 
 def _register_export_command() -> None:

@@ -145,3 +145,15 @@ def test_handlers_are_left_alone_where_someone_else_owns_them():
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def test_the_command_line_starts_without_the_device_commands_or_the_simulator():
+    # the run's handlers go in when its command starts: what is imported before is the window in
+    # which a signal still acts the default way (nothing is written yet)
+    code = (
+        "import sys, netpen.cli\n"
+        "heavy = ('netpen.live', 'netpen.sil', 'netpen.sim.runner')\n"
+        "print(sorted(m for m in sys.modules if m.startswith(heavy)))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
