@@ -161,11 +161,7 @@ def _simulate(s: Scenario, out_dir, progress, figures: bool, status, stop: StopR
     if s.sim.engine == "compiled":
         from netpen.sim.compiled import run_compiled, warm_up
 
-        try:
-            warm_up(s, world, brain)  # kernel compile/load is not part of the run's wall time
-        except BaseException:
-            log.close()
-            raise
+        warm_up(s, world, brain)  # kernel compile/load is not part of the run's wall time
         say("simulating")
         wall_start = time.perf_counter()
         events_file = _events_file(s, out)
@@ -184,11 +180,7 @@ def _simulate(s: Scenario, out_dir, progress, figures: bool, status, stop: StopR
             if events_file is not None:
                 events_file.close()
     else:
-        try:
-            world.warm_up()  # kernel compile/load is not part of the run's wall time
-        except BaseException:
-            log.close()
-            raise
+        world.warm_up()  # kernel compile/load is not part of the run's wall time
         say("simulating")
         wall_start = time.perf_counter()
         table, events, payload = _run_python(s, world, brain, log, out, progress, stop)
