@@ -13,8 +13,6 @@ Library use::
 
 from __future__ import annotations
 
-from netpen.scenario import Scenario, ScenarioError, default_scenario, load_scenario
-
 __version__ = "0.1.0"
 
 __all__ = [
@@ -31,7 +29,13 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    # The simulator pulls in numba and pyarrow; import it only when asked for.
+    # Nothing is imported with the package itself: the command line's entry point installs its
+    # signal handlers before anything heavy loads (pydantic for the schema, numba and pyarrow
+    # for the simulator).
+    if name in ("Scenario", "ScenarioError", "default_scenario", "load_scenario"):
+        from netpen import scenario
+
+        return getattr(scenario, name)
     if name in ("simulate", "SimResult"):
         from netpen.sim import runner
 

@@ -103,6 +103,8 @@ SUMMARY_KEYS = (
     "crosstrack_true_max_abs_m",
     "crosstrack_true_rms_m",
     "distance_error_rms_m",
+    "heading_error_commanded_rms_deg",
+    "heading_offset_commanded_deg",
     "heading_error_rms_deg",
     "speed_error_rms_mps",
     "min_clearance_m",
