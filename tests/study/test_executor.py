@@ -60,7 +60,11 @@ def test_ray_without_ray_says_how_to_install_it():
     try:
         import ray  # noqa: F401
     except ImportError:
-        with pytest.raises(EngineError, match=r"pip install 'netpen\[ray\]'"):
+        with pytest.raises(
+            EngineError,
+            match=r"engine 'ray': needs the 'ray' extra \(ray is not installed\): "
+            r"pip install -c constraints.txt -e '\.\[ray\]'",
+        ):
             make_executor("ray").map(pow, [(2, 2)])
     else:  # pragma: no cover - Ray installed
         pytest.skip("Ray is installed")

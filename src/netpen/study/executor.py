@@ -12,10 +12,10 @@ job. Three engines run the jobs, chosen by name:
 ``"dask"``
     A Dask ``distributed`` cluster: the one at ``address`` (``tcp://host:8786``),
     or, without one, a local cluster of ``workers`` single-threaded processes
-    started for this executor and closed with it (``pip install 'netpen[dask]'``).
+    started for this executor and closed with it (the ``dask`` extra).
 ``"ray"``
     A Ray cluster at ``address``, or a local one with ``workers`` CPUs
-    (``pip install 'netpen[ray]'``).
+    (the ``ray`` extra).
 
 Every worker runs with ``NUMBA_NUM_THREADS=1`` unless the environment sets it
 (one simulation per core; see :func:`prepare_worker`). Use an executor as a
@@ -43,6 +43,7 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, ClassVar, Literal
 
+from netpen._extras import missing_extra_message
 from netpen.scenario import ScenarioError
 
 Engine = Literal["process", "dask", "ray"]
@@ -342,7 +343,7 @@ class DaskExecutor(Executor):
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError("engine 'dask' needs the extra: pip install 'netpen[dask]'") from exc
+            raise EngineError(missing_extra_message("engine 'dask'", "dask", "distributed")) from exc
         if not self.address:
             self._cluster = LocalCluster(
                 n_workers=self.workers,
@@ -415,7 +416,7 @@ class RayExecutor(Executor):
         try:
             import ray
         except ImportError as exc:  # pragma: no cover - depends on the extra
-            raise EngineError("engine 'ray' needs the extra: pip install 'netpen[ray]'") from exc
+            raise EngineError(missing_extra_message("engine 'ray'", "ray", "ray")) from exc
         ray.init(
             address=self.address or None,
             num_cpus=None if self.address else self.workers,
