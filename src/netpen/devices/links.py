@@ -50,6 +50,10 @@ class TcpClientLink:
     max_chunks_per_read : int
         Bound on the chunks one ``read`` drains (keeps a flooding peer from
         holding the caller).
+    clock : callable, optional
+        The clock the backoff runs on, s (default ``time.monotonic``); a lock-step runner
+        gives its simulated clock, so a DVL that returns is picked up at the same simulated
+        time however fast the run goes. Waits and the connect timeout stay real.
 
     Attributes
     ----------
@@ -66,8 +70,10 @@ class TcpClientLink:
         connect_timeout_s: float = 1.0,
         max_chunk: int = 65536,
         max_chunks_per_read: int = 64,
+        clock=None,
     ) -> None:
         self.host, self.port = host, int(port)
+        self._clock = clock if clock is not None else time.monotonic
         self.max_chunks_per_read = int(max_chunks_per_read)
         self.backoff_initial_s = float(backoff_initial_s)
         self.backoff_max_s = float(backoff_max_s)
@@ -76,7 +82,7 @@ class TcpClientLink:
         self.counters = RejectCounter()
         self._sock: socket.socket | None = None
         self._backoff_s = self.backoff_initial_s
-        self._next_attempt = 0.0  # monotonic time of the next allowed attempt
+        self._next_attempt = -math.inf  # time of the next allowed attempt (on clock)
         self._closed = False
 
     @property
@@ -85,7 +91,7 @@ class TcpClientLink:
         return self._sock is not None
 
     def _schedule_retry(self) -> None:
-        self._next_attempt = time.monotonic() + self._backoff_s
+        self._next_attempt = self._clock() + self._backoff_s
         self._backoff_s = min(self.backoff_max_s, self._backoff_s * 2.0)
 
     def _drop(self) -> None:
@@ -97,10 +103,9 @@ class TcpClientLink:
             self._schedule_retry()
 
     def _try_connect(self, deadline: float) -> None:
-        now = time.monotonic()
-        if self._closed or now < self._next_attempt:
+        if self._closed or self._clock() < self._next_attempt:
             return
-        timeout = max(0.01, min(self.connect_timeout_s, deadline - now))
+        timeout = max(0.01, min(self.connect_timeout_s, deadline - time.monotonic()))
         try:
             s = socket.create_connection((self.host, self.port), timeout=timeout)
         except OSError:
@@ -134,7 +139,7 @@ class TcpClientLink:
             if self._sock is None:
                 self._try_connect(deadline)
                 if self._sock is None:
-                    wait = min(deadline, self._next_attempt) - time.monotonic()
+                    wait = min(deadline - time.monotonic(), self._next_attempt - self._clock())
                     if time.monotonic() >= deadline:
                         break
                     time.sleep(max(0.0, min(wait, 0.05)))

@@ -295,6 +295,9 @@ class SimArduSub:
             _PeerWriter(self), srcSystem=self.system_id, srcComponent=self.component_id
         )
         self._send_lock = threading.Lock()
+        self._recv_lock = threading.Lock()  # one reader at a time: datagrams handled in arrival order
+        self._service_lock = threading.Lock()
+        self._next_hb = self._next_att = self._next_depth = self._boot_s  # telemetry schedule, clock
         self._sock: socket.socket | None = None
         self._requested_port = int(port)
         self._stop = threading.Event()
@@ -483,23 +486,40 @@ class SimArduSub:
     # ------------------------------------------------------------------ server loop
 
     def _run(self) -> None:
-        now = self.clock()
-        next_hb = now
-        next_att = now
-        next_depth = now
         while not self._stop.is_set():
             sock = self._sock
             if sock is None:
                 break
             now = self.clock()
-            wait_real = min(next_hb, next_att, next_depth) - now
-            wait_real = min(max(wait_real / self.rate, 0.0), self.poll_s)
+            with self._service_lock:
+                due = min(self._next_hb, self._next_att, self._next_depth)
+            wait_real = min(max((due - now) / self.rate, 0.0), self.poll_s)
             try:
                 readable, _, _ = select.select([sock], [], [], wait_real)
             except (OSError, ValueError):
                 break  # socket closed under us: close() is running
             if readable:
+                self.poll_input()
+            self.service()
+
+    def poll_input(self) -> None:
+        """Handle every datagram already received (any thread; the server thread does it too).
+
+        A lock-step world calls it before each step, so a command sent before the brain marked
+        its tick served is in force at the step (on loopback the kernel has it by then).
+        """
+        sock = self._sock
+        if sock is not None:
+            with self._recv_lock:
                 self._drain(sock)
+
+    def service(self) -> None:
+        """Apply the failsafes and send what is due at ``clock()`` (heartbeat, ATTITUDE, depth).
+
+        The server thread calls it; a lock-step world calls it after each step as well, so the
+        telemetry of a step is sent before the world says the step is done.
+        """
+        with self._service_lock:
             now = self.clock()
             with self._lock:
                 self._update_failsafes(now)
@@ -507,21 +527,21 @@ class SimArduSub:
                 changed, self._state_changed = self._state_changed, False
             for text in texts:
                 self._send(lambda mav, t=text: mav.statustext_send(MAV_SEVERITY_CRITICAL, t.encode()))
-            if changed or now >= next_hb:
+            if changed or now >= self._next_hb:
                 self._send_heartbeat()
-                if now >= next_hb:
-                    next_hb = max(next_hb + self.heartbeat_period_s, now)
-            if now >= next_att or now >= next_depth:
+                if now >= self._next_hb:
+                    self._next_hb = max(self._next_hb + self.heartbeat_period_s, now)
+            if now >= self._next_att or now >= self._next_depth:
                 state = self._read_state()
                 if state is not None:
-                    if now >= next_att:
+                    if now >= self._next_att:
                         self._send_attitude(state, now)
-                    if now >= next_depth:
+                    if now >= self._next_depth:
                         self._send_depth(state, now)
-                if now >= next_att:
-                    next_att = max(next_att + self.attitude_period_s, now)
-                if now >= next_depth:
-                    next_depth = max(next_depth + self.depth_period_s, now)
+                if now >= self._next_att:
+                    self._next_att = max(self._next_att + self.attitude_period_s, now)
+                if now >= self._next_depth:
+                    self._next_depth = max(self._next_depth + self.depth_period_s, now)
 
     def _drain(self, sock: socket.socket) -> None:
         for _ in range(MAX_DATAGRAMS_PER_PASS):

@@ -6,7 +6,9 @@ Registered in :mod:`netpen.cli` with ``app.command()(live)`` and ``app.command()
 
 from __future__ import annotations
 
+import json
 import math
+import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -19,6 +21,7 @@ __all__ = ["live", "replay"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUNTIME = 1
+EXIT_SIGNAL_BASE = 128  # the shell's convention: 128 + the signal (SIGINT 130, SIGTERM 143)
 SUMMARY_KEYS = (
     "ticks",
     "overruns",
@@ -92,6 +95,13 @@ def live(
     arm: Annotated[bool, typer.Option(help="Set MANUAL and arm at the start, disarm at the end.")] = True,
     hold_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: hold.")] = 1.0,
     abort_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: surface.")] = 5.0,
+    resume_after_reports: Annotated[
+        int, typer.Option(help="After a hold, command again after this many fresh DVL reports in a row.")
+    ] = 1,
+    lockstep: Annotated[
+        Path | None,
+        typer.Option(help="Tick in lock-step with netpen sil --lockstep FILE (simulated time) [wall clock]."),
+    ] = None,
     console: Annotated[
         bool, typer.Option("--console", help="Serve the operator's console (docs/console.md).")
     ] = False,
@@ -135,6 +145,11 @@ def live(
         DVL watchdog: hold after this long, s.
     abort_after_s : float
         DVL watchdog: surface after this long, s.
+    resume_after_reports : int
+        DVL watchdog: after a hold, command again after this many fresh reports in a row.
+    lockstep : pathlib.Path or None
+        The lock-step clock file of ``netpen sil --lockstep FILE``: tick on its simulated time;
+        None: the wall clock at ``rate``.
     console : bool
         Serve the operator's console (:class:`netpen.console.Console`).
     console_bind : str
@@ -158,6 +173,7 @@ def live(
             hold_after_s=hold_after_s,
             abort_after_s=abort_after_s,
             arm=arm,
+            resume_after_reports=resume_after_reports,
         )
     except ValueError as exc:
         _fail(str(exc))
@@ -166,17 +182,66 @@ def live(
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         _fail(f"--duration-s: must be positive, got {duration_s}")
     viewers = _viewers(console, console_bind, console_port, console_token, foxglove, foxglove_port)
-    typer.echo(f"live: {s.name} ({s.task}), DVL {dvl}, vehicle {vehicle}, x{rate:g}; Ctrl-C stops")
+    if lockstep is not None and not lockstep.is_file():
+        _fail(f"--lockstep: no clock file {lockstep} (start netpen sil --lockstep {lockstep} first)")
+    clock = f"lock-step through {lockstep}" if lockstep is not None else f"x{rate:g}"
+    typer.echo(f"live: {s.name} ({s.task}), DVL {dvl}, vehicle {vehicle}, {clock}; Ctrl-C stops")
+    signals: list[int] = []
+    previous = signal.signal(signal.SIGTERM, _terminate(signals))
     try:
         summary = runner.run_live(
-            s, dvl, vehicle, out, rate, duration_s, options=options, say=typer.echo, viewers=viewers
+            s,
+            dvl,
+            vehicle,
+            out,
+            rate,
+            duration_s,
+            options=options,
+            say=typer.echo,
+            viewers=viewers,
+            lockstep=lockstep,
         )
+    except KeyboardInterrupt:  # before the run had its files (the start-up): say so in a summary
+        signals.append(signals[0] if signals else signal.SIGINT)
+        summary = _early_summary(out)
     except (runner.LiveError, OSError) as exc:
         _fail(str(exc), EXIT_RUNTIME)
-    except RuntimeError as exc:  # a viewer that could not start (e.g. the console's port taken)
+    except (RuntimeError, ValueError) as exc:  # a viewer that could not start, a clock in use
         _fail(str(exc), EXIT_RUNTIME)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     _print_summary(summary)
     typer.echo(f"log: {out / 'log.parquet'}")
+    if summary.get("interrupted"):
+        raise typer.Exit(EXIT_SIGNAL_BASE + (signals[0] if signals else signal.SIGINT))
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C would be: the run stops the same way (neutral, disarm, files)."""
+
+
+def _terminate(signals: list[int]):
+    def handler(signum, _frame):
+        first = not signals
+        signals.append(signum)
+        if first:  # once: a second SIGTERM must not cut the shutdown short
+            raise Terminated()
+
+    return handler
+
+
+def _early_summary(out: Path) -> dict:
+    """``summary.json`` for a run stopped before it started (the runner writes it otherwise)."""
+    path = out / runner.FILES["summary"]
+    if path.is_file():
+        try:
+            return json.loads(path.read_text())
+        except ValueError:
+            pass
+    summary = {"out_dir": str(out), "ticks": 0, "interrupted": True, "armed_by_us": False}
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
 
 
 def _viewers(

@@ -30,6 +30,20 @@ the other side's clock: ``netpen sil --rate 4`` runs simulated time four times f
 ``1 / control_hz`` of simulated time (hardware: ``rate = 1``). The ArduSub client's
 heartbeats and heartbeat ages run on the same clock.
 
+**Lock-step** (``lockstep=``, ``netpen live --lockstep FILE`` against ``netpen sil
+--lockstep FILE``; :mod:`netpen.devices.clock`): the brain's time is the world's simulated
+time. Tick ``k`` is at ``t_first + k / control_hz`` (the world names ``t_first``, its next
+control tick, when the brain attaches); the runner waits until the world has sent
+everything up to the tick, reads the DVL socket dry and waits until the MAVLink reader has
+handed over all the socket held, stamps all of it with the tick's time, steps the brain,
+sends the command and heartbeat (every simulated second), and marks the tick served, which
+lets the world run on to the next tick. Nothing depends on how the threads and processes
+are scheduled, so a loaded machine gives the same run, only slower (``rate`` is then the
+world's fastest pace); no tick is late or skipped. The recording's receive times are
+simulated seconds (``meta.json``: ``clock`` "lockstep", ``t0_monotonic_s`` 0, ``rate`` 1), so
+:func:`replay` re-flies it as any other. At the end (or if the brain's process dies) the
+world runs free again.
+
 Ticks and deadlines
 -------------------
 Tick ``k`` is due at ``t_start + k * period`` (real). Between ticks the runner reads the
@@ -76,7 +90,9 @@ Watchdogs (all on the brain's clock)
 * DVL silent or frozen (the device's last report again, its ping time and all: a DVL without
   a lock is alive) for more than
   ``hold_after_s`` (1 s): **hold**: the along-net (X, Y) demand is zeroed, the depth and
-  heading demand (Z, N) stay the brain's; state ``hold``.
+  heading demand (Z, N) stay the brain's; state ``hold``. The hold ends once
+  ``resume_after_reports`` fresh reports came in a row (1: the first; more keeps a DVL that
+  flickers between a lock and none from starting and stopping the vehicle at every report).
 * the same for more than ``abort_after_s`` (5 s): **abort** (latched): the runner commands
   the surface (Z up at ``abort_up_fraction`` of the authority, nothing else); ``abort``.
 * vehicle heartbeat older than ``heartbeat_timeout_s`` (3 s): logged, nothing is sent
@@ -84,7 +100,8 @@ Watchdogs (all on the brain's clock)
 * MANUAL_CONTROL from another GCS within ``operator_within_s`` (1 s): the brain yields
   (nothing is sent) and says so; ``operator``.
 * Ctrl-C (``KeyboardInterrupt``) or the ``stop`` event: neutral sticks, disarm if the
-  runner armed, every file closed.
+  runner armed, every file closed, ``summary.json`` written (``netpen live`` treats SIGTERM
+  as Ctrl-C and exits 143, or 130 after Ctrl-C).
 State changes are events (``events.jsonl``, the summary).
 
 Operators and viewers
@@ -122,8 +139,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import fcntl
 import json
 import math
+import termios
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -139,6 +158,7 @@ from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS
 from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
 from netpen.devices.ardusub import ArduSubClient, force_fraction_to_stick, stick_to_axis_command
+from netpen.devices.clock import POLL_S, LockstepClock, LockstepTimeoutError
 from netpen.devices.framing import RejectCounter
 from netpen.devices.links import (
     BACKOFF_INITIAL_S,
@@ -173,6 +193,9 @@ __all__ = [
 DEFAULT_DVL_URL = "waterlinked+tcp://127.0.0.1:16171"
 DEFAULT_VEHICLE_URL = "mavlink+udpout://127.0.0.1:14550"
 WATER_TRACK_MAX_AGE_S = 1.0  # a water-track velocity older than this is not paired with a ping
+LOCKSTEP_WAIT_S = 30.0  # real seconds a lock-step brain waits for its world before it ends the run
+LOCKSTEP_FENCE_S = 1.0  # real seconds to wait for the MAVLink reader to take what the world sent
+MAX_DVL_READS = 1000  # bound on the reads that drain the DVL at a lock-step tick
 DVL_KINDS = {"waterlinked": wl.JSON_PORT, "nortek": 9002}
 VEHICLE_TRANSPORTS = ("udpout", "udpin", "tcp")
 LIVE_COLUMNS = (
@@ -365,6 +388,9 @@ class LiveOptions:
         Upward Z demand while aborting, fraction of the Z authority.
     arm : bool
         Set MANUAL and arm at the start (and disarm at the end).
+    resume_after_reports : int
+        After a hold, command again only once this many fresh DVL reports came in a row (a
+        frozen repeat starts the count again); 1: at the first fresh report.
     """
 
     js_gain: float = 0.5
@@ -375,6 +401,7 @@ class LiveOptions:
     operator_within_s: float = 1.0
     abort_up_fraction: float = 0.2
     arm: bool = True
+    resume_after_reports: int = 1
 
     def __post_init__(self) -> None:
         if not (0.0 < self.js_gain <= 1.0):
@@ -392,6 +419,10 @@ class LiveOptions:
             raise ValueError("abort_after_s must be longer than hold_after_s")
         if not (0.0 <= self.abort_up_fraction <= 1.0):
             raise ValueError(f"abort_up_fraction must be in [0, 1], got {self.abort_up_fraction}")
+        if not (isinstance(self.resume_after_reports, int) and self.resume_after_reports >= 1):
+            raise ValueError(
+                f"resume_after_reports must be a whole number >= 1, not {self.resume_after_reports}"
+            )
 
 
 def _rejections(counter: dict, ok_keys: tuple[str, ...]) -> dict[str, int]:
@@ -456,6 +487,8 @@ class _Pipeline:
         self._last_dvl: tuple[np.ndarray, np.ndarray] | None = None
         self._last_change_s: float | None = None
         self._first_tick_s: float | None = None
+        self._fresh_streak = 0  # fresh DVL reports in a row (a frozen repeat restarts it)
+        self._holding = False  # the DVL watchdog's hold, with its resume hysteresis
         self.state = "waiting"
         self.aborted = False
         self.events: list[dict[str, Any]] = []
@@ -569,8 +602,10 @@ class _Pipeline:
                     np.array_equal(a, b, equal_nan=True) for a, b in zip(key, last, strict=True)
                 ):
                     self.dvl_counts.count("frozen_repeats")
+                    self._fresh_streak = 0
                 else:
                     self._last_change_s = m.t_s
+                    self._fresh_streak += 1
                 self._last_dvl = key
                 self.last_ranges = np.where(m.beam_valid, m.slant_range_m, np.nan)
             brain.handle(m)
@@ -595,10 +630,14 @@ class _Pipeline:
         dvl_age = t_s - since
         if not self.aborted and dvl_age > o.abort_after_s:
             self.aborted = True  # the state change below says so, once
+        if dvl_age > o.hold_after_s:
+            self._holding, self._fresh_streak = True, 0
+        elif self._holding and self._fresh_streak >= o.resume_after_reports:
+            self._holding = False
         if self.aborted:
             state = "abort"
             tau = np.array([0.0, 0.0, -o.abort_up_fraction * self.authority_n[2], 0.0])
-        elif dvl_age > o.hold_after_s:
+        elif self._holding:
             state = "hold"
             tau = np.array([0.0, 0.0, tau[2], tau[3]])
         else:
@@ -705,11 +744,57 @@ def _log_row(row: dict[str, Any]) -> dict[str, Any]:
 
 
 class _RecordingClient(ArduSubClient):
-    """:class:`ArduSubClient` whose connection hands every received datagram to ``on_bytes`` first."""
+    """:class:`ArduSubClient` whose connection hands every received datagram to ``on_bytes`` first.
+
+    In lock-step the runner sends the heartbeats at its ticks (``thread_heartbeats`` False), so
+    they go out at the same simulated times however the threads are scheduled, and
+    :meth:`settle` waits until the reader has handed over everything the socket holds.
+    """
 
     def __init__(self, *args, on_bytes: Callable[[bytes], None], **kwargs):
         self._on_bytes = on_bytes
+        self._recv_lock = threading.Lock()
+        self.thread_heartbeats = True
         super().__init__(*args, **kwargs)
+
+    def _send_heartbeat(self) -> None:
+        if not self.thread_heartbeats and threading.current_thread() is self._thread:
+            return
+        super()._send_heartbeat()
+
+    def heartbeat_now(self) -> None:
+        """Send a GCS heartbeat from the calling thread."""
+        super()._send_heartbeat()
+
+    def settle(self, timeout_s: float) -> bool:
+        """Wait until the connection's socket is empty and the reader handed over all it read.
+
+        Parameters
+        ----------
+        timeout_s : float
+            Longest real wait, s.
+
+        Returns
+        -------
+        bool
+            False on timeout (the reader thread did not run).
+        """
+        sock = getattr(self._conn, "port", None)
+        if sock is None or not hasattr(sock, "fileno"):
+            return True
+        deadline = time.monotonic() + timeout_s
+        buf = bytearray(4)
+        while True:
+            with self._recv_lock:  # the reader's recv and hand-over happen under it, as one
+                try:
+                    fcntl.ioctl(sock.fileno(), termios.FIONREAD, buf)
+                except (OSError, ValueError):
+                    return True  # closed: nothing more will come
+            if int.from_bytes(buf, "little") == 0:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(POLL_S)
 
     def _run(self) -> None:
         conn = self._conn
@@ -717,9 +802,10 @@ class _RecordingClient(ArduSubClient):
             recv = conn.recv
 
             def recording_recv(*args, **kwargs):
-                data = recv(*args, **kwargs)
-                if data:
-                    self._on_bytes(bytes(data) if not isinstance(data, str) else data.encode("latin-1"))
+                with self._recv_lock:  # pymavlink's sockets do not block: held for one recv only
+                    data = recv(*args, **kwargs)
+                    if data:
+                        self._on_bytes(bytes(data) if not isinstance(data, str) else data.encode("latin-1"))
                 return data
 
             conn.recv = recording_recv
@@ -766,6 +852,7 @@ def run_live(
     say: Callable[[str], None] | None = None,
     warm_up: bool = True,
     viewers: Sequence[Any] = (),
+    lockstep: str | Path | LockstepClock | None = None,
 ) -> dict[str, Any]:
     """Fly ``scenario``'s brain against the devices at ``dvl_url`` and ``vehicle_url`` (module notes).
 
@@ -799,20 +886,28 @@ def run_live(
         Objects with ``attach(link)`` and ``close()`` (e.g. :class:`netpen.console.Console`):
         attached to the run's :class:`~netpen.live.operator_link.OperatorLink` before the
         first tick, closed at the end.
+    lockstep : str, pathlib.Path or LockstepClock, optional
+        Tick in lock-step with the world on this clock (its file: ``netpen sil --lockstep
+        FILE``): the brain's time is simulated time and no tick is late or skipped (module
+        notes). None: the scaled wall clock at ``rate``.
 
     Returns
     -------
     dict
         The summary (also ``summary.json``): ticks, overruns, skipped, overrun_fraction,
         max_tick_late_s, holds, aborted, vehicle_lost, operator_yields, commands_sent,
-        rejections, armed_by_us, interrupted, events, ...
+        rejections, armed_by_us, interrupted, events, ... (lock-step: ``clock`` "lockstep",
+        ``lockstep_fence_timeouts``, and ``lockstep_world_stopped`` when the world stopped
+        answering for ``LOCKSTEP_WAIT_S``).
 
     Raises
     ------
     ValueError
-        A bad URL, rate or duration.
+        A bad URL, rate or duration, or a lock-step clock another brain is attached to.
     LiveError
         No vehicle heartbeat within ``vehicle_timeout_s``, or MANUAL/arm refused.
+    LockstepTimeoutError
+        The lock-step world did not answer the attach.
     """
     options = options or LiveOptions()
     dvl = parse_dvl_url(dvl_url)
@@ -829,17 +924,22 @@ def run_live(
     if warm_up:
         say("loading the brain's kernels")
         _warm_up(scenario)
+    ls = _lockstep_clock(lockstep)
     t0 = time.monotonic()
+    brain_now = [math.nan]  # lock-step: the tick being served (NaN before the first)
 
     def clock() -> float:
-        return (time.monotonic() - t0) * rate
+        if ls is None:
+            return (time.monotonic() - t0) * rate
+        t = brain_now[0]
+        return ls.world_next_s if math.isnan(t) else t
 
     link = OperatorLink(scenario, clock)
     pipe = _Pipeline(
         scenario,
         dvl.kind,
-        t0,
-        rate,
+        t0 if ls is None else 0.0,  # lock-step: the receive times are the devices' simulated seconds
+        rate if ls is None else 1.0,
         options,
         on_event=lambda ev: link.event(**ev),
         datagrams=veh.transport != "tcp",
@@ -851,8 +951,10 @@ def run_live(
         out / FILES["meta"],
         {
             "format": 1,
-            "t0_monotonic_s": t0,
-            "rate": rate,
+            "clock": "wall" if ls is None else "lockstep",
+            "t0_monotonic_s": pipe.t0,
+            "rate": pipe.rate,
+            "devices_rate": rate,
             "dvl_url": dvl_url,
             "dvl_kind": dvl.kind,
             "dvl_transport": dvl.transport,
@@ -870,6 +972,9 @@ def run_live(
 
     def on_datagram(data: bytes) -> None:
         with rec_lock:  # file order == queue order: replay's counts index the file
+            if ls is not None:  # stamped and recorded by the tick that takes it
+                mav_pending.append((math.nan, data))
+                return
             t = time.monotonic()
             mav_rec.record(t, data)
             mav_pending.append((t, data))
@@ -879,6 +984,8 @@ def run_live(
     events_f = open(out / FILES["events"], "w", encoding="ascii")  # noqa: SIM115
     if dvl.transport == "serial":
         dvl_link = SerialLink(dvl.host, dvl.baud)
+    elif ls is not None:  # the reconnect backoff in simulated seconds, on the simulated clock
+        dvl_link = TcpClientLink(dvl.host, dvl.port, clock=clock)
     else:  # the reconnect backoff on the devices' clock: a rehearsal at --rate 4 recovers as at rate 1
         dvl_link = TcpClientLink(
             dvl.host, dvl.port, backoff_initial_s=BACKOFF_INITIAL_S / rate, backoff_max_s=BACKOFF_MAX_S / rate
@@ -888,24 +995,76 @@ def run_live(
     )
     summary: dict[str, Any] = {
         "out_dir": str(out),
+        "clock": "wall" if ls is None else "lockstep",
         "rate": rate,
         "dvl_url": dvl_url,
         "vehicle_url": vehicle_url,
     }
     armed_by_us = False
     interrupted = False
-    n_ticks = overruns = skipped = 0
+    n_ticks = overruns = skipped = fence_timeouts = 0
     max_late = 0.0
     events_written = 0
     dvl_pending: list[Chunk] = []
     wall_start = time.monotonic()
     vehicle_jobs: list[threading.Thread] = []
+    first_tick_s: float | None = None
 
     def vehicle_command(kind: str) -> None:  # arm/disarm wait for an acknowledgement: not on the tick
         nonlocal armed_by_us
         res = client.arm() if kind == "arm" else client.disarm()
         armed_by_us = armed_by_us or (kind == "arm" and res.accepted)
         link.event(clock(), "vehicle", f"{kind}: {'accepted' if res.accepted else 'refused'} ({res.result})")
+
+    def run_tick(t_s: float, now: float, deadline: float, dvl_chunks: list, mav_chunks: list) -> bool:
+        """One tick at brain time ``t_s`` (real start ``now``, due at ``deadline``): True to end the run."""
+        nonlocal n_ticks, overruns, max_late, events_written, first_tick_s
+        if first_tick_s is None:
+            first_tick_s = t_s
+        late = now - deadline
+        submitted = link.take()
+        commands = tuple(sub.command for sub in submitted)
+        row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands, tuple(sub.id for sub in submitted))
+        if row["_send"]:
+            sticks = row["_sticks"]  # exactly the sticks logged
+            client.send_manual_control(sticks.x, sticks.y, sticks.z, sticks.r)
+        for kind in row["_vehicle_commands"]:
+            job = threading.Thread(target=vehicle_command, args=(kind,), daemon=True)
+            job.start()
+            vehicle_jobs.append(job)
+        overrun = ls is None and time.monotonic() > deadline + period_s
+        overruns += int(overrun)
+        max_late = max(max_late, late)
+        row.update(
+            {
+                "wall_s": now - t0,
+                "tick_late_s": late,
+                "overrun": float(overrun),
+                "overruns": float(overruns),
+            }
+        )
+        log_row = _log_row(row)
+        log.append(log_row)
+        link.publish(log_row)
+        tick = {
+            "k": n_ticks,
+            "t_s": t_s,
+            "wall_s": now - t0,
+            "late_s": late,
+            "overrun": bool(overrun),
+            "dvl_n": pipe.dvl_chunks,
+            "mav_n": pipe.mavlink_chunks,
+        }
+        if commands:
+            tick["ops"] = [_command_json(sub) for sub in submitted]
+        ticks_f.write(json.dumps(tick) + "\n")
+        ticks_f.flush()
+        events_written = _write_events(link, events_written, events_f, say)
+        n_ticks += 1
+        if row["_done"]:
+            say("mission done")
+            return True
+        return duration_s is not None and t_s - first_tick_s >= duration_s
 
     try:
         for viewer in viewers:
@@ -924,82 +1083,84 @@ def run_live(
                 raise LiveError(f"arming refused or not acknowledged ({res.result})")
             armed_by_us = True
             say("armed in MANUAL")
-        t_start = time.monotonic()
-        deadline = t_start
-        first_tick_s: float | None = None
-        while True:
-            if stop is not None and stop.is_set():
-                interrupted = True
-                break
-            now = time.monotonic()
-            if now < deadline:
-                for t, data in dvl_link.read(min(deadline - now, 0.05)):
+        if ls is None:
+            t_start = time.monotonic()
+            deadline = t_start
+            while True:
+                if stop is not None and stop.is_set():
+                    interrupted = True
+                    break
+                now = time.monotonic()
+                if now < deadline:
+                    for t, data in dvl_link.read(min(deadline - now, 0.05)):
+                        dvl_rec.record(t, data)
+                        dvl_pending.append((t, data))
+                    continue
+                with rec_lock:
+                    mav_chunks = list(mav_pending)
+                    mav_pending.clear()
+                dvl_chunks, dvl_pending = dvl_pending, []
+                end = run_tick((now - t0) * rate, now, deadline, dvl_chunks, mav_chunks)
+                deadline += period_s
+                behind = time.monotonic() - deadline
+                if behind > period_s:  # slots that cannot be started any more: skipped
+                    n_skip = int(behind // period_s)
+                    skipped += n_skip
+                    deadline += n_skip * period_s
+                if end:
+                    break
+        else:
+            tick_s = 1.0 / scenario.sim.control_hz  # simulated
+            first = ls.attach(tick_s)
+            client.thread_heartbeats = False  # from now on at the ticks, on the simulated clock
+            say(f"lock-step: first tick at t = {first:.2f} s (simulated, {ls.path or 'in memory'})")
+            next_heartbeat = -math.inf
+            k = 0
+            stopped = stop.is_set if stop is not None else None
+            while True:
+                if stop is not None and stop.is_set():
+                    interrupted = True
+                    break
+                t_s = first + k * tick_s
+                try:
+                    if not ls.wait_world(t_s, LOCKSTEP_WAIT_S, stop=stopped):
+                        interrupted = True
+                        break
+                except LockstepTimeoutError as exc:
+                    say(f"lock-step: {exc}: ending the run")
+                    summary["lockstep_world_stopped"] = True
+                    break
+                brain_now[0] = t_s
+                now = time.monotonic()
+                chunks: list[Chunk] = []
+                for _ in range(MAX_DVL_READS):  # all the world sent up to t_s is in the socket
+                    got = dvl_link.read(0.0)
+                    if not got:
+                        break
+                    chunks += got
+                dvl_chunks = [(t_s, data) for _, data in chunks]
+                for t, data in dvl_chunks:
                     dvl_rec.record(t, data)
-                    dvl_pending.append((t, data))
-                continue
-            late = now - deadline
-            t_s = (now - t0) * rate
-            if first_tick_s is None:
-                first_tick_s = t_s
-            with rec_lock:
-                mav_chunks = list(mav_pending)
-                mav_pending.clear()
-            dvl_chunks, dvl_pending = dvl_pending, []
-            submitted = link.take()
-            commands = tuple(sub.command for sub in submitted)
-            row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands, tuple(sub.id for sub in submitted))
-            if row["_send"]:
-                sticks = row["_sticks"]  # exactly the sticks logged
-                client.send_manual_control(sticks.x, sticks.y, sticks.z, sticks.r)
-            for kind in row["_vehicle_commands"]:
-                job = threading.Thread(target=vehicle_command, args=(kind,), daemon=True)
-                job.start()
-                vehicle_jobs.append(job)
-            done_at = time.monotonic()
-            overrun = done_at > deadline + period_s
-            overruns += int(overrun)
-            max_late = max(max_late, late)
-            row.update(
-                {
-                    "wall_s": now - t0,
-                    "tick_late_s": late,
-                    "overrun": float(overrun),
-                    "overruns": float(overruns),
-                }
-            )
-            log_row = _log_row(row)
-            log.append(log_row)
-            link.publish(log_row)
-            tick = {
-                "k": n_ticks,
-                "t_s": t_s,
-                "wall_s": now - t0,
-                "late_s": late,
-                "overrun": bool(overrun),
-                "dvl_n": pipe.dvl_chunks,
-                "mav_n": pipe.mavlink_chunks,
-            }
-            if commands:
-                tick["ops"] = [_command_json(sub) for sub in submitted]
-            ticks_f.write(json.dumps(tick) + "\n")
-            ticks_f.flush()
-            events_written = _write_events(link, events_written, events_f, say)
-            n_ticks += 1
-            deadline += period_s
-            behind = time.monotonic() - deadline
-            if behind > period_s:  # slots that cannot be started any more: skipped
-                n_skip = int(behind // period_s)
-                skipped += n_skip
-                deadline += n_skip * period_s
-            if row["_done"]:
-                say("mission done")
-                break
-            if duration_s is not None and t_s - first_tick_s >= duration_s:
-                break
+                fence_timeouts += int(not client.settle(LOCKSTEP_FENCE_S))
+                with rec_lock:
+                    mav_chunks = [(t_s, data) for _, data in mav_pending]
+                    mav_pending.clear()
+                    for t, data in mav_chunks:
+                        mav_rec.record(t, data)
+                if t_s >= next_heartbeat:
+                    client.heartbeat_now()
+                    next_heartbeat = max(next_heartbeat + client.heartbeat_period_s, t_s)
+                end = run_tick(t_s, now, now, dvl_chunks, mav_chunks)
+                ls.serve(t_s)
+                k += 1
+                if end:
+                    break
     except KeyboardInterrupt:
         interrupted = True
         say("interrupted: neutral, disarming")
     finally:
+        if ls is not None:
+            ls.detach()  # the world runs free (and its failsafes act) from here
         with contextlib.suppress(Exception):
             if client._conn is not None:
                 for _ in range(3):
@@ -1038,8 +1199,19 @@ def run_live(
                 },
             }
         )
+        if ls is not None:
+            summary["lockstep_fence_timeouts"] = fence_timeouts
+            if isinstance(lockstep, str | Path):
+                ls.close()
         _write_json(out / FILES["summary"], summary)
     return summary
+
+
+def _lockstep_clock(lockstep: str | Path | LockstepClock | None) -> LockstepClock | None:
+    """The lock-step clock given as a file (``netpen sil --lockstep FILE``) or an object; None: wall."""
+    if lockstep is None or isinstance(lockstep, LockstepClock):
+        return lockstep
+    return LockstepClock.open(lockstep)
 
 
 def _command_json(sub: Submitted) -> list:

@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from netpen.devices.clock import LockstepClock
 from netpen.scenario import ScenarioError, default_scenario, load_scenario
 from netpen.sil.server import (
     DVL_CHOICES,
@@ -91,6 +92,13 @@ def sil(
     js_gain: Annotated[
         float, typer.Option(help="The simulated ArduSub's JS_GAIN (ArduSub's default 0.5).")
     ] = 0.5,
+    lockstep: Annotated[
+        Path | None,
+        typer.Option(
+            help="Create this lock-step clock file: the world waits for the brain of "
+            "netpen live --lockstep FILE (--rate: at most that fast) [wall clock]."
+        ),
+    ] = None,
 ) -> None:
     """Serve a scenario's world as an A50/DVL1000 and an ArduSub vehicle on loopback, in scaled real time.
 
@@ -127,6 +135,10 @@ def sil(
         (environment variable ``NETPEN_SIL_TOKEN``).
     js_gain : float
         The simulated ArduSub's ``JS_GAIN``, in (0, 1] (``netpen live --js-gain`` must match it).
+    lockstep : pathlib.Path or None
+        Create this :class:`~netpen.devices.clock.LockstepClock` file and advance in lock-step
+        with the brain that attaches to it (``netpen live --lockstep FILE``); ``rate`` is then
+        the fastest pace. None: the wall clock at ``rate``.
     """
     try:
         s = load_scenario(scenario) if scenario is not None else default_scenario()
@@ -149,6 +161,12 @@ def sil(
     ):
         if not 0 <= port <= 65535:
             _fail(f"{name}: {port} is not a port number")
+    clock = None
+    if lockstep is not None:
+        try:
+            clock = LockstepClock.create(lockstep)
+        except OSError as exc:
+            _fail(f"--lockstep: cannot create {lockstep}: {exc}")
     endpoints = SilEndpoints(
         EndpointSpec(bind, a50_port), EndpointSpec(bind, nortek_port), EndpointSpec(bind, mavlink_port)
     )
@@ -164,6 +182,7 @@ def sil(
             remote_token=token,
             js_gain=js_gain,
             duration_s=duration_s,
+            lockstep=clock,
         )
     except RemoteBindError as exc:
         _fail(f"--bind: {exc}")
@@ -174,8 +193,10 @@ def sil(
             label, scheme = LABELS[name]
             typer.echo(f"{label:<10}{spec.url(scheme)}")
         a = server.authority_n
+        pace = f" at most, in lock-step through {lockstep}" if lockstep is not None else ""
         typer.echo(
-            f"ready: {s.name} at x{rate:g} real time ({server.mixer.source} mixer, JS_GAIN {js_gain:g}, "
+            f"ready: {s.name} at x{rate:g} real time{pace} ({server.mixer.source} mixer, "
+            f"JS_GAIN {js_gain:g}, "
             f"authority X {a[0]:.1f} N, Y {a[1]:.1f} N, Z {a[2]:.1f} N, N {a[3]:.1f} N m); Ctrl-C stops"
         )
         next_status = time.monotonic() + STATUS_EVERY_S

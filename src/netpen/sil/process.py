@@ -17,7 +17,9 @@ from pathlib import Path
 SIL_READY_S = 60.0  # real seconds to wait for netpen sil's ready line
 
 
-def start_sil(rate: float, truth: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
+def start_sil(
+    rate: float, truth: Path, *extra: str, lockstep: Path | None = None
+) -> tuple[subprocess.Popen, dict[str, int]]:
     """``netpen sil`` in its own process and session, on ports the OS picks (loopback).
 
     Parameters
@@ -28,6 +30,9 @@ def start_sil(rate: float, truth: Path, *extra: str) -> tuple[subprocess.Popen, 
         Where sil writes its truth log (Parquet).
     *extra : str
         More ``netpen sil`` arguments.
+    lockstep : pathlib.Path, optional
+        The lock-step clock file sil creates (``--lockstep``; give the same file to
+        :func:`netpen.live.run_live`); None: the wall clock.
 
     Returns
     -------
@@ -38,6 +43,8 @@ def start_sil(rate: float, truth: Path, *extra: str) -> tuple[subprocess.Popen, 
     """
     cmd = [sys.executable, "-m", "netpen.cli", "sil", "--rate", str(rate), "--a50-port", "0"]
     cmd += ["--nortek-port", "0", "--mavlink-port", "0", "--out", str(truth), *extra]
+    if lockstep is not None:
+        cmd += ["--lockstep", str(lockstep)]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
     )

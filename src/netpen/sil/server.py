@@ -30,6 +30,21 @@ devices; the epoch is the wall time at construction, a whole second, unless
 given), the A50's ``time`` is simulated milliseconds since its previous report,
 and the simulated vehicle's schedules and failsafes run on :meth:`SilServer.sim_time_s`.
 
+Lock-step (``lockstep=`` a :class:`~netpen.devices.clock.LockstepClock`, ``netpen sil
+--lockstep FILE``): once a brain has attached to the clock, step ``k`` is processed only
+when the brain has served its tick one control period before ``k * dt`` (and ``rate``
+becomes an upper bound on the pace: a world held up by its brain does not catch up in a
+burst); before each step the vehicle's received commands are handled, after it its
+telemetry and DVL records are sent, and then the step is published as done. The brain's
+tick at ``t`` therefore sees exactly what the world sent up to ``t``, and the world flies
+the brain's command from its next control tick, whatever the load of the machine. Until
+the first brain attaches the world stands at time 0 (its vehicle answers heartbeats, mode
+and arming commands meanwhile), so a run starts from the scenario's initial state however
+long the brain took to start; after the brain detaches, or once its process has died, the
+world runs free on the paced clock (the vehicle's pilot-input failsafe then acts, as on the
+wall clock).
+:meth:`SilServer.add_step_hook` runs scripted events (a DVL failure) at exact simulated times.
+
 Per step, in the reference runner's order (:mod:`netpen.sim.runner`): the sensors
 that are due sample the world at their scenario rates (attitude, depth, DVL); at a
 control tick (``sim.control_hz``) the vehicle's pilot demand
@@ -87,6 +102,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
+from netpen.devices.clock import POLL_S, LockstepClock
 from netpen.devices.framing import LineDecoder, RejectCounter, Rejected
 from netpen.devices.mounting import DvlMounting, nortek_dvl1000_forward, waterlinked_a50_forward
 from netpen.devices.sim_ardusub import ScaledClock, SimArduSub
@@ -127,6 +143,7 @@ A50_MAX_LINE_BYTES = 4096  # a command is tens of bytes; longer lines are garbag
 LOG_FIRST_REJECTIONS = 5  # per device, then every LOG_EVERY_REJECTION-th
 LOG_EVERY_REJECTION = 100
 MAX_WAIT_REAL_S = 0.02  # longest sleep of the physics thread (close() latency)
+BRAIN_CHECK_REAL_S = 0.1  # a lock-step world waiting for its brain looks this often whether it died
 
 
 @dataclass(frozen=True)
@@ -329,6 +346,9 @@ class SilServer:
         Unix time of simulated time 0 in the devices' timestamps; None: now, whole seconds.
     duration_s : float, optional
         Stop the physics after this much simulated time (:attr:`finished` is set); None runs on.
+    lockstep : LockstepClock, optional
+        Advance in lock-step with the brain attached to this clock (module notes); None: the
+        paced wall clock only.
     start : bool
         Bind and start now (else call :meth:`start`).
 
@@ -358,6 +378,7 @@ class SilServer:
         mixer_frame: str = "auto",
         epoch_unix_s: float | None = None,
         duration_s: float | None = None,
+        lockstep: LockstepClock | None = None,
         start: bool = True,
     ):
         if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
@@ -408,6 +429,7 @@ class SilServer:
         self._dt = 1.0 / self._physics_hz
         self._total_steps = int(round(duration_s * self._physics_hz)) if duration_s is not None else None
         self._control = PeriodicSchedule(s.control_hz, self._physics_hz)
+        self._control_period_s = 1.0 / float(s.control_hz)
         self._sensors = [  # fixed order, the reference runner's: each sensor has its own RNG
             (PeriodicSchedule(scenario.attitude_sensor.rate_hz, self._physics_hz), "attitude"),
             (PeriodicSchedule(scenario.depth_sensor.rate_hz, self._physics_hz), "depth"),
@@ -416,6 +438,9 @@ class SilServer:
         self._dvl_period_ms = 1000.0 / float(scenario.dvl.rate_hz)
         self._k = 0  # next physics step to process; the world's state is at this step
         self._t_done_s = 0.0  # simulated time of the last processed step
+        self._t_proc_s = 0.0  # simulated time of the step being (or last) processed
+        self.lockstep = lockstep
+        self._step_hooks: list = []
         self._clock: ScaledClock | None = None
         self._wall0 = 0.0
         self._attitude: AttitudeMessage | None = None
@@ -497,6 +522,8 @@ class SilServer:
         self._process_event()
         self._clock = ScaledClock(self.rate)
         self._wall0 = time.monotonic()
+        if self.lockstep is not None:
+            self.lockstep.world_published(self._k * self._dt)
         self._thread = threading.Thread(target=self._physics_loop, name="sil-physics", daemon=True)
         self._thread.start()
 
@@ -510,14 +537,31 @@ class SilServer:
             out["mavlink"] = EndpointSpec(self.vehicle.host, self.vehicle.port)
         return out
 
+    def add_step_hook(self, hook) -> None:
+        """Call ``hook(t_s)`` in the physics thread after every processed step (before it is published).
+
+        Scripted events at exact simulated times, for rehearsals and tests: a DVL that dies at
+        ``t`` (:meth:`set_dvl_power`), a process stopped at ``t``. It must be quick and must not
+        wait for the world.
+
+        Parameters
+        ----------
+        hook : callable
+            ``hook(t_s)`` with the step's simulated time, s.
+        """
+        self._step_hooks.append(hook)
+
     def sim_time_s(self) -> float:
-        """The simulated clock: the paced clock, held back to the physics when it runs late.
+        """The simulated clock: the paced clock, held back to the physics when it runs late
+        (lock-step: the time of the step being processed).
 
         Returns
         -------
         float
             Simulated time, s (0 before the clock starts).
         """
+        if self.lockstep is not None:  # simulated time moves with the steps only
+            return self._t_proc_s
         c = self._clock
         now = c() if c is not None else 0.0
         return max(min(now, self._k * self._dt), self._t_done_s)
@@ -679,15 +723,33 @@ class SilServer:
 
     def _physics_loop(self) -> None:
         clock = self._clock
+        ls = self.lockstep
+        next_check = 0.0
+        started = ls is None  # lock-step: time starts with the first brain
         try:
             while not self._stop.is_set():
                 if self._total_steps is not None and self._k > self._total_steps:
                     break
-                now = clock()
                 t_next = self._k * self._dt
+                if ls is not None:
+                    if ls.attach_requested():  # the brain's first tick: the next control tick
+                        ls.world_attach(self._control.next_step * self._dt)
+                        started = True
+                    if not started or t_next > ls.world_limit_s() + 1e-9:  # the brain's turn (or a hold)
+                        if time.monotonic() >= next_check:
+                            next_check = time.monotonic() + BRAIN_CHECK_REAL_S
+                            if ls.brain_gone():
+                                log.warning("sil: the lock-step brain's process is gone: running free")
+                        self._stop.wait(POLL_S)
+                        continue
+                now = clock()
                 if now >= t_next:
-                    self.max_lag_s = max(self.max_lag_s, now - t_next)
-                    self._process_event()
+                    if ls is not None and now - t_next > self._control_period_s:
+                        # held up by the brain: pace on from here rather than catch up in a burst
+                        self._clock = clock = ScaledClock(self.rate, start_s=t_next)
+                    else:
+                        self.max_lag_s = max(self.max_lag_s, now - t_next)
+                    self._lockstep_step() if ls is not None else self._process_event()
                     continue
                 self._stop.wait(min((t_next - now) / self.rate, MAX_WAIT_REAL_S))
         except Exception as exc:  # keep the devices up; the caller sees .error and .finished
@@ -696,10 +758,25 @@ class SilServer:
         finally:
             self.finished.set()
 
+    def _lockstep_step(self) -> None:
+        """One step in lock-step: the brain's commands in, the step, its outputs out, published."""
+        v = self.vehicle
+        if v is not None:
+            v.poll_input()
+        self._process_event()
+        if v is not None:
+            v.service()
+        with self._dvl_lock:
+            for dev in (self._a50, self._nortek):
+                if dev is not None:
+                    dev.flush()
+        self.lockstep.world_published(self._k * self._dt)
+
     def _process_event(self) -> None:
         """Process step ``self._k`` (sensors, control, truth) and advance the world to the next event."""
         k = self._k
         t = k * self._dt
+        self._t_proc_s = t
         w = self.world
         dvl_sampled = False
         for schedule, kind in self._sensors:
@@ -729,6 +806,8 @@ class SilServer:
         w.advance(self._dt, nxt - k)
         w.t_s = nxt * self._dt  # exact on the step grid, as the reference runner does
         self._k = nxt
+        for hook in self._step_hooks:
+            hook(t)
 
     def _log_truth(self, t: float, cmd: np.ndarray, demand: np.ndarray, armed: bool) -> None:
         w = self.world

@@ -93,6 +93,7 @@ class TcpDeviceServer:
         self.host = host
         self.port = sock.getsockname()[1]
         self._lock = threading.Lock()
+        self._write_lock = threading.Lock()
         self._clients: dict[socket.socket, TcpClient] = {}
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
@@ -271,17 +272,29 @@ class TcpDeviceServer:
                 self.handler_errors += 1
                 log.exception("%s: input handler failed", self.name)
 
-    def _write(self, c: TcpClient) -> None:
-        with self._lock:
-            if c.sock not in self._clients or not c.out:
+    def flush(self) -> None:
+        """Hand every client's queued output to its socket now, from the calling thread.
+
+        A lock-step world calls it after each step, so a step's records are in the kernel (and,
+        on loopback, in the client's socket) before the world says the step is done. What a
+        client's full socket does not take stays queued for the server thread.
+        """
+        for c in self._pending_clients():
+            self._write(c, drop=False)
+
+    def _write(self, c: TcpClient, drop: bool = True) -> None:
+        with self._write_lock:  # two writers (flush and the loop) must not send the same bytes
+            with self._lock:
+                if c.sock not in self._clients or not c.out:
+                    return
+                chunk = bytes(c.out)
+            try:
+                n = c.sock.send(chunk)
+            except (BlockingIOError, InterruptedError):
                 return
-            chunk = bytes(c.out)
-        try:
-            n = c.sock.send(chunk)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError:
-            self._drop(c)
-            return
-        with self._lock:
-            del c.out[:n]
+            except OSError:
+                if drop:  # the loop drops it (the selector is the loop's)
+                    self._drop(c)
+                return
+            with self._lock:
+                del c.out[:n]
