@@ -1,10 +1,13 @@
-"""``netpen live`` against ``netpen sil --rate 4`` in another process, and ``netpen replay``.
+"""``netpen live`` against ``netpen sil`` in another process, in lock-step, and ``netpen replay``.
 
 One live run (module fixture) serves the tests: the SIL world as a subprocess (its own
-session, killed at the end), the live runner in this process for 140 s of simulated time
-(35 s real), A50 JSON + MAVLink on loopback ports the OS picked. The A50 is silenced
-(``set_config acoustic_enabled false``, as an operator could) from 125 s to 128 s of the
-brain's clock, after the crosstrack window.
+session, killed at the end) and the live runner in this process sharing a lock-step clock
+(``--lockstep``: simulated time, at most RATE times real time), for 140 s of simulated time,
+A50 JSON + MAVLink on loopback ports the OS picked. A script (:class:`_Director`) acts at
+exact simulated times by holding the world there: it silences the A50 (``set_config
+acoustic_enabled false``, as an operator could) from 125 s to 128 s of the brain's clock,
+after the crosstrack window, then sends the operator's commands. Nothing asserted depends on
+the machine's load (the run only takes longer); the real-time numbers are bench_live.py's.
 """
 
 from __future__ import annotations
@@ -12,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import socket
 import threading
 import time
@@ -23,59 +25,19 @@ import pyarrow.parquet as pq
 import pytest
 
 from netpen.devices import waterlinked as wl
+from netpen.devices.clock import LockstepClock
 from netpen.live import LiveOptions, parse_dvl_url, parse_vehicle_url, replay, run_live
 from netpen.scenario import default_scenario
 from netpen.sil import read_truth_log
 from netpen.sil.process import start_sil
 from netpen.sil.process import stop_sil as _stop_sil
 
-RATE = 4.0
+RATE = 8.0  # the fastest pace of the lock-step world
 DURATION_S = 140.0
 SETTLE_S = 60.0
 WINDOW_END_S = 120.0
 SILENT_FROM_S, SILENT_TO_S = 125.0, 128.0
-REAL_LIMIT_S = 100.0  # hard bound on the live run (35 s expected)
-
-
-def _last_tick_s(path: Path) -> float | None:
-    try:
-        with open(path, "rb") as f:
-            f.seek(0, os.SEEK_END)
-            size = f.tell()
-            f.seek(max(0, size - 400))
-            lines = f.read().decode("ascii", "replace").splitlines()
-    except OSError:
-        return None
-    for line in reversed(lines):
-        with contextlib.suppress(ValueError, KeyError, TypeError):
-            return float(json.loads(line)["t_s"])
-    return None
-
-
-def _first_tick_s(path: Path) -> float | None:
-    try:
-        with open(path, encoding="ascii") as f:
-            return float(json.loads(f.readline())["t_s"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-
-
-def _silencer(a50_port: int, ticks: Path, stop: threading.Event, record: dict) -> None:
-    """Switch the A50's acoustics off from SILENT_FROM_S to SILENT_TO_S (brain clock, from the first tick)."""
-    deadline = time.monotonic() + REAL_LIMIT_S
-    t_first = None
-    with socket.create_connection(("127.0.0.1", a50_port), timeout=2.0) as sock:
-        for t_on, enabled in ((SILENT_FROM_S, False), (SILENT_TO_S, True)):
-            while not stop.is_set() and time.monotonic() < deadline:
-                t_first = t_first if t_first is not None else _first_tick_s(ticks)
-                now = _last_tick_s(ticks)
-                if t_first is not None and now is not None and now - t_first >= t_on:
-                    break
-                time.sleep(0.01)
-            else:
-                return
-            sock.sendall(wl.set_config(acoustic_enabled=enabled))
-            record["off_s" if not enabled else "on_s"] = _last_tick_s(ticks)
+REAL_LIMIT_S = 400.0  # hard bound on the live run (about 35 s on an idle machine, more when loaded)
 
 
 OPERATOR_SCRIPT = (  # (brain time from the first tick, command, value): after the DVL silence
@@ -85,29 +47,69 @@ OPERATOR_SCRIPT = (  # (brain time from the first tick, command, value): after t
 )
 
 
-class _ScriptedOperator:
-    """A viewer that submits OPERATOR_SCRIPT through the run's OperatorLink, as the console does."""
+def _a50_ask(sock: socket.socket, line: bytes, name: str, deadline: float) -> wl.Response:
+    """Send an A50 command and read (past the velocity reports) until its response."""
+    sock.sendall(line)
+    buf = bytearray()
+    while time.monotonic() < deadline:
+        with contextlib.suppress(TimeoutError):
+            buf += sock.recv(65536)
+        *lines, rest = bytes(buf).split(b"\n")
+        buf = bytearray(rest)
+        for raw in lines:
+            r = wl.parse_json_line(raw)
+            if isinstance(r, wl.Response) and r.response_to == name:
+                return r
+    raise AssertionError(f"no response to {name}")
 
-    def __init__(self):
+
+class _Director:
+    """A viewer that acts at exact simulated times: it holds the lock-step world at each time
+    of the script (the brain stops there too), waits until the brain has served that tick,
+    acts (the A50's acoustics off and on; the operator's commands through the run's
+    OperatorLink, as the console submits them), and lets the world go on."""
+
+    def __init__(self, clock_file: Path, a50_port: int):
+        self.clock_file, self.a50_port = clock_file, a50_port
+        self.silenced: dict[str, float] = {}
         self.answers: list[tuple[float, dict]] = []
+        self.error: BaseException | None = None
         self._stop = threading.Event()
 
     def attach(self, link) -> None:
-        self._thread = threading.Thread(target=self._run, args=(link,), daemon=True)
+        self._thread = threading.Thread(target=self._guarded, args=(link,), daemon=True)
         self._thread.start()
 
+    def _guarded(self, link) -> None:
+        try:
+            self._run(link)
+        except BaseException as exc:  # reported by the tests
+            self.error = exc
+
     def _run(self, link) -> None:
-        t_first = None
-        for t_at, kind, value in OPERATOR_SCRIPT:
-            while not self._stop.wait(0.005):
-                _, row = link.latest()
-                if row is not None:
-                    t_first = row["t_s"] if t_first is None else t_first
-                    if row["t_s"] - t_first >= t_at:
-                        break
-            else:
-                return
-            self.answers.append((t_at, link.submit(kind, value, source="test script")))
+        deadline = time.monotonic() + REAL_LIMIT_S
+        clock = LockstepClock.open(self.clock_file)
+        script = [(SILENT_FROM_S, "a50", False), (SILENT_TO_S, "a50", True)]
+        script += [(t, kind, value) for t, kind, value in OPERATOR_SCRIPT]
+        with socket.create_connection(("127.0.0.1", self.a50_port), timeout=2.0) as sock:
+            sock.settimeout(0.05)
+            while math.isnan(first := clock.first_tick_s):  # the brain attaches after arming
+                if self._stop.wait(0.01) or time.monotonic() > deadline:
+                    return
+            for t_rel, kind, value in script:
+                t = first + t_rel
+                clock.hold_world_at(t)
+                while clock.world_next_s <= t or clock.served_s < t - 1e-9:
+                    if self._stop.wait(0.002) or time.monotonic() > deadline:
+                        return
+                if kind == "a50":
+                    assert _a50_ask(
+                        sock, wl.set_config(acoustic_enabled=value), "set_config", deadline
+                    ).success
+                    self.silenced["on_s" if value else "off_s"] = t
+                else:
+                    self.answers.append((t_rel, link.submit(kind, value, source="test script")))
+            clock.hold_world_at(math.inf)
 
     def close(self) -> None:
         self._stop.set()
@@ -115,7 +117,7 @@ class _ScriptedOperator:
 
 
 def _start_sil(truth: Path, *extra: str):
-    return start_sil(RATE, truth, *extra)
+    return start_sil(RATE, truth, *extra, lockstep=truth.with_name("clock"))
 
 
 @pytest.fixture(scope="module")
@@ -129,13 +131,8 @@ def live_run(tmp_path_factory):
         stop = threading.Event()
         timer = threading.Timer(REAL_LIMIT_S, stop.set)
         timer.start()
-        silenced: dict = {}
-        silencer = threading.Thread(
-            target=_silencer, args=(ports["A50 JSON"], out / "ticks.jsonl", stop, silenced), daemon=True
-        )
-        silencer.start()
         s = default_scenario()
-        operator = _ScriptedOperator()
+        director = _Director(tmp / "clock", ports["A50 JSON"])
         summary = run_live(
             s,
             f"waterlinked+tcp://127.0.0.1:{ports['A50 JSON']}",
@@ -144,20 +141,21 @@ def live_run(tmp_path_factory):
             rate=RATE,
             duration_s=DURATION_S,
             stop=stop,
-            viewers=[operator],
+            viewers=[director],
+            lockstep=tmp / "clock",
         )
         stop.set()
         timer.cancel()
-        silencer.join(5.0)
     finally:
         _stop_sil(proc)
+    assert director.error is None, director.error
     return {
         "scenario": s,
         "summary": summary,
         "out": out,
         "truth": truth,
-        "silenced": silenced,
-        "operator": operator.answers,
+        "silenced": director.silenced,
+        "operator": director.answers,
     }
 
 
@@ -170,9 +168,9 @@ def test_live_follows_the_net_against_sil(live_run):
     assert not summary["interrupted"] and summary["armed_by_us"] and not summary["aborted"]
     assert summary["vehicle_lost"] == 0 and summary["operator_yields"] == 0
     assert summary["rejections"]["dvl"] == {} and summary["rejections"]["mavlink_malformed"] == 0
-    # every tick slot is accounted for: run or counted as skipped (how many overrun on a loaded
-    # machine is a timing, measured by benchmarks/bench_live.py, not asserted here)
-    assert summary["ticks"] + summary["skipped"] >= DURATION_S * 10 * 0.99
+    # lock-step: every tick of the duration, none late or skipped, the reader never behind
+    assert summary["clock"] == "lockstep" and summary["ticks"] == DURATION_S * 10 + 1
+    assert summary["skipped"] == 0 and summary["overruns"] == 0 and summary["lockstep_fence_timeouts"] == 0
     c = _columns(read_truth_log(live_run["truth"]))
     armed = c["armed"] > 0
     t_arm = c["t_s"][armed][0]
@@ -198,12 +196,18 @@ def test_dvl_silence_holds_then_resumes(live_run):
     hold = np.flatnonzero((state == "hold") & (t >= off))
     assert hold.size > 0, "no hold after the DVL went silent"
     first = hold[0]
-    assert age[first] <= 1.0 + 0.25, "hold within 1 s of the last DVL report"
-    assert t[first] - off <= 1.0 + 0.5
+    period_s = 1.0 / live_run["scenario"].sim.control_hz
+    # the last report came at or just before the silencing (5 Hz pings): hold at the first
+    # tick more than 1 s after it
+    assert 1.0 < age[first] <= 1.0 + period_s + 1e-9, "hold within 1 s of the last DVL report"
+    assert t[first] - off <= age[first] + 1e-9
     held = state == "hold"
     assert np.all(c["cmd_x_n"][held] == 0.0) and np.all(c["cmd_y_n"][held] == 0.0)
     resumed = np.flatnonzero((state == "run") & (t > t[first]))
-    assert resumed.size > 0 and t[resumed[0]] - on <= 1.0, "commanding again once the DVL is back"
+    # the next ping after the acoustics are back (5 Hz) ends the hold
+    assert resumed.size > 0 and 0.0 < t[resumed[0]] - on <= 0.2 + 1e-9, (
+        "commanding again once the DVL is back"
+    )
     assert not np.any(state == "abort")
     assert live_run["summary"]["holds"] == 1
 
@@ -223,9 +227,9 @@ def test_operator_commands_apply_at_the_next_tick_and_are_logged(live_run):
     ):
         (i,) = np.flatnonzero(c["operator_command"] == kind)
         assert c["phase"][i] == phase  # applied at this tick, the brain's phase says so
-        assert 0.0 <= c["t_s"][i] - answer["t_s"] <= period_s + 1e-9  # the next tick after arrival
+        assert c["t_s"][i] - answer["t_s"] == pytest.approx(period_s)  # the next tick after arrival
     held = c["phase"] == "operator_hold"
-    assert 30 <= held.sum() <= 45  # 131 s to 135 s of brain time at 10 Hz
+    assert held.sum() == 40  # 131 s to 135 s of brain time at 10 Hz
     brain = [e for e in events if e["event"] == "brain"]
     assert [e["code"] for e in brain][-2:] == ["OPERATOR_HOLD", "OPERATOR_RESUME"]
     assert brain[-2]["from_phase"] == "follow" and brain[-2]["to_phase"] == "operator_hold"
@@ -233,9 +237,7 @@ def test_operator_commands_apply_at_the_next_tick_and_are_logged(live_run):
 
 def test_replay_reproduces_the_live_commands(live_run, tmp_path):
     out = live_run["out"]
-    t0 = time.monotonic()
     summary = replay(out, out_dir=tmp_path / "replay")
-    replay_wall_s = time.monotonic() - t0
     a = pq.read_table(out / "log.parquet")
     b = pq.read_table(tmp_path / "replay" / "log.parquet")
     assert a.schema.equals(b.schema) and a.num_rows == b.num_rows
@@ -250,7 +252,6 @@ def test_replay_reproduces_the_live_commands(live_run, tmp_path):
         assert np.array_equal(np.asarray(a.column(name)), np.asarray(b.column(name)), equal_nan=True)
     assert summary["ticks"] == live_run["summary"]["ticks"]
     assert summary["commands_sent"] == live_run["summary"]["commands_sent"]
-    assert replay_wall_s < 60.0
 
 
 def test_urls():
@@ -341,6 +342,7 @@ def test_live_follows_the_net_over_the_dvl1000_df21_path(tmp_path):
                 rate=RATE,
                 duration_s=WINDOW_END_S,
                 stop=stop,
+                lockstep=tmp_path / "clock",
             )
         finally:
             timer.cancel()

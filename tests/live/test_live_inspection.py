@@ -5,7 +5,8 @@ Issue 11: through the simulated ArduSub the first band saturated and the mission
 surface after about 60 s of following (62 s in the run reported), while the same mission in
 simulation completes. With the exact inverse of ArduSub's mixing the live run must reach band 1's
 following and hold it past that. The run stops itself once the brain has followed for
-``FOLLOW_HOLD_S`` (about 35 s real at rate 4, start-up included).
+``FOLLOW_HOLD_S`` (about 35 s real at rate 4, start-up included). sil and live share a
+lock-step clock, so a loaded machine makes the run slower, not different.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ FOLLOW_HOLD_S = 65.0  # brain seconds of following before the run stops: past th
 DELIVERED_SHARE = 0.95  # of the brain's surge force and yaw moment that ArduSub's linear range holds ...
 DELIVERED_TICKS = 0.95  # ... on this share of the following ticks at least
 DURATION_LIMIT_S = 150.0  # brain seconds: band 1 is followed from about 46 s on
-REAL_LIMIT_S = 90.0  # hard bound on the live run, real seconds
+REAL_LIMIT_S = 400.0  # hard bound on the live run, real seconds (a loaded machine is slower)
 
 
 class _FollowWatcher:
@@ -63,7 +64,8 @@ class _FollowWatcher:
 def test_live_inspection_follows_band_1_through_the_simulated_ardusub(tmp_path):
     scenario = load_scenario(INSPECTION)
     truth, out = tmp_path / "truth.parquet", tmp_path / "run"
-    proc, ports = start_sil(RATE, truth, str(INSPECTION), "--js-gain", str(JS_GAIN))
+    clock = tmp_path / "clock"
+    proc, ports = start_sil(RATE, truth, str(INSPECTION), "--js-gain", str(JS_GAIN), lockstep=clock)
     try:
         assert set(ports) == {"A50 JSON", "MAVLink"}, f"no ready lines from netpen sil: {ports}"
         stop = threading.Event()
@@ -77,6 +79,7 @@ def test_live_inspection_follows_band_1_through_the_simulated_ardusub(tmp_path):
             options=LiveOptions(js_gain=JS_GAIN),
             stop=stop,
             viewers=[_FollowWatcher(stop)],
+            lockstep=clock,
         )
     finally:
         stop_sil(proc)
