@@ -21,6 +21,7 @@ import pytest
 
 from netpen.devices import nortek as nk
 from netpen.devices import waterlinked as wl
+from netpen.devices.clock import LockstepClock
 from netpen.devices.framing import Rejected
 from netpen.devices.mounting import NORTEK_DVL1000_FORWARD, WATERLINKED_A50_FORWARD
 from netpen.frames import rotation_from_euler
@@ -31,6 +32,7 @@ from netpen.sim.build import dvl_geometry
 from netpen.vehicle_config import load_vehicle_config
 
 RATE = 4.0
+LOCKSTEP_RATE = 8.0  # the fastest pace of the lock-step worlds
 SCENARIO = default_scenario()
 DVL_OFF_AT_S, DVL_ON_AT_S, KILL_AT_S = 10.0, 12.0, 22.0  # after arming, simulated (the brain-kill test)
 DVL_PERIOD_S = 1.0 / SCENARIO.dvl.rate_hz
@@ -208,33 +210,59 @@ def test_dvl1000_df21_stream(server, capsys):
     assert not isinstance(s, Rejected)
 
 
-def test_vehicle_mavlink_physics_and_failsafe(server):
+@pytest.fixture()
+def lockstep_server(tmp_path):
+    """A world of its own in lock-step: the test (or the brain it starts) drives its clock."""
+    clock = LockstepClock.create(tmp_path / "clock")
+    srv = SilServer(
+        SCENARIO,
+        rate=LOCKSTEP_RATE,
+        endpoints=SilEndpoints.ephemeral(),
+        truth_log=tmp_path / "truth.parquet",
+        lockstep=clock,
+    )
+    yield srv
+    srv.close()
+    clock.close()
+
+
+def test_vehicle_mavlink_physics_and_failsafe(lockstep_server):
+    """The test is the brain: at each 10 Hz tick of the lock-step clock it sends full-forward
+    sticks (and a heartbeat every simulated second), for 10 simulated seconds, then goes
+    silent while still serving the ticks: ArduSub's pilot-input failsafe must disarm 3 s
+    (simulated) after the last MANUAL_CONTROL, whatever the machine's load."""
+    server = lockstep_server
+    clock = server.lockstep
     mavutil = pytest.importorskip("pymavlink.mavutil")
     conn = mavutil.mavlink_connection(
         f"udpout:127.0.0.1:{server.endpoints['mavlink'].port}", source_system=255
     )
+    period_s = 1.0 / SCENARIO.sim.control_hz
     try:
 
         def heartbeat():
             conn.mav.heartbeat_send(6, 8, 0, 0, 4)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
 
-        heartbeat()
+        heartbeat()  # the world stands at t = 0 until a brain attaches; its vehicle answers
         hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=3.0)
         assert hb is not None and hb.type == 12 and hb.autopilot == 3  # submarine, ArduPilot
         conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
         ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=3.0)
         assert ack is not None and ack.command == 400 and ack.result == 0
-        t_start = server.t_s
-        # Full-forward stick for ~10 simulated s: MANUAL_CONTROL at 10 Hz, heartbeats at 1 Hz (sim).
-        deadline, next_hb = time.monotonic() + 10.0 / RATE, 0.0
-        while time.monotonic() < deadline:
-            conn.mav.manual_control_send(1, 500, 0, 500, 0, 0)
-            if time.monotonic() >= next_hb:
-                heartbeat()
-                next_hb = time.monotonic() + 1.0 / RATE
-            time.sleep(0.1 / RATE)
-        t_stop = server.sim_time_s()
-        assert server.vehicle.stats.manual_control_accepted >= 50
+        t_start = clock.attach(period_s)
+        n_sticks, n_silent = 100, 60  # ticks: 10 s of full-forward stick, then 6 s of silence
+        for k in range(n_sticks + n_silent):
+            t = t_start + k * period_s
+            assert clock.wait_world(t, timeout_s=30.0)
+            if k < n_sticks:
+                conn.mav.manual_control_send(1, 500, 0, 500, 0, 0)
+                if k % 10 == 0:
+                    heartbeat()
+            clock.serve(t)
+        clock.detach()
+        t_stop = t_start + (n_sticks - 1) * period_s  # the last MANUAL_CONTROL
+        assert server.vehicle.stats.manual_control_accepted == n_sticks
+        assert server.vehicle.last_manual_control.t_s == pytest.approx(t_stop)  # its tick's time
         table = server.truth_table()
         t = table.column("t_s").to_numpy()
         u = table.column("u_mps").to_numpy()
@@ -243,19 +271,18 @@ def test_vehicle_mavlink_physics_and_failsafe(server):
         u0 = u[t >= t_start][0]  # at arming, before any thrust
         assert u[on][-1] > 0.03 and u[on][-1] > u0 + 0.03  # the world's surge velocity grows: physics
         # Silence: ArduSub's pilot-input failsafe (3 s) disarms and the thrust goes to zero.
-        assert server.wait_until(t_stop + 5.0, 3.0)
-        table = server.truth_table()
-        t = table.column("t_s").to_numpy()
         thrust = np.abs(np.column_stack([table.column(f"thrust_{i}_n").to_numpy() for i in range(1, 7)]))
         peak = thrust[(t > t_start + 1.0) & (t <= t_stop)].max()
         after = t > t_stop
         zero = thrust.max(axis=1) < 0.01 * peak
         t_zero = t[after & zero & (np.cumsum(~(after & zero)[::-1])[::-1] == 0)][0]  # zero from then on
-        lag_s = SCENARIO.sim.control_hz**-1 + 5 * server.world.vehicle.thrusters.time_constant_s
+        lag_s = period_s + 5 * server.world.vehicle.thrusters.time_constant_s
         print(f"thrust zero {t_zero - t_stop:.2f} s after the last MANUAL_CONTROL")
-        assert t_zero - t_stop <= 3.0 + lag_s
+        assert 3.0 < t_zero - t_stop <= 3.0 + lag_s
         assert thrust[(t > t_stop) & (t < t_stop + 2.5)].max() > 0.5 * peak  # it was the failsafe
-        assert server.vehicle.stats.pilot_failsafes >= 1 and not server.vehicle.armed
+        assert server.vehicle.stats.pilot_failsafes == 1 and not server.vehicle.armed
+        disarmed = t[(t > t_stop) & (table.column("armed").to_numpy() == 0.0)][0]
+        assert disarmed - t_stop == pytest.approx(3.0 + period_s)  # the first control tick past 3 s
     finally:
         conn.close()
 
@@ -353,12 +380,14 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     assert bad.exit_code == 2 and "--js-gain" in bad.output
 
 
-def test_killing_the_dvl_then_the_brain(server, tmp_path):
-    """``netpen live`` in its own process flies the served vehicle. The DVL dies for 2 s
-    (its TCP server closes: the connection drops, reconnects are refused) and comes back:
-    the brain holds within 1 s of its last report, says so, and resumes. Then the brain is
-    SIGKILLed (no Ctrl-C, no neutral command, no disarm): ArduSub's pilot-input failsafe must
-    stop the thrusters, and the live log written up to the kill must read back."""
+def test_killing_the_dvl_then_the_brain(lockstep_server, tmp_path):
+    """``netpen live`` in its own process flies the served vehicle, in lock-step. The DVL dies
+    for 2 s (its TCP server closes: the connection drops, reconnects are refused) and comes
+    back: the brain holds within 1 s of its last report, says so, and resumes. Then the brain is
+    SIGKILLed (no Ctrl-C, no neutral command, no disarm): the world notices the brain's process
+    is gone and runs on by itself, ArduSub's pilot-input failsafe must stop the thrusters, and
+    the live log written up to the kill must read back. The DVL's death and the kill happen in
+    the world's physics thread at exact simulated times (a step hook)."""
     import os
     import signal
     import subprocess
@@ -366,33 +395,47 @@ def test_killing_the_dvl_then_the_brain(server, tmp_path):
 
     from netpen.sim.log import FLUSH_INTERVAL_S, read_log
 
+    server = lockstep_server
     ports = server.endpoints
     out = tmp_path / "live"
-    cmd = [sys.executable, "-m", "netpen.cli", "live", "--rate", str(RATE), "--duration-s", "600",
+    cmd = [sys.executable, "-m", "netpen.cli", "live", "--rate", str(LOCKSTEP_RATE), "--duration-s", "600",
+           "--lockstep", str(server.lockstep.path),
            "--dvl", f"waterlinked+tcp://127.0.0.1:{ports['a50'].port}",
            "--vehicle", f"mavlink+udpout://127.0.0.1:{ports['mavlink'].port}", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+    script: dict = {"armed_since": None, "t_kill": None, "done": set()}
+
+    def events(t_s: float) -> None:  # in the physics thread, after each step
+        v = server.vehicle
+        if script["armed_since"] is None:
+            if v.armed and v.stats.manual_control_accepted > 0:
+                script["armed_since"] = t_s
+            return
+        flown = t_s - script["armed_since"]
+        for name, at_s, action in (
+            ("off", DVL_OFF_AT_S, lambda: server.set_dvl_power(False)),
+            ("on", DVL_ON_AT_S, lambda: server.set_dvl_power(True)),
+        ):
+            if flown >= at_s and name not in script["done"]:
+                script["done"].add(name)
+                action()
+        if flown >= KILL_AT_S and script["t_kill"] is None:
+            script["failsafes"] = v.stats.pilot_failsafes
+            script["t_kill"] = t_s
+            os.killpg(proc.pid, signal.SIGKILL)
+
+    server.add_step_hook(events)
     try:
-        deadline = time.monotonic() + 60.0  # the brain's start-up, then the flight at rate 4
-        armed_since = None
-        for t_event, dvl_on in ((DVL_OFF_AT_S, False), (DVL_ON_AT_S, True), (KILL_AT_S, None)):
-            while time.monotonic() < deadline and proc.poll() is None:
-                if server.vehicle.armed and server.vehicle.stats.manual_control_accepted > 0:
-                    armed_since = armed_since if armed_since is not None else server.sim_time_s()
-                    if server.sim_time_s() - armed_since >= t_event:
-                        break
-                time.sleep(0.005)
-            assert armed_since is not None and proc.poll() is None, "netpen live never flew the vehicle"
-            if dvl_on is not None:
-                server.set_dvl_power(dvl_on)
-        failsafes = server.vehicle.stats.pilot_failsafes
-        t_kill = server.sim_time_s()  # read before the kill: the latency below is an upper bound
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(5.0)
+        deadline = time.monotonic() + 300.0  # the brain's start-up, then the flight (slower when loaded)
+        while script["t_kill"] is None and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        assert script["t_kill"] is not None, f"never killed the brain: {script}, exit {proc.poll()}"
+        proc.wait(10.0)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert server.wait_until(t_kill + 5.0, 5.0)
+    armed_since, t_kill, failsafes = script["armed_since"], script["t_kill"], script["failsafes"]
+    assert server.wait_until(t_kill + 5.0, 60.0)  # the world runs on by itself
     table = server.truth_table()
     t = table.column("t_s").to_numpy()
     armed = table.column("armed").to_numpy() > 0
@@ -414,18 +457,20 @@ def test_killing_the_dvl_then_the_brain(server, tmp_path):
     print(f"brain killed: thrusters commanded to neutral and disarmed {t_stop - t_kill:.2f} s later, "
           f"thrust below 1 % of its peak {t_quiet - t_kill:.2f} s later")  # fmt: skip
     assert server.vehicle.stats.pilot_failsafes == failsafes + 1 and not server.vehicle.armed
-    # The failsafe counts from the last MANUAL_CONTROL it accepted (before the kill, by as much as
-    # the brain's last ticks ran late on a loaded machine), and stops the thrusters within 3 s
-    # of the kill, to its check period.
+    # The failsafe counts from the last MANUAL_CONTROL it accepted (the brain's last served tick,
+    # at most a period before the kill: the world never runs further ahead of its brain), and
+    # stops the thrusters within 3 s of the kill, to its check period.
     t_last_input = server.vehicle.last_manual_control.t_s
-    assert t_last_input <= t_kill
-    assert timeout_s <= t_stop - t_last_input <= timeout_s + period_s
-    assert t_stop - t_kill <= timeout_s + period_s
-    assert t_quiet - t_stop <= 5.0 * tau_s + period_s  # then the thrusters' own lag
+    assert t_kill - period_s - 1e-9 <= t_last_input <= t_kill
+    eps = 1e-9  # simulated times on the step grid, in floating point
+    assert timeout_s < t_stop - t_last_input <= timeout_s + period_s + eps
+    assert t_stop - t_kill <= timeout_s + period_s + eps
+    assert t_quiet - t_stop <= 5.0 * tau_s + period_s + eps  # then the thrusters' own lag
     # What the brain logged before the kill is on disk (log.arrows: the run never closed it),
-    # all but the rows of the last flush interval (RunLog's, real time).
+    # all but the rows of the last flush interval (RunLog's, real time: at most LOCKSTEP_RATE
+    # simulated seconds per real second).
     flight_ticks = KILL_AT_S * SCENARIO.sim.control_hz
-    unflushed = FLUSH_INTERVAL_S * RATE * SCENARIO.sim.control_hz
+    unflushed = FLUSH_INTERVAL_S * LOCKSTEP_RATE * SCENARIO.sim.control_hz
     log = read_log(out)
     assert log.num_rows >= flight_ticks - unflushed
     # The DVL's death: hold within 1 s of its last report (live_state, the watchdog's), no
