@@ -120,9 +120,9 @@ def test_a50_json_stream(server):
     assert all(r.time_of_transmission == r.time_of_validity for r in reports)
     assert all(r.time == pytest.approx(DVL_PERIOD_S * 1000.0) for r in reports[1:])
     wall = np.diff(arrivals)
+    # the real-time pacing is a timing (a loaded machine changes it): benchmarks/bench_live.py
     print(f"A50 arrival spacing: mean {wall.mean() * 1e3:.1f} ms (expect {DVL_PERIOD_S / RATE * 1e3:.1f}), "
           f"std {wall.std() * 1e3:.2f} ms, achieved rate {server.achieved_rate():.3f}")  # fmt: skip
-    assert wall.mean() == pytest.approx(DVL_PERIOD_S / RATE, rel=0.1)
     # Ranges: what the world's geometry predicts at the true pose of each ping.
     server.wait_until((tov[-1] - server._epoch_us) / 1e6 + 0.2, 2.0)
     for rep in reports[::5]:
@@ -135,6 +135,7 @@ def test_a50_json_stream(server):
 
 def test_a50_commands(server):
     sock = _connect(server, "a50")
+    around: list[bytes] = []  # the other lines read with the last response (a ping may precede it)
 
     def ask(line: bytes, name: str):
         sock.sendall(line)
@@ -143,9 +144,11 @@ def test_a50_commands(server):
         while time.monotonic() < deadline:
             with contextlib.suppress(TimeoutError):
                 buf += sock.recv(65536)
-            for raw in bytes(buf).split(b"\n")[:-1]:
+            lines = bytes(buf).split(b"\n")
+            for i, raw in enumerate(lines[:-1]):
                 r = wl.parse_json_line(raw)
                 if isinstance(r, wl.Response) and r.response_to == name:
+                    around[:] = [*lines[:i], *lines[i + 1 :]]
                     return r
         raise AssertionError(f"no response to {name}")
 
@@ -157,7 +160,7 @@ def test_a50_commands(server):
     quiet = _collect(sock, 0.5)  # 2 simulated s without pings
     assert b'"type":"velocity"' not in quiet
     assert ask(wl.trigger_ping(), "trigger_ping").success
-    pinged = _collect(sock, 0.3)
+    pinged = b"\n".join(around) + _collect(sock, 0.3)
     assert pinged.count(b'"type":"velocity"') == 1  # exactly the triggered ping
     assert ask(wl.reset_dead_reckoning(), "reset_dead_reckoning").success
     bad = ask(b'{"command":"set_config","parameters":{"acoustic_enabled":"yes"}}\n', "set_config")

@@ -778,7 +778,8 @@ class SilServer:
         t = k * self._dt
         self._t_proc_s = t
         w = self.world
-        dvl_sampled = False
+        ping: DvlMessage | None = None  # the DVL's ping of this step, if it pinged
+        a50_pinged = False
         for schedule, kind in self._sensors:
             if schedule.fire_if_due(k):
                 if kind == "attitude":
@@ -786,12 +787,13 @@ class SilServer:
                 elif kind == "depth":
                     self._depth = w.sample_depth(t)
                 else:
-                    self._serve_dvl(w.sample_dvl(t), t, a50_only=False)
-                    dvl_sampled = True
+                    ping = w.sample_dvl(t)
+                    a50_pinged = self._serve_dvl(ping, t, a50_only=False)
         if self._a50_trigger.is_set():
             self._a50_trigger.clear()
-            if not dvl_sampled:  # a triggered ping of the A50 while its own pinging is off
-                self._serve_dvl(w.sample_dvl(t), t, a50_only=True)
+            if not a50_pinged:  # a triggered ping of the A50 while its own pinging is off
+                # (on a step the DVL sampled anyway, that ping: the DVL1000 sent it too)
+                self._serve_dvl(ping if ping is not None else w.sample_dvl(t), t, a50_only=True)
         if self._control.fire_if_due(k):
             v = self.vehicle
             demand = v.current_demand() if v is not None else np.zeros(4)
@@ -852,12 +854,15 @@ class SilServer:
 
     # ------------------------------------------------------------------ DVL output
 
-    def _serve_dvl(self, msg: DvlMessage, t: float, a50_only: bool) -> None:
+    def _serve_dvl(self, msg: DvlMessage, t: float, a50_only: bool) -> bool:
+        """Send a ping to the served DVLs; whether the A50 sent it."""
         with self._dvl_lock:
-            if self._a50 is not None and (a50_only or self._a50_config["acoustic_enabled"]):
+            a50 = self._a50 is not None and (a50_only or self._a50_config["acoustic_enabled"])
+            if a50:
                 self._send_a50(msg, t)
             if self._nortek is not None and not a50_only:
                 self._send_nortek(msg, t)
+        return a50
 
     def _encode(self, device: str, fn) -> bytes | None:
         try:
