@@ -1,7 +1,9 @@
 """The console in headless Chromium against ``netpen sil --rate 4`` (issue 12's acceptance).
 
 One session (module fixture) serves every test: ``netpen sil`` in its own process on loopback
-ports the OS picked, the live runner in a thread of this process with a
+ports the OS picked, in lock-step with the live runner (``--lockstep``: simulated time, at
+most RATE times real time, so a loaded machine slows the run rather than making the brain
+late), the live runner in a thread of this process with a
 :class:`~netpen.console.Console` bound to 0.0.0.0 with a token (so the token rule is in force;
 every connection goes to 127.0.0.1), and the page in the system's Chromium driven by Playwright
 (no ``playwright install``) with a scripted ``navigator.getGamepads``. The script, on the
@@ -79,7 +81,8 @@ def session(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("console")
     truth, out = tmp / "truth.parquet", tmp / "run"
     rec: dict = {"errors": []}
-    proc, ports = start_sil(RATE, truth)
+    clock = tmp / "clock"
+    proc, ports = start_sil(RATE, truth, lockstep=clock)
     stop = threading.Event()
     timer = threading.Timer(REAL_LIMIT_S, stop.set)
     timer.start()
@@ -97,6 +100,7 @@ def session(tmp_path_factory):
                 duration_s=600.0,
                 stop=stop,
                 viewers=[console],
+                lockstep=clock,
             )
         except Exception as exc:  # reported by the tests
             result["error"] = exc
@@ -228,7 +232,7 @@ def test_changing_d_d_brings_the_true_distance_to_2_5_m(session):
     assert len(queued) == 1 and "set_distance 2.5" in queued[0]["detail"]
     t_cmd = queued[0]["t_s"]
     applied = [e for e in events if e["event"] == "operator" and "set_distance 2.5" in e["detail"]]
-    assert applied and applied[0]["t_s"] - t_cmd <= 0.2
+    assert applied and applied[0]["t_s"] - t_cmd <= 0.2 + 1e-9  # lock-step: tick times in floating point
     # the brain's clock -> sil's: the runner arms just before its first tick
     armed = truth["armed"] > 0
     offset_s = truth["t_s"][armed][0] - log["t_s"][0]
