@@ -61,10 +61,11 @@ def _fly(
     heartbeat_on=lambda t: True,
     operator_on=lambda t: False,
     report=lambda k, t: _dvl_report(k),
+    options: LiveOptions = OPTIONS,
 ):
     """Tick the pipeline every 0.1 s to ``until_s``; DVL at 5 Hz (``report(k, t)``: ping k's
     bytes) and vehicle telemetry at 10 Hz while the predicates say so. The log rows."""
-    pipe = _Pipeline(default_scenario(), "waterlinked", 0.0, 1.0, OPTIONS)
+    pipe = _Pipeline(default_scenario(), "waterlinked", 0.0, 1.0, options)
     vehicle = _Vehicle()
     rows, k_dvl = [], 0
     for k in range(int(round(until_s / CONTROL_PERIOD_S)) + 1):
@@ -102,6 +103,26 @@ def test_dvl_silence_holds_after_one_second_and_surfaces_after_five():
         assert (r["cmd_x_n"], r["cmd_y_n"], r["cmd_z_n"], r["cmd_n_nm"]) == (0.0, 0.0, up_n, 0.0)
     assert pipe.aborted and pipe.counts["hold"] == 1 and pipe.counts["abort"] == 1
     assert [e["event"] for e in pipe.events if e["event"] in ("hold", "abort")] == ["hold", "abort"]
+
+
+def test_the_hold_ends_after_resume_after_reports_fresh_reports():
+    back_s = 12.0  # silent from 10 s (the last report at 9.8 s), back at 12 s: 5 Hz pings again
+    for n in (1, 3):
+        pipe, rows = _fly(
+            14.0, lambda t: t < 10.0 or t >= back_s, options=LiveOptions(resume_after_reports=n)
+        )
+        state, t = _states(rows)
+        resumed = t[(state == "run") & (t > 11.0)][0]  # the hold began at 10.9 s
+        assert resumed == pytest.approx(back_s + (n - 1) * 2 * CONTROL_PERIOD_S)  # the n-th report
+        assert pipe.counts["hold"] == 1 and np.all(state[(t > 11.0) & (t < resumed)] == "hold")
+    # a flicker (one report at 12 s, then silence again) does not end a hold that asks for 3
+    pipe, rows = _fly(
+        14.0, lambda t: t < 10.0 or abs(t - back_s) < 1e-9, options=LiveOptions(resume_after_reports=3)
+    )
+    state, t = _states(rows)
+    assert np.all(state[t > 10.9] == "hold") and pipe.counts["hold"] == 1
+    with pytest.raises(ValueError, match="resume_after_reports"):
+        LiveOptions(resume_after_reports=0)
 
 
 def test_a_frozen_dvl_holds_but_one_without_a_lock_does_not():
