@@ -360,3 +360,35 @@ def test_live_follows_the_net_over_the_dvl1000_df21_path(tmp_path):
     print(f"DF21: crosstrack max {crosstrack_max_m:.3f} m, closest {closest_m:.2f} m")
     assert crosstrack_max_m <= 0.25
     assert closest_m >= 2.0
+
+
+def test_the_default_wall_clock_runner_flies_against_sil(tmp_path):
+    """The default, without lock-step: sil paces its world at RATE times real time and the
+    runner ticks on the same scaled wall clock. How late its ticks are depends on the machine
+    (benchmarks/bench_live.py); asserted is what holds at any load: it flies, every tick slot
+    of the duration is run or counted as skipped, the log has a row per tick."""
+    wall_rate, duration_s = 4.0, 20.0
+    proc, ports = start_sil(wall_rate, tmp_path / "truth.parquet")
+    try:
+        assert set(ports) == {"A50 JSON", "MAVLink"}, f"no ready lines from netpen sil: {ports}"
+        stop = threading.Event()
+        timer = threading.Timer(REAL_LIMIT_S, stop.set)
+        timer.start()
+        try:
+            summary = run_live(
+                default_scenario(),
+                f"waterlinked+tcp://127.0.0.1:{ports['A50 JSON']}",
+                f"mavlink+udpout://127.0.0.1:{ports['MAVLink']}",
+                tmp_path / "run",
+                rate=wall_rate,
+                duration_s=duration_s,
+                stop=stop,
+            )
+        finally:
+            timer.cancel()
+    finally:
+        _stop_sil(proc)
+    assert summary["clock"] == "wall" and not summary["interrupted"] and summary["armed_by_us"]
+    assert summary["ticks"] + summary["skipped"] >= duration_s * 10 * 0.99
+    assert pq.read_table(tmp_path / "run" / "log.parquet").num_rows == summary["ticks"]
+    assert json.loads((tmp_path / "run" / "meta.json").read_text())["clock"] == "wall"
