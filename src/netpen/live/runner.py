@@ -124,7 +124,8 @@ the ranges are the last DVL report's) followed by :data:`LIVE_COLUMNS`;
 ``dvl.raw.jsonl`` and ``mavlink.raw.jsonl``: every chunk/datagram as it arrived with its
 monotonic receive time (:class:`~netpen.devices.links.RawRecorder`); ``ticks.jsonl``: per
 tick its time, lateness and how many chunks of each stream it consumed; ``meta.json``
-(clock origin, rate, options, the scenario); ``events.jsonl``; ``summary.json``.
+(the clock, ``"wall"`` or ``"lockstep"``, its origin and rate, options, the scenario);
+``events.jsonl``; ``summary.json``.
 
 Replay
 ------
