@@ -217,7 +217,8 @@ class LockstepClock:
     def world_limit_s(self) -> float:
         """The latest step time the world may process now, s (+inf: free running).
 
-        Also answers a brain's attach request and notices a brain whose process has died.
+        The world answers attach requests (:meth:`attach_requested`, :meth:`world_attach`)
+        and looks for a dead brain (:meth:`brain_gone`) itself, between its steps.
 
         Returns
         -------
