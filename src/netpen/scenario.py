@@ -502,7 +502,7 @@ class PayloadSpec(_Model):
 
 
 class ReactionSpec(_Model):
-    """The reaction to a finding (``[mission.reaction]``, issue 14): when the payload's detector
+    """The reaction to a finding (``[mission.reaction]``): when the payload's detector
     sees a likely hole, the mission stops along-net motion, holds station relative to the net,
     closes to ``inspection_distance_m`` for a confirming look, backs out and resumes where it
     stopped. The look is held the sea's measured set (the worst excursion inside the held distance
@@ -572,7 +572,7 @@ class MissionSpec(_Model):
     steps_along_net: bool = False
     """Keep moving along the net while stepping to the next depth band, the step counting toward
     the next band's lap (the neighbouring bands' footprint overlap covers the slanted strip);
-    false: along-net motion waits at each step (the mission before issue 13)."""
+    false: along-net motion waits at each step."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -867,7 +867,7 @@ class ControlSpec(_Model):
 
 
 class SeakeepingSpec(_Model):
-    """The brain's additions for holding the line in a real sea (netpen's, issue 13;
+    """The brain's additions for holding the line in a real sea (netpen's;
     netpen.brain.sea): each off by default, which is the thesis."""
 
     wave_filter: bool = False
@@ -1022,7 +1022,7 @@ class Scenario(_Model):
     control: ControlSpec = ControlSpec()
     """Control laws and gains."""
     seakeeping: SeakeepingSpec = SeakeepingSpec()
-    """The brain's wave filter, current feedforward and adaptive safety margin (issue 13)."""
+    """The brain's wave filter, current feedforward and adaptive safety margin."""
     sim: SimSpec = SimSpec()
     """Simulation settings."""
     metrics: MetricsSpec = MetricsSpec()
@@ -1275,7 +1275,7 @@ def default_inspection_scenario() -> Scenario:
     """The built-in inspection: the 157 m cage in a 0.35 m/s current and Hs 1 m / Tp 8 s
     waves, a DVL with 2 % ping loss, 1 % range jumps, 2 cm noise and moderate fish; depth
     bands from 3 to 12 m spaced by the camera footprint, flown in the band order and direction that
-    finish soonest with the depth steps along the net and the mission time predicted (issue 13);
+    finish soonest with the depth steps along the net and the mission time predicted;
     the Kalman navigation."""
     return scenario_from_dict(
         {
@@ -1294,7 +1294,7 @@ def default_inspection_scenario() -> Scenario:
                 "fish_density": 0.5,
             },
             "navigation": {"estimator": "kalman"},
-            # issue 13's mission timing: the band order and travel direction that finish soonest, the
+            # mission timing: the band order and travel direction that finish soonest, the
             # mission time predicted and re-predicted; the depth steps fly along the net
             "mission": {
                 "first_depth_m": 3.0,
@@ -1305,9 +1305,9 @@ def default_inspection_scenario() -> Scenario:
             "metrics": {"settle_s": 0.0},
             # the bow 10 deg toward the travel direction: part of the along-net force becomes
             # forward surge, which relieves the reverse surge that holds the distance where the
-            # current pushes onto the net (README "Holding the line in a real sea")
+            # current pushes onto the net (docs/seakeeping.md)
             "guidance": {"look_ahead_yaw_deg": 10.0},
-            # issue 13's additions (README "Holding the line in a real sea"); the thesis: all off
+            # the seakeeping additions (docs/seakeeping.md); the thesis: all off
             "seakeeping": {
                 "wave_filter": True,
                 "current_feedforward": True,

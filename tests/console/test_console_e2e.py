@@ -1,4 +1,4 @@
-"""The console in headless Chromium against ``netpen sil --rate 4`` (issue 12's acceptance).
+"""The console in headless Chromium against ``netpen sil --rate 4``.
 
 One session (module fixture) serves every test: ``netpen sil`` in its own process on loopback
 ports the OS picked, in lock-step with the live runner (``--lockstep``: simulated time, at

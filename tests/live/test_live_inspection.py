@@ -1,7 +1,7 @@
 """``netpen live`` flying the inspection mission (examples/inspection.toml: Argus Mini, 0.35 m/s
 current, Hs 1 m waves) against ``netpen sil`` serving that world, ``JS_GAIN`` 1 on both sides.
 
-Issue 11: through the simulated ArduSub the first band saturated and the mission escaped to the
+Through the simulated ArduSub (with a stick mapping that ignored ArduSub's mixing) the first band saturated and the mission escaped to the
 surface after about 60 s of following (62 s in the run reported), while the same mission in
 simulation completes. With the exact inverse of ArduSub's mixing the live run must reach band 1's
 following and hold it past that. The run stops itself once the brain has followed for

@@ -101,7 +101,7 @@ def _demands(mixer: ArduSubMixer) -> list[np.ndarray]:
                 tau[j] = sign * share * authority[j]
                 out.append(tau)
     a = mixer.authority_n
-    # the live inspection's saturated tick (issue 11): full reverse surge, some sway and depth
+    # the live inspection's saturated tick: full reverse surge, some sway and depth
     out.append(np.array([-1.0, 0.053, 0.107, -0.002]) * a)
     out.append(np.array([0.5, 0.3, 0.0, 0.1]) * a)
     out.append(np.array([-0.6, -0.2, 0.1, 0.05]) * a)
@@ -206,7 +206,7 @@ def test_the_solve_stays_in_the_linear_range_and_gives_up_by_priority(rig):
 
 
 def test_the_per_axis_mapping_is_exact_one_axis_at_a_time_only():
-    """Why the delivered force fell short (issue 11): ArduSub mixes the axis commands before the
+    """Why the delivered force fell short: ArduSub mixes the axis commands before the
     thrusters' quadratic curve, so mapping each axis by ``sqrt(phi)`` on its own couples the
     axes. The inspection's saturated tick (full reverse surge, 5 % sway, 11 % heave) gets 80 % of
     the reverse surge and 3.3 times the sway through the Argus Mini with ArduSub's clipping mixer

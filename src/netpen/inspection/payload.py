@@ -15,8 +15,8 @@ the net, the phase and the depth band). From these it keeps
 At the end :meth:`InspectionPayload.findings` fits the chart by lap closure and merges the
 detections of all frames.
 
-The reaction (issue 14, with a :class:`ReactionConfig`)
---------------------------------------------------------
+The reaction (with a :class:`ReactionConfig`)
+---------------------------------------------
 The payload tells the brain "a finding worth a look" as a typed message
 (:class:`~netpen.messages.FindingAlert`, taken from :meth:`InspectionPayload.take_messages`
 and applied by the brain at its next tick); it never commands motion itself. A detection at
