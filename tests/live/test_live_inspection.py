@@ -1,12 +1,13 @@
 """``netpen live`` flying the inspection mission (examples/inspection.toml: Argus Mini, 0.35 m/s
 current, Hs 1 m waves) against ``netpen sil`` serving that world, ``JS_GAIN`` 1 on both sides.
 
-Through the simulated ArduSub (with a stick mapping that ignored ArduSub's mixing) the first band saturated and the mission escaped to the
-surface after about 60 s of following (62 s in the run reported), while the same mission in
-simulation completes. With the exact inverse of ArduSub's mixing the live run must reach band 1's
-following and hold it past that. The run stops itself once the brain has followed for
-``FOLLOW_HOLD_S`` (about 35 s real at rate 4, start-up included). sil and live share a
-lock-step clock, so a loaded machine makes the run slower, not different.
+Through the simulated ArduSub, with a stick mapping that ignored ArduSub's mixing, the first
+band saturated and the mission escaped to the surface after about 60 s of following (62 s in the
+run reported), while the same mission in simulation completes. With the exact inverse of
+ArduSub's mixing the live run must reach band 1's following and hold it past that. The run stops
+itself once the brain has followed for ``FOLLOW_HOLD_S`` (about 35 s real at rate 4, start-up
+included). sil and live share a lock-step clock, so a loaded machine makes the run slower, not
+different.
 """
 
 from __future__ import annotations
