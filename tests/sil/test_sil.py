@@ -48,6 +48,7 @@ def server(tmp_path_factory):
         dvl="both",
         nortek_format="both",
         truth_log=path,
+        world_start="now",  # these clients only listen: nobody arms
     )
     yield srv
     t0 = time.monotonic()
@@ -371,8 +372,9 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     app.command()(sil)
     out = tmp_path / "truth.parquet"
     args = ["--rate", "10", "--duration-s", "3", "--a50-port", "0", "--mavlink-port", "0", "--out", str(out)]
-    result = CliRunner().invoke(app, args)
+    result = CliRunner().invoke(app, [*args, "--start", "now"])  # nobody arms: run at once
     assert result.exit_code == 0, result.output
+    assert "event t 0.0 s: world started (--start now" in result.output
     assert re.search(r"^A50 JSON  tcp://127\.0\.0\.1:\d+$", result.output, re.M)
     assert re.search(r"^MAVLink   udp://127\.0\.0\.1:\d+$", result.output, re.M)
     table = read_truth_log(out)
@@ -381,6 +383,8 @@ def test_command_runs_and_writes_the_truth_log(tmp_path):
     assert bad.exit_code == 2 and "loopback" in bad.output
     bad = CliRunner().invoke(app, ["--js-gain", "0", "--rate", "10", "--duration-s", "1"])
     assert bad.exit_code == 2 and "--js-gain" in bad.output
+    bad = CliRunner().invoke(app, ["--start", "later", "--rate", "10", "--duration-s", "1"])
+    assert bad.exit_code == 2 and "--start" in bad.output
 
 
 def test_killing_the_dvl_then_the_brain(lockstep_server, tmp_path):

@@ -211,6 +211,10 @@ class SimArduSub:
         into real waits when a clock is injected.
     poll_s : float
         Longest real-time wait of the server loop, s.
+    on_arm : callable or None
+        ``on_arm(now_s)`` at every arming (a disarmed vehicle armed, by command or
+        :meth:`set_armed`), with the clock's time; called with the vehicle's lock held, so it
+        must be quick and must not call back into the vehicle.
     start : bool
         Bind and start the server thread now.
     """
@@ -240,6 +244,7 @@ class SimArduSub:
         clock: Callable[[], float] | None = None,
         rate: float = 1.0,
         poll_s: float = 0.01,
+        on_arm: Callable[[float], None] | None = None,
         start: bool = True,
     ):
         if pilot_failsafe not in ("disarm", "neutral", "none"):
@@ -279,6 +284,7 @@ class SimArduSub:
         self.rate = float(rate)
         self.clock: Callable[[], float] = clock if clock is not None else ScaledClock(rate)
         self.poll_s = float(poll_s)
+        self.on_arm = on_arm
         self.stats = SimStats()
 
         self._lock = threading.RLock()
@@ -450,6 +456,8 @@ class SimArduSub:
             self._armed_at_s = now
             # A fresh arming starts without a failsafe; the timers restart from now.
             self._pilot_failsafe_active = False
+            if self.on_arm is not None:
+                self.on_arm(now)
         self._armed = armed
         self._state_changed = True
 

@@ -17,6 +17,7 @@ from netpen.scenario import ScenarioError, default_scenario, load_scenario
 from netpen.sil.server import (
     DVL_CHOICES,
     NORTEK_FORMATS,
+    WORLD_STARTS,
     EndpointSpec,
     RemoteBindError,
     SilEndpoints,
@@ -46,10 +47,43 @@ def _status_line(server: SilServer) -> str:
     if server.serve_nortek:
         clients = (clients + ", " if clients else "") + f"dvl1000 {s.nortek_clients}"
     bad = sum(s.malformed.values())
+    if s.waiting == "arm":
+        world = "world waiting for the vehicle to arm; --start now to run at once"
+    elif s.waiting == "brain":
+        world = "world waiting for the brain (netpen live --lockstep)"
+    else:
+        world = f"rate x{s.achieved_rate:.2f}"
     return (
         f"t {s.t_s:8.1f} s  {'ARMED' if s.armed else 'disarmed'}  {s.mode:<9} depth {s.depth_m:6.2f} m  "
-        f"DVL clients: {clients}  rate x{s.achieved_rate:.2f}  rejected {bad}"
+        f"DVL clients: {clients}  {world}  rejected {bad}"
     )
+
+
+def _event_line(event: dict) -> str:
+    """One line for one of the world's events (:meth:`SilServer.events`)."""
+    kind, t = event["event"], event["t_s"]
+    if kind == "start":
+        why = {"arm": "the vehicle armed", "brain": "the brain's first tick", "now": "--start now"}
+        return (
+            f"event t {t:.1f} s: world started ({why.get(event['trigger'], event['trigger'])}; "
+            f"waited {event['waited_real_s']:.1f} real s)"
+        )
+    place = f"at north {event['north_m']:.2f} east {event['east_m']:.2f} down {event['down_m']:.2f} m"
+    if kind == "contact":
+        speed = event["approach_mps"]
+        closing = f", closing at {speed:.2f} m/s" if speed is not None else ""
+        return (
+            f"event t {t:.1f} s: CONTACT with the {event['surface']} {place} "
+            f"(clearance {event['clearance_m']:.2f} m{closing})"
+        )
+    if kind == "through_net":
+        clearance = f"clearance {event['clearance_m']:.2f} m"
+        return f"event t {t:.1f} s: THROUGH the {event['surface']} {place} ({clearance})"
+    if kind == "surfaced":
+        rise = event["rise_mps"]
+        rising = f" (rising at {rise:.2f} m/s)" if rise is not None else ""
+        return f"event t {t:.1f} s: SURFACED {place}{rising}"
+    return f"event t {t:.1f} s: {kind}"
 
 
 def sil(
@@ -99,6 +133,13 @@ def sil(
             "netpen live --lockstep FILE (--rate: at most that fast) [wall clock]."
         ),
     ] = None,
+    start: Annotated[
+        str,
+        typer.Option(
+            help="When the world's clock starts: arm (at the vehicle's first arming; until then "
+            "it stands at t = 0) or now."
+        ),
+    ] = "arm",
 ) -> None:
     """Serve a scenario's world as an A50/DVL1000 and an ArduSub vehicle on loopback, in scaled real time.
 
@@ -139,6 +180,10 @@ def sil(
         Create this :class:`~netpen.devices.clock.LockstepClock` file and advance in lock-step
         with the brain that attaches to it (``netpen live --lockstep FILE``); ``rate`` is then
         the fastest pace. None: the wall clock at ``rate``.
+    start : {"arm", "now"}
+        When the world's clock starts: at the vehicle's first arming (the world stands at
+        t = 0 until then, its devices answering), or at once. In lock-step the brain's first
+        tick starts it either way.
     """
     try:
         s = load_scenario(scenario) if scenario is not None else default_scenario()
@@ -154,6 +199,8 @@ def sil(
         _fail(f"--duration-s: must be positive, got {duration_s}")
     if not (math.isfinite(js_gain) and 0.0 < js_gain <= 1.0):
         _fail(f"--js-gain: must be in (0, 1], got {js_gain}")
+    if start not in WORLD_STARTS:
+        _fail(f"--start: {start!r} is not one of {', '.join(WORLD_STARTS)}")
     for name, port in (
         ("--a50-port", a50_port),
         ("--nortek-port", nortek_port),
@@ -183,6 +230,7 @@ def sil(
             js_gain=js_gain,
             duration_s=duration_s,
             lockstep=clock,
+            world_start=start,
         )
     except RemoteBindError as exc:
         _fail(f"--bind: {exc}")
@@ -199,8 +247,16 @@ def sil(
             f"JS_GAIN {js_gain:g}, "
             f"authority X {a[0]:.1f} N, Y {a[1]:.1f} N, Z {a[2]:.1f} N, N {a[3]:.1f} N m); Ctrl-C stops"
         )
+        typer.echo(_status_line(server))
         next_status = time.monotonic() + STATUS_EVERY_S
-        while not server.finished.wait(0.1):  # bounded by duration_s or Ctrl-C
+        n_events = 0
+        while True:  # bounded by duration_s or Ctrl-C
+            done = server.finished.wait(0.1)
+            for event in server.events(n_events):
+                typer.echo(_event_line(event))
+                n_events += 1
+            if done:
+                break
             if time.monotonic() >= next_status:
                 typer.echo(_status_line(server))
                 next_status += STATUS_EVERY_S
@@ -211,5 +267,7 @@ def sil(
     typer.echo(_status_line(server))
     if out is not None:
         typer.echo(f"truth log: {out} ({table.num_rows} rows)")
+        if server.events_path is not None and server.events_path.is_file():
+            typer.echo(f"events: {server.events_path} ({len(server.events())})")
     if server.error is not None:
         _fail(f"physics stopped: {server.error!r}", EXIT_RUNTIME)

@@ -113,10 +113,12 @@ from netpen.sil.tcp import TcpClient, TcpDeviceServer
 from netpen.sil.truth import TruthLog
 from netpen.sim.build import build_world
 from netpen.sim.schedule import PeriodicSchedule
+from netpen.world.clearance import surface_clearance
 
 __all__ = [
     "DVL_CHOICES",
     "NORTEK_FORMATS",
+    "WORLD_STARTS",
     "EndpointSpec",
     "RemoteBindError",
     "SilEndpoints",
@@ -129,6 +131,9 @@ log = logging.getLogger("netpen.sil")
 
 DVL_CHOICES = ("waterlinked", "nortek", "both")
 NORTEK_FORMATS = ("df21", "pnorbt7", "both")
+WORLD_STARTS = ("arm", "now")  # the world's clock starts at the first arming, or at once
+CONTACT_REARM_M = 0.1  # a contact ends this much beyond the contact distance (no chatter at the limit)
+SURFACE_REARM_M = 0.1  # surfaced ends this deep again
 A50_CONFIG_DEFAULT: dict[str, Any] = {
     # What a factory A50 reports (Water Linked's JSON protocol page); only
     # acoustic_enabled and mounting_rotation_offset change what this device sends.
@@ -250,6 +255,9 @@ class SilStatus:
         Simulated seconds per real second since the clock started.
     lag_s : float
         How far the physics is behind the paced clock, simulated s.
+    waiting : str
+        What the world waits for before its clock starts: ``"arm"`` (the first arming),
+        ``"brain"`` (lock-step: the brain's first tick), or "" once it runs.
     """
 
     t_s: float
@@ -261,6 +269,7 @@ class SilStatus:
     malformed: dict[str, int]
     achieved_rate: float
     lag_s: float
+    waiting: str = ""
 
 
 class _GuardedSimArduSub(SimArduSub):
@@ -343,12 +352,17 @@ class SilServer:
     mixer_frame : str
         :class:`ArduSubMixer` ``frame`` (``"auto"``: ArduSub's factors if they fit the vehicle).
     epoch_unix_s : float, optional
-        Unix time of simulated time 0 in the devices' timestamps; None: now, whole seconds.
+        Unix time of the devices' time 0 (their clocks start with the server; the world's
+        time 0 is :attr:`waited_s` later); None: now, whole seconds.
     duration_s : float, optional
         Stop the physics after this much simulated time (:attr:`finished` is set); None runs on.
     lockstep : LockstepClock, optional
         Advance in lock-step with the brain attached to this clock (module notes); None: the
         paced wall clock only.
+    world_start : {"arm", "now"}
+        When the world's clock starts: at the vehicle's first arming (until then the world
+        stands at time 0, its devices answer and the DVL reports the frozen state), or at
+        once. In lock-step the brain's first tick starts it either way.
     start : bool
         Bind and start now (else call :meth:`start`).
 
@@ -357,7 +371,7 @@ class SilServer:
     RemoteBindError
         A non-loopback endpoint without ``allow_remote`` (or a remote vehicle without a token).
     ValueError
-        A bad ``rate``, ``dvl``, ``nortek_format`` or ``duration_s``.
+        A bad ``rate``, ``dvl``, ``nortek_format``, ``duration_s`` or ``world_start``.
     OSError
         An endpoint could not be bound (port in use); nothing stays bound.
     """
@@ -379,6 +393,7 @@ class SilServer:
         epoch_unix_s: float | None = None,
         duration_s: float | None = None,
         lockstep: LockstepClock | None = None,
+        world_start: str = "arm",
         start: bool = True,
     ):
         if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
@@ -389,6 +404,8 @@ class SilServer:
             raise ValueError(f"nortek_format must be one of {NORTEK_FORMATS}, not {nortek_format!r}")
         if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
             raise ValueError(f"duration_s must be positive, got {duration_s!r}")
+        if world_start not in WORLD_STARTS:
+            raise ValueError(f"world_start must be one of {WORLD_STARTS}, not {world_start!r}")
         self.endpoint_specs = self._resolve_endpoints(endpoints)
         self.serve_a50 = dvl in ("waterlinked", "both")
         self.serve_nortek = dvl in ("nortek", "both")
@@ -440,9 +457,18 @@ class SilServer:
         self._t_done_s = 0.0  # simulated time of the last processed step
         self._t_proc_s = 0.0  # simulated time of the step being (or last) processed
         self.lockstep = lockstep
+        self.world_start = world_start
         self._step_hooks: list = []
-        self._clock: ScaledClock | None = None
+        self._clock: ScaledClock | None = None  # paces the world's steps once it runs
         self._wall0 = 0.0
+        # Before the world starts on an arming, this clock runs the devices (heartbeats, the
+        # frozen DVL's pings) and the world stands at time 0.
+        self._standby_clock: ScaledClock | None = None
+        self._armed_at_device_s: float | None = None  # the first arming, on the devices' clock
+        self.waited_s = 0.0  # devices' seconds before the world's time 0
+        self._world_running = False
+        self._frozen_ping: DvlMessage | None = None
+        self._next_standby_ping_s = 0.0
         self._attitude: AttitudeMessage | None = None
         self._depth: DepthMessage | None = None
         self._last_a50_t_s: float | None = None
@@ -451,6 +477,22 @@ class SilServer:
         self._truth = TruthLog(Path(truth_log) if truth_log is not None else None)
         self.truth_log_path = Path(truth_log) if truth_log is not None else None
         self._last_row: dict[str, float] | None = None
+        self._events: list[dict[str, Any]] = []
+        self._events_lock = threading.Lock()
+        self.events_path = (
+            self.truth_log_path.with_name(self.truth_log_path.stem + ".events.jsonl")
+            if self.truth_log_path is not None
+            else None
+        )
+        if self.events_path is not None:
+            self.events_path.parent.mkdir(parents=True, exist_ok=True)
+            self.events_path.unlink(missing_ok=True)
+        self._events_file = None
+        self._contact_m = float(scenario.metrics.collision_distance_m)
+        self._in_contact = False
+        self._through = False  # passed through the surface of the current contact
+        self._surfaced = False
+        self._prev_truth: tuple[float, float, float] | None = None  # t_s, clearance_m, down_m
         self._counter_lock = threading.Lock()
         self.rejections: dict[str, RejectCounter] = {n: RejectCounter() for n in ("a50", "nortek", "mavlink")}
         self._rejected = {"a50": 0, "nortek": 0, "mavlink": 0}
@@ -511,6 +553,7 @@ class SilServer:
                 start=False,
                 token_key=self._token_key,
                 on_unauthorised=self._mavlink_unauthorised,
+                on_arm=self._vehicle_armed,
             )
             self.vehicle.start()
         except BaseException:
@@ -520,10 +563,17 @@ class SilServer:
         # which must not count against the paced clock.
         self.world.warm_up()
         self._process_event()
-        self._clock = ScaledClock(self.rate)
         self._wall0 = time.monotonic()
         if self.lockstep is not None:
+            self._clock = ScaledClock(self.rate)
             self.lockstep.world_published(self._k * self._dt)
+        elif self.world_start == "arm":
+            if self._frozen_ping is None:  # a DVL that did not ping at step 0
+                self._frozen_ping = self.world.sample_dvl(0.0)
+            self._next_standby_ping_s = self._dvl_period_ms / 1000.0  # step 0 pinged at 0
+            self._standby_clock = ScaledClock(self.rate)
+        else:
+            self._begin_world("now")
         self._thread = threading.Thread(target=self._physics_loop, name="sil-physics", daemon=True)
         self._thread.start()
 
@@ -555,16 +605,24 @@ class SilServer:
         """The simulated clock: the paced clock, held back to the physics when it runs late
         (lock-step: the time of the step being processed).
 
+        Before a world that starts on the arming runs, the devices' clock runs on its own (the
+        world stands at time 0); it stops at the arming and goes on with the world's time from
+        there (:attr:`waited_s` ahead of it), so it never steps back.
+
         Returns
         -------
         float
-            Simulated time, s (0 before the clock starts).
+            The devices' time, s (0 before the clock starts).
         """
         if self.lockstep is not None:  # simulated time moves with the steps only
             return self._t_proc_s
+        standby = self._standby_clock
+        if standby is not None:
+            armed_at = self._armed_at_device_s
+            return standby() if armed_at is None else min(standby(), armed_at)
         c = self._clock
         now = c() if c is not None else 0.0
-        return max(min(now, self._k * self._dt), self._t_done_s)
+        return self.waited_s + max(min(now, self._k * self._dt), self._t_done_s)
 
     @property
     def t_s(self) -> float:
@@ -597,7 +655,7 @@ class SilServer:
         float
             The achieved rate (NaN before the clock starts).
         """
-        wall = time.monotonic() - self._wall0 if self._clock is not None else 0.0
+        wall = time.monotonic() - self._wall0 if self._world_running else 0.0
         return self._t_done_s / wall if wall > 0 else math.nan
 
     def status(self) -> SilStatus:
@@ -612,7 +670,8 @@ class SilServer:
         v = self.vehicle
         clients = self.dvl_clients
         depth = self._depth.depth_m if self._depth is not None else math.nan
-        lag = (self._clock() - self._t_done_s) if self._clock is not None else 0.0
+        lag = (self._clock() - self._t_done_s) if self._clock is not None and self._world_running else 0.0
+        waiting = "" if self._world_running else "brain" if self.lockstep is not None else "arm"
         return SilStatus(
             t_s=self._t_done_s,
             armed=bool(v.armed) if v is not None else False,
@@ -623,7 +682,34 @@ class SilServer:
             malformed=self.malformed,
             achieved_rate=self.achieved_rate(),
             lag_s=max(0.0, lag),
+            waiting=waiting,
         )
+
+    def events(self, since: int = 0) -> list[dict[str, Any]]:
+        """The world's events so far, in order, from number ``since`` on.
+
+        ``start`` (the world's clock started: ``trigger`` "arm", "brain" or "now",
+        ``waited_s`` on the devices' clock, ``waited_real_s``), ``contact`` (the true
+        clearance to a net surface fell below the scenario's ``metrics.collision_distance_m``:
+        ``surface``, ``clearance_m``, ``approach_mps`` the rate the clearance closed at) and
+        ``through_net`` (during a contact, the vehicle's origin passed through that surface:
+        ``surface``, ``clearance_m``, negative) and ``surfaced`` (the vehicle's origin above the
+        sea surface: ``rise_mps``); each with
+        ``t_s`` (world time) and the true position ``north_m east_m down_m``. Also written to
+        :attr:`events_path` (JSON lines) as they happen.
+
+        Parameters
+        ----------
+        since : int
+            Number of events already seen.
+
+        Returns
+        -------
+        list of dict
+            The events after the first ``since``.
+        """
+        with self._events_lock:
+            return list(self._events[since:])
 
     def truth_table(self) -> pa.Table:
         """The truth log so far (one row per control tick).
@@ -673,6 +759,10 @@ class SilServer:
             if self._thread is not None and self._thread.is_alive():
                 self._thread.join(0.5)
             self._close_devices()
+            with self._events_lock:
+                if self._events_file is not None:
+                    self._events_file.close()
+                    self._events_file = None
         return self._truth.close()
 
     def _close_devices(self) -> None:
@@ -722,31 +812,37 @@ class SilServer:
     # ------------------------------------------------------------------ physics
 
     def _physics_loop(self) -> None:
-        clock = self._clock
         ls = self.lockstep
         next_check = 0.0
-        started = ls is None  # lock-step: time starts with the first brain
         try:
             while not self._stop.is_set():
+                if self._standby_clock is not None:  # the world waits for the vehicle to arm
+                    if self._armed_at_device_s is not None:
+                        self._begin_world("arm")
+                    else:
+                        self._standby_step()
+                    continue
                 if self._total_steps is not None and self._k > self._total_steps:
                     break
                 t_next = self._k * self._dt
                 if ls is not None:
                     if ls.attach_requested():  # the brain's first tick: the next control tick
                         ls.world_attach(self._control.next_step * self._dt)
-                        started = True
-                    if not started or t_next > ls.world_limit_s() + 1e-9:  # the brain's turn (or a hold)
+                        if not self._world_running:
+                            self._begin_world("brain")
+                    if not self._world_running or t_next > ls.world_limit_s() + 1e-9:  # the brain's turn
                         if time.monotonic() >= next_check:
                             next_check = time.monotonic() + BRAIN_CHECK_REAL_S
                             if ls.brain_gone():
                                 log.warning("sil: the lock-step brain's process is gone: running free")
                         self._stop.wait(POLL_S)
                         continue
+                clock = self._clock
                 now = clock()
                 if now >= t_next:
                     if ls is not None and now - t_next > self._control_period_s:
                         # held up by the brain: pace on from here rather than catch up in a burst
-                        self._clock = clock = ScaledClock(self.rate, start_s=t_next)
+                        self._clock = ScaledClock(self.rate, start_s=t_next)
                     else:
                         self.max_lag_s = max(self.max_lag_s, now - t_next)
                     self._lockstep_step() if ls is not None else self._process_event()
@@ -757,6 +853,83 @@ class SilServer:
             log.exception("sil: physics stopped")
         finally:
             self.finished.set()
+
+    def _vehicle_armed(self, now_s: float) -> None:
+        # The vehicle's lock is held: note the time, the physics thread starts the world.
+        if self._armed_at_device_s is None:
+            self._armed_at_device_s = now_s
+
+    def _begin_world(self, trigger: str) -> None:
+        """Start the world's clock (physics thread, or :meth:`start`): it runs from time 0 now."""
+        waited_real_s = time.monotonic() - self._wall0
+        if self._standby_clock is not None:
+            self.waited_s = float(self._armed_at_device_s)
+        if self.lockstep is None:
+            self._clock = ScaledClock(self.rate)
+        self._wall0 = time.monotonic()
+        self._world_running = True
+        self._standby_clock = None  # last: the devices' clock goes on from waited_s
+        self._event("start", trigger=trigger, waited_s=self.waited_s, waited_real_s=waited_real_s)
+
+    def _standby_step(self) -> None:
+        """Before the world runs: the DVL pings the frozen state at its rate, on the devices' clock.
+
+        A powered A50 pings whether anyone flies; the vehicle's own thread keeps its heartbeat
+        and telemetry going on the same clock.
+        """
+        now = self._standby_clock()
+        period_s = self._dvl_period_ms / 1000.0
+        if now >= self._next_standby_ping_s:
+            self._serve_dvl(self._frozen_ping, self._next_standby_ping_s, a50_only=False)
+            late = math.floor((now - self._next_standby_ping_s) / period_s)  # a late thread skips
+            self._next_standby_ping_s += (late + 1) * period_s
+        if self._a50_trigger.is_set():
+            self._a50_trigger.clear()
+            self._serve_dvl(self._frozen_ping, now, a50_only=True)
+        self._stop.wait(min(max(self._next_standby_ping_s - now, 0.0) / self.rate, MAX_WAIT_REAL_S))
+
+    def _event(self, kind: str, **fields_) -> None:
+        """Record one world event (:meth:`events`): in memory and, with a truth log, on disk."""
+        event: dict[str, Any] = {"event": kind, "t_s": round(self._t_proc_s, 6)}
+        if self._last_row is not None and kind != "start":
+            event |= {k: round(self._last_row[k], 3) for k in ("north_m", "east_m", "down_m")}
+        for k, v in fields_.items():
+            event[k] = round(v, 3) if isinstance(v, float) and math.isfinite(v) else v
+        with self._events_lock:
+            self._events.append(event)
+            if self.events_path is not None and not self._closed:
+                if self._events_file is None:
+                    self._events_file = open(self.events_path, "a", encoding="utf-8")  # noqa: SIM115 - closed in close()
+                self._events_file.write(json.dumps(event) + "\n")
+                self._events_file.flush()
+
+    def _watch_truth(self, t: float, north_m: float, east_m: float, down_m: float) -> None:
+        """Contact and surfacing events from the true state of a control tick."""
+        c = surface_clearance(self.world.net, np.array([north_m]), np.array([east_m]), np.array([down_m]))
+        clearance_m = float(c.distance_m[0])
+        prev = self._prev_truth
+        self._prev_truth = (t, clearance_m, down_m)
+        dt = t - prev[0] if prev is not None else 0.0
+        if not self._in_contact and clearance_m < self._contact_m:
+            self._in_contact = True
+            approach = (prev[1] - clearance_m) / dt if dt > 0 else None
+            self._event(
+                "contact",
+                surface=c.names[int(c.surface[0])],
+                clearance_m=clearance_m,
+                approach_mps=approach,
+            )
+        elif self._in_contact and clearance_m > self._contact_m + CONTACT_REARM_M:
+            self._in_contact = self._through = False
+        if self._in_contact and not self._through and clearance_m < 0.0:
+            # Nothing in this world stops a vehicle at the net: say when it went through.
+            self._through = True
+            self._event("through_net", surface=c.names[int(c.surface[0])], clearance_m=clearance_m)
+        if not self._surfaced and down_m < 0.0:
+            self._surfaced = True
+            self._event("surfaced", rise_mps=(prev[2] - down_m) / dt if dt > 0 else None)
+        elif self._surfaced and down_m > SURFACE_REARM_M:
+            self._surfaced = False
 
     def _lockstep_step(self) -> None:
         """One step in lock-step: the brain's commands in, the step, its outputs out, published."""
@@ -788,12 +961,15 @@ class SilServer:
                     self._depth = w.sample_depth(t)
                 else:
                     ping = w.sample_dvl(t)
-                    a50_pinged = self._serve_dvl(ping, t, a50_only=False)
+                    if k == 0:
+                        self._frozen_ping = ping  # what a world waiting at time 0 keeps reporting
+                    a50_pinged = self._serve_dvl(ping, self.waited_s + t, a50_only=False)
         if self._a50_trigger.is_set():
             self._a50_trigger.clear()
             if not a50_pinged:  # a triggered ping of the A50 while its own pinging is off
                 # (on a step the DVL sampled anyway, that ping: the DVL1000 sent it too)
-                self._serve_dvl(ping if ping is not None else w.sample_dvl(t), t, a50_only=True)
+                triggered = ping if ping is not None else w.sample_dvl(t)
+                self._serve_dvl(triggered, self.waited_s + t, a50_only=True)
         if self._control.fire_if_due(k):
             v = self.vehicle
             demand = v.current_demand() if v is not None else np.zeros(4)
@@ -851,17 +1027,18 @@ class SilServer:
         row = {k: float(v) for k, v in row.items()}
         self._last_row = row
         self._truth.append(row)
+        self._watch_truth(t, row["north_m"], row["east_m"], row["down_m"])
 
     # ------------------------------------------------------------------ DVL output
 
-    def _serve_dvl(self, msg: DvlMessage, t: float, a50_only: bool) -> bool:
-        """Send a ping to the served DVLs; whether the A50 sent it."""
+    def _serve_dvl(self, msg: DvlMessage, t_device_s: float, a50_only: bool) -> bool:
+        """Send a ping, stamped at ``t_device_s`` on the devices' clock; whether the A50 sent it."""
         with self._dvl_lock:
             a50 = self._a50 is not None and (a50_only or self._a50_config["acoustic_enabled"])
             if a50:
-                self._send_a50(msg, t)
+                self._send_a50(msg, t_device_s)
             if self._nortek is not None and not a50_only:
-                self._send_nortek(msg, t)
+                self._send_nortek(msg, t_device_s)
         return a50
 
     def _encode(self, device: str, fn) -> bytes | None:
