@@ -24,11 +24,29 @@ wall clock: the wall clock (a :class:`ScaledClock` at ``rate`` times real time) 
 paces. Physics step ``k`` is processed once the paced clock has reached ``k * dt``;
 a late thread catches up in whole steps (no step is skipped or stretched), so a
 slow machine serves late, never wrong. Every timestamp a device sends is on the
-simulated clock: the A50's ``time_of_validity``/``time_of_transmission`` and the
-DF21/PNORBT ping time are ``epoch_unix_s + k * dt`` (Unix time like the real
-devices; the epoch is the wall time at construction, a whole second, unless
-given), the A50's ``time`` is simulated milliseconds since its previous report,
-and the simulated vehicle's schedules and failsafes run on :meth:`SilServer.sim_time_s`.
+devices' clock, the simulated clock :attr:`SilServer.waited_s` ahead: the A50's
+``time_of_validity``/``time_of_transmission`` and the DF21/PNORBT ping time are
+``epoch_unix_s + waited_s + k * dt`` (Unix time like the real devices; the epoch is the
+wall time at construction, a whole second, unless given), the A50's ``time`` is simulated
+milliseconds since its previous report, and the simulated vehicle's schedules and
+failsafes run on :meth:`SilServer.sim_time_s`.
+
+When the world starts (``world_start``, ``netpen sil --start``): by default at the
+vehicle's first arming. A world that ran from the moment sil started would carry a
+disarmed vehicle with the current (onto the net, in a current toward it) while nobody
+flies it, and a brain started seconds later would begin wherever it had drifted. The
+arming is the trigger because it is the moment a vehicle starts to be flown, on every
+ground station: heartbeats, mode changes, the DVL's configuration commands and
+MANUAL_CONTROL while disarmed (a joystick ground station sends them all the time) leave
+the world where it is. Until then the world stands at time 0 in the scenario's initial
+state while the devices' clock runs at ``rate`` (``waited_s`` counts it): the vehicle sends
+its heartbeat and telemetry of the frozen state and answers commands, and the DVL, as a
+powered A50 does, pings at its rate, each report the frozen state's ping (the same
+sample, on fresh timestamps). At the arming the devices' clock holds at the arming's time
+(``waited_s``) until the physics thread has started the world, then goes on with the
+world's, so it never steps back. ``world_start="now"`` runs the world from
+:meth:`SilServer.start`, whether anyone flies it or not. In lock-step the brain's first tick starts
+the world (``netpen live`` arms just before it; a brain that does not arm still starts it).
 
 Lock-step (``lockstep=`` a :class:`~netpen.devices.clock.LockstepClock`, ``netpen sil
 --lockstep FILE``): once a brain has attached to the clock, step ``k`` is processed only
@@ -53,6 +71,23 @@ control tick (``sim.control_hz``) the vehicle's pilot demand
 logged; then the world advances to the next event. The vehicle's ATTITUDE, VFR_HUD
 and SCALED_PRESSURE2 carry the world's attitude-sensor and depth-sensor readings
 (the latest samples), not the truth.
+
+Events
+------
+The world's events (:meth:`SilServer.events`), in memory and as JSON lines in
+``<truth_log stem>.events.jsonl`` (:attr:`SilServer.events_path`) as they happen;
+``netpen sil`` prints each as one line. ``start`` (the world's clock started, and why);
+``contact`` when the true clearance to the nearest net surface
+(:func:`netpen.world.clearance.surface_clearance`: side wall, bottom, mesh) falls below
+the scenario's ``metrics.collision_distance_m`` (the same limit the metrics call a
+collision; about the hull's half-length), with the surface, the clearance and the rate it
+closed at over the last control period (the approach speed); ``through_net`` when, in
+that contact, the vehicle's origin passed through the surface (nothing in this world
+stops it yet); ``surfaced`` when the origin rises above the sea surface (``down_m < 0``),
+with the rate it rose at. Each has the world time and the true position. A contact ends
+(and the next one is an event again) :data:`CONTACT_REARM_M` beyond the limit, a surfacing
+:data:`SURFACE_REARM_M` deep, so a vehicle that hovers at the limit is one event, not one
+per tick. Detected from the truth rows, at the control rate.
 
 Truth log
 ---------
