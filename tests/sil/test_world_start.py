@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import socket
+import threading
 import time
 
 import numpy as np
@@ -18,9 +19,10 @@ import pytest
 from netpen.devices import waterlinked as wl
 from netpen.devices.clock import LockstepClock
 from netpen.devices.framing import Rejected
-from netpen.scenario import default_scenario
-from netpen.sil import SilEndpoints, SilServer
+from netpen.scenario import default_scenario, load_scenario
+from netpen.sil import SilEndpoints, SilServer, read_truth_log
 from netpen.sil.command import _event_line, _status_line
+from netpen.sil.process import start_sil, stop_sil
 
 mavutil = pytest.importorskip("pymavlink.mavutil")
 
@@ -113,6 +115,51 @@ def test_the_world_waits_for_the_arming(tmp_path):
     lines = (tmp_path / "truth.events.jsonl").read_text().splitlines()
     assert json.loads(lines[0]) == start
     assert _event_line(start).startswith("event t 0.0 s: world started (the vehicle armed")
+
+
+def test_netpen_live_started_later_starts_right(tmp_path):
+    """The rehearsal as docs/live.md gives it: ``netpen sil`` first, ``netpen live`` seconds
+    later, on the wall clock. The brain arms, and the world starts there, from the scenario's
+    initial state."""
+    from netpen.live import run_live
+
+    scenario_file = tmp_path / "drift.toml"
+    toward = SCENARIO.current.toward_deg
+    scenario_file.write_text(f'name = "drift"\n[current]\nspeed_mps = 0.2\ntoward_deg = {toward}\n')
+    scenario = load_scenario(scenario_file)
+    truth = tmp_path / "truth.parquet"
+    proc, ports = start_sil(RATE, truth, str(scenario_file))
+    try:
+        assert set(ports) == {"A50 JSON", "MAVLink"}, f"no ready lines from netpen sil: {ports}"
+        time.sleep(1.5 * WAIT_REAL_S)  # the operator takes a while to start the brain
+        stop = threading.Event()
+        timer = threading.Timer(300.0, stop.set)  # the brain's start-up and 4 s of flight, bounded
+        timer.start()
+        try:
+            summary = run_live(
+                scenario,
+                f"waterlinked+tcp://127.0.0.1:{ports['A50 JSON']}",
+                f"mavlink+udpout://127.0.0.1:{ports['MAVLink']}",
+                tmp_path / "run",
+                rate=RATE,
+                duration_s=4.0,
+                stop=stop,
+            )
+        finally:
+            timer.cancel()
+    finally:
+        stop_sil(proc)
+    assert summary["armed_by_us"] and not summary["interrupted"]
+    table = read_truth_log(truth)
+    t, armed = _column(table, "t_s"), _column(table, "armed")
+    first = int(np.argmax(armed > 0))
+    p0 = np.array(scenario.vehicle.position_ned_m)
+    p = np.array([_column(table, k)[first] for k in ("north_m", "east_m", "down_m")])
+    print(f"netpen live armed at t = {t[first]:.2f} s, {np.linalg.norm(p - p0) * 100:.2f} cm from the start")
+    assert t[first] <= 0.2 and np.linalg.norm(p - p0) < 0.02
+    start = json.loads((tmp_path / "truth.events.jsonl").read_text().splitlines()[0])
+    assert start["event"] == "start" and start["trigger"] == "arm"
+    assert start["waited_real_s"] >= 1.5 * WAIT_REAL_S
 
 
 def test_start_now_drifts(tmp_path):
