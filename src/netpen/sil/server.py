@@ -169,6 +169,8 @@ NORTEK_FORMATS = ("df21", "pnorbt7", "both")
 WORLD_STARTS = ("arm", "now")  # the world's clock starts at the first arming, or at once
 CONTACT_REARM_M = 0.1  # a contact ends this much beyond the contact distance (no chatter at the limit)
 SURFACE_REARM_M = 0.1  # surfaced ends this deep again
+CLEARANCE_MARGIN_M = 0.5  # the clearance is computed each control tick within this of the contact
+# distance (0.5 m: five ticks ahead at 1 m/s and 10 Hz, so the approach speed is always measured)
 A50_CONFIG_DEFAULT: dict[str, Any] = {
     # What a factory A50 reports (Water Linked's JSON protocol page); only
     # acoustic_enabled and mounting_rotation_offset change what this device sends.
@@ -527,7 +529,8 @@ class SilServer:
         self._in_contact = False
         self._through = False  # passed through the surface of the current contact
         self._surfaced = False
-        self._prev_truth: tuple[float, float, float] | None = None  # t_s, clearance_m, down_m
+        self._prev_truth: tuple[float, float | None, float] | None = None  # t_s, clearance_m, down_m
+        self._clearance_ref: tuple[np.ndarray, float] | None = None  # where it was last computed, m
         self._counter_lock = threading.Lock()
         self.rejections: dict[str, RejectCounter] = {n: RejectCounter() for n in ("a50", "nortek", "mavlink")}
         self._rejected = {"a50": 0, "nortek": 0, "mavlink": 0}
@@ -940,14 +943,29 @@ class SilServer:
 
     def _watch_truth(self, t: float, north_m: float, east_m: float, down_m: float) -> None:
         """Contact and surfacing events from the true state of a control tick."""
-        c = surface_clearance(self.world.net, np.array([north_m]), np.array([east_m]), np.array([down_m]))
-        clearance_m = float(c.distance_m[0])
         prev = self._prev_truth
-        self._prev_truth = (t, clearance_m, down_m)
         dt = t - prev[0] if prev is not None else 0.0
-        if not self._in_contact and clearance_m < self._contact_m:
+        p_n = np.array([north_m, east_m, down_m])
+        ref = self._clearance_ref
+        # The clearance changes by at most the distance moved (a distance function): far from
+        # every surface, skip the computation (most of a millisecond on a cage) until the
+        # vehicle may be within CLEARANCE_MARGIN_M of the contact distance.
+        if (
+            ref is not None
+            and not self._in_contact
+            and ref[1] - float(np.linalg.norm(p_n - ref[0])) > self._contact_m + CLEARANCE_MARGIN_M
+        ):
+            clearance_m = None
+        else:
+            c = surface_clearance(self.world.net, p_n[0:1], p_n[1:2], p_n[2:3])
+            clearance_m = float(c.distance_m[0])
+            self._clearance_ref = (p_n, clearance_m)
+        self._prev_truth = (t, clearance_m, down_m)
+        if clearance_m is None:
+            pass
+        elif not self._in_contact and clearance_m < self._contact_m:
             self._in_contact = True
-            approach = (prev[1] - clearance_m) / dt if dt > 0 else None
+            approach = (prev[1] - clearance_m) / dt if dt > 0 and prev[1] is not None else None
             self._event(
                 "contact",
                 surface=c.names[int(c.surface[0])],
@@ -956,7 +974,7 @@ class SilServer:
             )
         elif self._in_contact and clearance_m > self._contact_m + CONTACT_REARM_M:
             self._in_contact = self._through = False
-        if self._in_contact and not self._through and clearance_m < 0.0:
+        if self._in_contact and not self._through and clearance_m is not None and clearance_m < 0.0:
             # Nothing in this world stops a vehicle at the net: say when it went through.
             self._through = True
             self._event("through_net", surface=c.names[int(c.surface[0])], clearance_m=clearance_m)
