@@ -23,6 +23,7 @@ from netpen.scenario import default_scenario, load_scenario
 from netpen.sil import SilEndpoints, SilServer, read_truth_log
 from netpen.sil.command import _event_line, _status_line
 from netpen.sil.process import start_sil, stop_sil
+from tests.sil.test_sil import _collect
 
 mavutil = pytest.importorskip("pymavlink.mavutil")
 
@@ -51,17 +52,8 @@ def _arm(conn) -> None:
 
 
 def _a50_reports(sock: socket.socket, real_s: float) -> list:
-    buf = bytearray()
-    deadline = time.monotonic() + real_s
-    while time.monotonic() < deadline:
-        try:
-            chunk = sock.recv(65536)
-        except TimeoutError:
-            continue
-        if not chunk:
-            break
-        buf += chunk
-    reports = [wl.parse_json_line(line) for line in bytes(buf).split(b"\n")[:-1]]
+    buf = _collect(sock, real_s)
+    reports = [wl.parse_json_line(line) for line in buf.split(b"\n")[:-1]]
     assert not any(isinstance(r, Rejected) for r in reports)
     return [r for r in reports if r.type == "velocity"]
 
