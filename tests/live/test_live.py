@@ -204,12 +204,14 @@ def test_dvl_silence_holds_then_resumes(live_run):
     held = state == "hold"
     assert np.all(c["cmd_x_n"][held] == 0.0) and np.all(c["cmd_y_n"][held] == 0.0)
     resumed = np.flatnonzero((state == "run") & (t > t[first]))
-    # the next ping after the acoustics are back (5 Hz) ends the hold
-    assert resumed.size > 0 and 0.0 < t[resumed[0]] - on <= 0.2 + 1e-9, (
-        "commanding again once the DVL is back"
+    # the fifth fresh ping after the acoustics are back (5 Hz: about 1 s) ends the hold
+    n = LiveOptions().resume_after_reports
+    assert resumed.size > 0 and (n - 1) * 0.2 < t[resumed[0]] - on <= n * 0.2 + period_s + 1e-9, (
+        "commanding again once the DVL is back for a second"
     )
     assert not np.any(state == "abort")
     assert live_run["summary"]["holds"] == 1
+    assert live_run["summary"]["watchdog_flaps"] == 1 and c["watchdog_flaps"][-1] == 1
 
 
 def test_operator_commands_apply_at_the_next_tick_and_are_logged(live_run):

@@ -30,6 +30,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import asdict
 from importlib import resources
 from typing import Any
 
@@ -45,6 +46,104 @@ FOLLOW_PHASES = ("follow", "step_depth")  # the vehicle is at stand-off, looking
 DVL_RATE_WINDOW_S = 3.0  # brain seconds over which the DVL report rate is measured
 HEADING_KEYS = ("psi_est_rad", "yaw_est_rad", "yaw_rad")  # the first finite one is the heading
 DEPTH_KEYS = ("depth_est_m", "depth_m", "down_m")
+MAX_COMMAND_BYTES = 4096  # a command is a few dozen bytes; anything bigger is refused unread
+MAX_JSON_DEPTH = 4  # {"value": [...]} is two deep
+MAX_VALUE_ITEMS = 8  # manual takes four
+MAX_TEXT_CHARS = 256  # a kind, a direction, a token, a cid
+HTTP_FIELDS = frozenset({"kind", "value", "token", "override"})
+WS_FIELDS = frozenset({"cid", "kind", "value", "override"})
+
+
+class MalformedCommandError(ValueError):
+    """A request that is not a command: answered 400 with this one-line reason."""
+
+
+def _json_depth(text: str) -> int:
+    """The deepest nesting of brackets outside strings (checked before the parser recurses)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _scalar_ok(v: Any) -> bool:
+    if isinstance(v, str):
+        return len(v) <= MAX_TEXT_CHARS
+    return v is None or isinstance(v, bool | int | float)
+
+
+def parse_command(data: bytes | str, fields: frozenset[str]) -> dict[str, Any]:
+    """A command request's JSON object, checked for shape before anything reads its values.
+
+    Parameters
+    ----------
+    data : bytes or str
+        The request body or websocket message.
+    fields : frozenset of str
+        The keys allowed (``kind`` is required).
+
+    Returns
+    -------
+    dict
+        The object: ``kind`` a string, ``value`` null, a number, a string or a short list
+        of numbers, ``override`` a bool, the rest short strings or numbers.
+
+    Raises
+    ------
+    MalformedCommandError
+        Too large, not UTF-8, not JSON, nested too deep, not an object, unknown keys, wrong
+        types; the message says which (it never echoes the payload).
+    """
+    if len(data) > MAX_COMMAND_BYTES:
+        raise MalformedCommandError(
+            f"request too large ({len(data)} bytes; a command is at most {MAX_COMMAND_BYTES})"
+        )
+    try:
+        text = data.decode("utf-8") if isinstance(data, bytes) else data
+    except UnicodeDecodeError:
+        raise MalformedCommandError("request is not UTF-8 text") from None
+    if _json_depth(text) > MAX_JSON_DEPTH:
+        raise MalformedCommandError(f"JSON nested deeper than {MAX_JSON_DEPTH} levels")
+    try:
+        body = json.loads(text)
+    except (ValueError, RecursionError) as err:  # ValueError: bad JSON, an int too long to read
+        raise MalformedCommandError(f"not JSON ({type(err).__name__})") from None
+    if not isinstance(body, dict):
+        raise MalformedCommandError('expected a JSON object {"kind": ..., "value": ...}')
+    unknown = sorted(str(k)[:32] for k in body if k not in fields)
+    if unknown:
+        raise MalformedCommandError(
+            f"unknown field(s) {', '.join(map(repr, unknown))}; known: {', '.join(sorted(fields))}"
+        )
+    kind = body.get("kind")
+    if not isinstance(kind, str) or not 0 < len(kind) <= MAX_TEXT_CHARS:
+        raise MalformedCommandError('"kind" must be a command name (a string)')
+    value = body.get("value")
+    if isinstance(value, list):
+        if len(value) > MAX_VALUE_ITEMS or not all(_scalar_ok(v) and not isinstance(v, str) for v in value):
+            raise MalformedCommandError(f'"value": a list must hold at most {MAX_VALUE_ITEMS} numbers')
+    elif not _scalar_ok(value):
+        raise MalformedCommandError('"value" must be null, a number, a short string or a list of numbers')
+    if not isinstance(body.get("override", False), bool):
+        raise MalformedCommandError('"override" must be true or false')
+    for key in ("token", "cid"):
+        if key in body and not (_scalar_ok(body[key]) and not isinstance(body[key], bool)):
+            raise MalformedCommandError(f'"{key}" must be a short string or a number')
+    return body
 
 
 def _finite(v: Any) -> bool:
@@ -121,6 +220,64 @@ def coverage_bin(row: dict[str, Any]) -> tuple[int, int] | None:
     return int(heading_deg // COVERAGE_HEADING_DEG), int(math.floor(depth / COVERAGE_DEPTH_M))
 
 
+SENT_AXES = (  # the axis, what was asked of the autopilot, what its mixer delivers for the sticks sent
+    ("X", "cmd_x_n", "ardusub_x_n"),
+    ("Y", "cmd_y_n", "ardusub_y_n"),
+    ("Z", "cmd_z_n", "ardusub_z_n"),
+    ("N", "cmd_n_nm", "ardusub_n_nm"),
+)
+
+
+def sent_thrust(row: dict[str, Any], authority_n) -> list[dict[str, Any]]:
+    """Per axis, the share of the full-stick authority sent to the autopilot, and what was asked.
+
+    The brain's allocation may ask more of an axis than a full stick gives (its own thrust model
+    is not ArduSub's mixer), so the demand over the authority is not what is sent: the sticks
+    are at most full. ``sent`` is what the mixer delivers for the sticks sent (``ardusub_*``,
+    clamped to [-1, 1]); ``asked`` the demand, unclamped; ``saturated`` says the stick is at
+    its end.
+
+    Parameters
+    ----------
+    row : dict
+        A tick's log row.
+    authority_n : sequence of 4 float
+        Full-stick authority [X N, Y N, Z N, N N m].
+
+    Returns
+    -------
+    list of dict
+        ``{"axis", "sent", "asked", "saturated"}`` for each axis with finite values.
+    """
+    out = []
+    for (axis, asked_key, sent_key), full in zip(SENT_AXES, authority_n, strict=True):
+        asked, sent = row.get(asked_key), row.get(sent_key)
+        if not (_finite(asked) and _finite(full) and full > 0):
+            continue
+        asked_fraction = float(asked) / float(full)
+        sent_fraction = float(sent) / float(full) if _finite(sent) else asked_fraction
+        sent_fraction = max(-1.0, min(1.0, sent_fraction))
+        out.append(
+            {
+                "axis": axis,
+                "sent": sent_fraction,
+                "asked": asked_fraction,
+                "saturated": abs(asked_fraction) >= 0.99 or abs(sent_fraction) >= 0.99,
+            }
+        )
+    return out
+
+
+def _limits_info(link) -> dict[str, Any] | None:
+    """The run's command limits for the page (infinite bounds as None)."""
+    limits = getattr(link, "limits", None)
+    if limits is None:
+        return None
+    return {
+        k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in asdict(limits).items()
+    }
+
+
 class Hub:
     """The console thread's view of the run: samples the link, fans frames out to viewers.
 
@@ -187,6 +344,7 @@ class Hub:
             clean = clean_row(row)
             self.history.append(clean)
             frame["row"] = clean
+            frame["thrust_sent"] = sent_thrust(row, self.link.info.get("authority_n", (math.nan,) * 4))
             cell = coverage_bin(row)
             if cell is not None and cell not in self.coverage:
                 self.coverage.add(cell)
@@ -217,6 +375,7 @@ class Hub:
             The ``hello`` frame as JSON text.
         """
         info = {k: v for k, v in self.link.info.items() if k != "scenario"}
+        info["limits"] = _limits_info(self.link)
         return json.dumps(
             {
                 "type": "hello",
@@ -302,18 +461,35 @@ def create_app(link, token: str | None = None, loopback_bind: bool = True, push_
         seq, row = link.latest()
         return JSONResponse({"seq": seq, "row": clean_row(row)})
 
+    async def read_body(request: Request) -> bytes:
+        """The body, but no more than one byte past the limit (a huge one is never held)."""
+        declared = request.headers.get("content-length", "")
+        if declared.isdigit() and int(declared) > MAX_COMMAND_BYTES:
+            raise MalformedCommandError(
+                f"request too large ({declared} bytes; a command is at most {MAX_COMMAND_BYTES})"
+            )
+        body = b""
+        async for chunk in request.stream():
+            body += chunk
+            if len(body) > MAX_COMMAND_BYTES:
+                break
+        return body
+
     async def command(request: Request):
         try:
-            body = await request.json()
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            body = None
-        if not isinstance(body, dict) or not isinstance(body.get("kind"), str):
-            return JSONResponse({"ok": False, "error": 'expected JSON {"kind": ..., "value": ...}'}, 400)
+            body = parse_command(await read_body(request), HTTP_FIELDS)
+        except MalformedCommandError as err:
+            # logged like any refusal, but only once it passed the origin check: a foreign page
+            # must not be able to fill the log
+            origin, host = request.headers.get("origin"), request.headers.get("host")
+            if origin_ok(origin, host, loopback_bind):
+                link.reject(link.clock(), f"malformed command: {err}", who(request))
+            return JSONResponse({"ok": False, "error": f"malformed command: {err}"}, 400)
         given = request.headers.get("x-netpen-token") or body.get("token")
-        refused = check(request, body["kind"], given)
+        refused = check(request, body["kind"], given if isinstance(given, str) else None)
         if refused is not None:
             return JSONResponse({"ok": False, "error": refused}, 403)
-        res = link.submit(body["kind"], body.get("value"), who(request))
+        res = link.submit(body["kind"], body.get("value"), who(request), body.get("override", False))
         return JSONResponse(res, 200 if res["ok"] else 422)
 
     async def telemetry(ws: WebSocket):
@@ -345,13 +521,20 @@ def create_app(link, token: str | None = None, loopback_bind: bool = True, push_
         await ws.send_json({"type": "ready"})
         try:
             while True:
-                msg = await ws.receive_json()
-                if not isinstance(msg, dict) or not isinstance(msg.get("kind"), str):
-                    await ws.send_json({"type": "ack", "ok": False, "error": "expected {kind, value}"})
+                data = await ws.receive()
+                if data.get("type") == "websocket.disconnect":
+                    break
+                try:
+                    msg = parse_command(data.get("text") or data.get("bytes") or b"", WS_FIELDS)
+                except MalformedCommandError as err:
+                    link.reject(link.clock(), f"malformed command: {err}", who(ws))
+                    await ws.send_json(
+                        {"type": "ack", "cid": None, "ok": False, "error": f"malformed command: {err}"}
+                    )
                     continue
-                res = link.submit(msg["kind"], msg.get("value"), who(ws))
+                res = link.submit(msg["kind"], msg.get("value"), who(ws), msg.get("override", False))
                 await ws.send_json({"type": "ack", "cid": msg.get("cid"), **res})
-        except (WebSocketDisconnect, RuntimeError, json.JSONDecodeError):
+        except (WebSocketDisconnect, RuntimeError):
             pass
 
     @contextlib.asynccontextmanager
@@ -454,6 +637,7 @@ class Console:
             access_log=False,
             lifespan="on",
             ws="websockets-sansio",
+            ws_max_size=MAX_COMMAND_BYTES * 16,  # telemetry goes out; only commands come in
             timeout_graceful_shutdown=1,
         )
         self._server = uvicorn.Server(config)
@@ -480,4 +664,15 @@ class Console:
         self._thread = None
 
 
-__all__ = ["Console", "Hub", "PUSH_HZ", "clean_row", "coverage_bin", "create_app", "first_finite"]
+__all__ = [
+    "Console",
+    "Hub",
+    "MalformedCommandError",
+    "PUSH_HZ",
+    "parse_command",
+    "sent_thrust",
+    "clean_row",
+    "coverage_bin",
+    "create_app",
+    "first_finite",
+]

@@ -29,6 +29,7 @@ SUMMARY_KEYS = (
     "overrun_fraction",
     "max_tick_late_s",
     "holds",
+    "watchdog_flaps",
     "aborted",
     "vehicle_lost",
     "operator_yields",
@@ -96,8 +97,11 @@ def live(
     hold_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: hold.")] = 1.0,
     abort_after_s: Annotated[float, typer.Option(help="DVL silent/frozen this long: surface.")] = 5.0,
     resume_after_reports: Annotated[
-        int, typer.Option(help="After a hold, command again after this many fresh DVL reports in a row.")
-    ] = 1,
+        int,
+        typer.Option(
+            help="After a hold, command again after this many fresh DVL reports in a row (5: 1 s at 5 Hz)."
+        ),
+    ] = runner.RESUME_AFTER_REPORTS,
     lockstep: Annotated[
         Path | None,
         typer.Option(help="Tick in lock-step with netpen sil --lockstep FILE (simulated time) [wall clock]."),

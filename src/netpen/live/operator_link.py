@@ -4,10 +4,11 @@ The runner *publishes* each tick's log row and the new events (a dict assignment
 list append under a lock: the tick pays nothing for a viewer) and *takes* the commands
 queued since the last tick. Viewers read the latest row and the events at their own
 rate, in their own thread; commands go in through :meth:`OperatorLink.submit`, which
-checks them against the scenario (:func:`netpen.operator_input.validate`) and answers at
-once: accepted (queued for the next tick, with an id) or rejected (with the one-line
-reason). Every submission, accepted or not, becomes an event, so the run's events.jsonl
-says who asked for what and what came of it.
+checks them against the scenario and the run's limits (:func:`netpen.operator_input.validate`
+with :mod:`netpen.operator_limits`) and against the runner's state (after an abort, ``resume``
+is refused until a re-arm), and answers at once: accepted (queued for the next tick, with an
+id) or rejected (with the one-line reason). Every submission, accepted or not, becomes an
+event, so the run's events.jsonl says who asked for what and what came of it.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 
 from netpen.brain.operator import OperatorCommand
 from netpen.operator_input import OperatorCommandError, validate
+from netpen.operator_limits import operator_limits
 from netpen.scenario import Scenario
 
 MAX_EVENTS = 10_000  # kept for late viewers; older ones are in events.jsonl
@@ -37,11 +39,14 @@ class Submitted:
         The checked command.
     t_received_s : float
         Brain clock when it arrived, s.
+    override : bool
+        Manual input with the operator's override held: the floor does not cut it.
     """
 
     id: int
     command: OperatorCommand
     t_received_s: float
+    override: bool = False
 
 
 class OperatorLink:
@@ -67,9 +72,15 @@ class OperatorLink:
         self._n_events = 0  # including those dropped beyond MAX_EVENTS
         self.info: dict[str, Any] = {}
         self.rejected = 0
+        self.limits = operator_limits(scenario)  # worked out once: every command is checked against it
+        self._state = "waiting"  # the runner's word (runner.RUNNER_STATES or the phase)
+        self._abort_latched = False
+        self._rearm_queued = False  # an arm accepted while aborted, not applied yet
 
     # -- viewers and operators (any thread)
-    def submit(self, kind: str, value: Any = None, source: str = "operator") -> dict[str, Any]:
+    def submit(
+        self, kind: str, value: Any = None, source: str = "operator", override: bool = False
+    ) -> dict[str, Any]:
         """Check a command and queue it for the next tick.
 
         Parameters
@@ -80,6 +91,9 @@ class OperatorLink:
             Its value as received (JSON).
         source : str
             Who sent it (e.g. ``console 127.0.0.1``).
+        override : bool
+            ``manual`` only: the operator holds the override, the floor does not cut the
+            sticks (logged by the runner).
 
         Returns
         -------
@@ -88,15 +102,29 @@ class OperatorLink:
         """
         t = self.clock()
         try:
-            cmd = validate(kind, value, self.scenario, source=source)
+            cmd = validate(kind, value, self.scenario, source=source, limits=self.limits)
+            if override is not False and (kind != "manual" or override is not True):
+                raise OperatorCommandError("override: true with manual only")
+            with self._lock:
+                if kind == "resume" and self._abort_latched:
+                    raise OperatorCommandError(
+                        "resume: aborted: re-arm first"
+                        + (" (the re-arm is queued)" if self._rearm_queued else "")
+                    )
+                if kind == "arm" and self._abort_latched:
+                    self._rearm_queued = True
+                sub = Submitted(next(self._ids), cmd, t, bool(override))
+                self._queue.append(sub)
         except OperatorCommandError as err:
-            self.reject(t, f"{kind}: {err}" if not str(err).startswith(kind) else str(err), source)
+            label = kind if isinstance(kind, str) and len(kind) <= 40 else "command"
+            self.reject(t, f"{label}: {err}" if not str(err).startswith(label) else str(err), source)
             return {"ok": False, "error": str(err), "t_s": t}
-        with self._lock:
-            sub = Submitted(next(self._ids), cmd, t)
-            self._queue.append(sub)
         self.event(
-            t, "command", f"#{sub.id} {cmd.describe()} from {source}: queued", id=sub.id, kind=cmd.kind
+            t,
+            "command",
+            f"#{sub.id} {cmd.describe()}{' (override)' if sub.override else ''} from {source}: queued",
+            id=sub.id,
+            kind=cmd.kind,
         )
         return {"ok": True, "id": sub.id, "t_s": t}
 
@@ -147,7 +175,36 @@ class OperatorLink:
             first = self._n_events - len(self._events)
             return self._n_events, list(self._events[max(n - first, 0) :])
 
+    def state(self) -> tuple[str, bool]:
+        """The runner's state as last published.
+
+        Returns
+        -------
+        state : str
+            Its word (``following``, ``holding``, ``surfacing``, ``aborted``, ``disarmed``, ...).
+        abort_latched : bool
+            An abort holds until a re-arm.
+        """
+        with self._lock:
+            return self._state, self._abort_latched
+
     # -- the runner (tick thread)
+    def runner_state(self, state: str, abort_latched: bool) -> None:
+        """The runner's state after a tick (``resume`` is refused while an abort is latched).
+
+        Parameters
+        ----------
+        state : str
+            The runner's word for the header.
+        abort_latched : bool
+            An abort holds until a re-arm.
+        """
+        with self._lock:
+            self._state = state
+            if not abort_latched:
+                self._rearm_queued = False
+            self._abort_latched = abort_latched
+
     def take(self) -> list[Submitted]:
         """The commands queued since the last call, in arrival order.
 

@@ -173,6 +173,7 @@ from netpen.devices.links import (
 from netpen.devices.mounting import nortek_dvl1000_forward, waterlinked_a50_forward
 from netpen.live.operator_link import OperatorLink, Submitted
 from netpen.messages import DvlMessage
+from netpen.operator_limits import SURFACE_MARGIN_M, limit_manual, operator_limits
 from netpen.scenario import Scenario, scenario_from_dict
 from netpen.sil.mixer import AXIS_WRENCH_ROWS, ArduSubMixer
 from netpen.sim.build import build_brain
@@ -230,7 +231,21 @@ LIVE_COLUMNS = (
     "psi_est_rad",  # the heading the brain measured (AHRS; the truth columns are NaN live)
     "depth_est_m",  # the depth the brain measured
     "overruns",  # ticks that overran so far (cumulative)
+    "runner_state",  # what the operator needs to know first: RUNNER_STATES, else the mission phase
+    "abort_latched",  # 1 after an abort (the watchdog's or the operator's) until a re-arm
+    "watchdog_flaps",  # DVL watchdog hold -> resume cycles so far (cumulative)
 )
+RUNNER_STATES = (  # the header's words, most urgent first; "following" and the phases otherwise
+    "vehicle_lost",
+    "surfacing",  # aborted, still below the surface margin
+    "aborted",  # aborted and at the surface
+    "disarmed",
+    "yielding",  # another GCS drives
+    "holding",
+    "manual",
+    "following",
+)
+FOLLOWING_PHASES = ("follow", "step_depth")
 FILES = {
     "dvl": "dvl.raw.jsonl",
     "mavlink": "mavlink.raw.jsonl",
@@ -366,6 +381,9 @@ def parse_vehicle_url(url: str) -> DeviceUrl:
     return DeviceUrl(kind, transport, host, 14550 if port is None else port)
 
 
+RESUME_AFTER_REPORTS = 5  # fresh DVL reports in a row that end a watchdog hold (1 s at 5 Hz)
+
+
 @dataclass(frozen=True)
 class LiveOptions:
     """The runner's settings (stored with the recording; replay uses them again).
@@ -391,7 +409,10 @@ class LiveOptions:
         Set MANUAL and arm at the start (and disarm at the end).
     resume_after_reports : int
         After a hold, command again only once this many fresh DVL reports came in a row (a
-        frozen repeat starts the count again); 1: at the first fresh report.
+        frozen repeat starts the count again). The default, :data:`RESUME_AFTER_REPORTS`, is
+        one second of the DVL's 5 Hz: as long a good stretch as the silence (``hold_after_s``)
+        that started the hold, so a DVL that delivers in bursts on a loaded machine holds
+        once instead of holding and resuming every second.
     """
 
     js_gain: float = 0.5
@@ -402,7 +423,7 @@ class LiveOptions:
     operator_within_s: float = 1.0
     abort_up_fraction: float = 0.2
     arm: bool = True
-    resume_after_reports: int = 1
+    resume_after_reports: int = RESUME_AFTER_REPORTS
 
     def __post_init__(self) -> None:
         if not (0.0 < self.js_gain <= 1.0):
@@ -491,7 +512,12 @@ class _Pipeline:
         self._fresh_streak = 0  # fresh DVL reports in a row (a frozen repeat restarts it)
         self._holding = False  # the DVL watchdog's hold, with its resume hysteresis
         self.state = "waiting"
-        self.aborted = False
+        self.aborted = False  # the watchdog's abort (latched until a re-arm)
+        self.flaps = 0  # DVL watchdog holds that ended by resuming
+        self.limits = operator_limits(scenario)  # the floor manual input keeps (operator_limits)
+        self._nav = (math.nan, math.nan)  # the brain's distance and depth at the last tick, m
+        self._manual_note = ("", False)  # (limit reason, override) last logged for manual input
+        self._rearm_hold = False  # after a re-arm: hold once the fresh brain has a heading and depth
         self.events: list[dict[str, Any]] = []
         self.on_event = on_event
         self.counts = {"hold": 0, "abort": 0, "vehicle_lost": 0, "operator": 0, "run": 0}
@@ -573,11 +599,15 @@ class _Pipeline:
         mav_chunks: list[Chunk],
         commands: tuple[OperatorCommand, ...] = (),
         command_ids: tuple[int, ...] = (),
+        overrides: tuple[bool, ...] = (),
     ) -> dict[str, Any]:
         """Consume the chunks, apply the operator's commands, step the brain at ``t_s``; the log
-        row (without the timing columns; ``_vehicle_commands``: arm/disarm for the runner)."""
+        row (without the timing columns; ``_vehicle_commands``: arm/disarm for the runner).
+        ``overrides``: per command, the operator holds the manual override (no floor)."""
         if self._first_tick_s is None:
             self._first_tick_s = t_s
+        if any(c.kind == "arm" for c in commands) and self.abort_latched:
+            self._rearm(t_s)
         self.dvl_chunks += len(dvl_chunks)
         self.mavlink_chunks += len(mav_chunks)
         items: list[tuple[float, int, int, Any]] = []
@@ -610,9 +640,14 @@ class _Pipeline:
                 self._last_dvl = key
                 self.last_ranges = np.where(m.beam_valid, m.slant_range_m, np.nan)
             brain.handle(m)
+        if self._rearm_hold and brain.front.ready:
+            brain.command(OperatorCommand("hold", None, "runner (re-armed)"))
+            self._rearm_hold = False
         vehicle_commands = []
         for j, cmd in enumerate(commands):
             ids = {"id": command_ids[j]} if j < len(command_ids) else {}
+            if cmd.kind == "manual":
+                cmd = self._manual(t_s, cmd, j < len(overrides) and overrides[j])
             self._note(t_s, "operator", f"{cmd.describe()} from {cmd.source}: applied", kind=cmd.kind, **ids)
             if cmd.kind in VEHICLE_COMMANDS:
                 vehicle_commands.append(cmd.kind)
@@ -635,6 +670,9 @@ class _Pipeline:
             self._holding, self._fresh_streak = True, 0
         elif self._holding and self._fresh_streak >= o.resume_after_reports:
             self._holding = False
+            self.flaps += 1
+        if self._rearm_hold:  # a fresh brain without a heading and depth yet: no along-net motion
+            tau = np.array([0.0, 0.0, 0.0, 0.0])
         if self.aborted:
             state = "abort"
             tau = np.array([0.0, 0.0, -o.abort_up_fraction * self.authority_n[2], 0.0])
@@ -713,14 +751,65 @@ class _Pipeline:
                 "psi_est_rad": float(att.yaw_rad) if att is not None else math.nan,
                 "depth_est_m": float(depth.depth_m) if depth is not None else math.nan,
                 "overruns": math.nan,  # the runner's
+                "runner_state": self._runner_state(state, str(row["phase"]), depth),
+                "abort_latched": 1.0 if self.abort_latched else 0.0,
+                "watchdog_flaps": float(self.flaps),
             }
         )
+        self._nav = (row.get("d_est_m", math.nan), row["depth_est_m"])
         row.update(zip(self.demand_columns, (float(v) for v in out.command.normalized), strict=True))
         row["_vehicle_commands"] = vehicle_commands
         row["_send"] = send
         row["_sticks"] = sticks
         row["_done"] = bool(out.done)
         return row
+
+    @property
+    def abort_latched(self) -> bool:
+        """An abort (the watchdog's or the operator's) holds until the operator re-arms."""
+        return self.aborted or self.brain.operator_mode == "abort"
+
+    def _rearm(self, t_s: float) -> None:
+        """Arm after an abort: the latch is cleared and the brain starts afresh (its abort only a
+        new brain leaves), in hold once it has a heading and a depth; ``resume`` flies the task."""
+        self.aborted = False
+        self._holding, self._fresh_streak = False, 0
+        self._last_change_s = t_s  # the DVL's silence is timed afresh from the re-arm
+        self.brain.reset()
+        self._rearm_hold = True
+        self._note(t_s, "rearmed", "re-armed after the abort: a fresh brain holds; resume flies the task")
+
+    def _manual(self, t_s: float, cmd: OperatorCommand, override: bool) -> OperatorCommand:
+        """The sticks through the floor (:func:`netpen.operator_limits.limit_manual`), logged when
+        they are cut or the operator overrides (once per change, not at the sticks' 10 Hz)."""
+        distance_m, depth_m = self._nav
+        sticks, reason = limit_manual(cmd.value, self.limits, distance_m, depth_m, override)
+        note = (reason, bool(override) and any(v != 0.0 for v in cmd.value))
+        if note != self._manual_note:
+            self._manual_note = note
+            if note[1]:
+                self._note(t_s, "manual_override", f"manual override from {cmd.source}: the floor is off")
+            elif reason:
+                self._note(t_s, "manual_limited", f"manual from {cmd.source}: cut {reason}")
+        return dataclasses.replace(cmd, value=sticks) if sticks != cmd.value else cmd
+
+    def _runner_state(self, state: str, phase: str, depth) -> str:
+        """The one word the console's header shows (:data:`RUNNER_STATES`, else the phase)."""
+        mode = self.brain.operator_mode
+        if state == "vehicle_lost":
+            return "vehicle_lost"
+        if self.abort_latched:
+            at_surface = depth is not None and depth.depth_m <= SURFACE_MARGIN_M
+            return "aborted" if at_surface or phase.endswith("_done") else "surfacing"
+        if not self.decoder.armed:
+            return "disarmed"
+        if state == "operator":
+            return "yielding"
+        if state == "hold" or mode == "hold" or self._rearm_hold:
+            return "holding"
+        if mode == "manual":
+            return "manual"
+        return "following" if phase in FOLLOWING_PHASES else phase
 
     def _allocated_wrench(self, normalized: np.ndarray) -> np.ndarray:
         """[X, Y, Z, N] the brain's allocation delivers on its vehicle model: what it believes it commands."""
@@ -1025,7 +1114,15 @@ def run_live(
         late = now - deadline
         submitted = link.take()
         commands = tuple(sub.command for sub in submitted)
-        row = pipe.tick(t_s, dvl_chunks, mav_chunks, commands, tuple(sub.id for sub in submitted))
+        row = pipe.tick(
+            t_s,
+            dvl_chunks,
+            mav_chunks,
+            commands,
+            tuple(sub.id for sub in submitted),
+            tuple(sub.override for sub in submitted),
+        )
+        link.runner_state(row["runner_state"], pipe.abort_latched)
         if row["_send"]:
             sticks = row["_sticks"]  # exactly the sticks logged
             client.send_manual_control(sticks.x, sticks.y, sticks.z, sticks.r)
@@ -1218,12 +1315,13 @@ def _lockstep_clock(lockstep: str | Path | LockstepClock | None) -> LockstepCloc
 def _command_json(sub: Submitted) -> list:
     cmd = sub.command
     value = list(cmd.value) if isinstance(cmd.value, tuple) else cmd.value
-    return [cmd.kind, value, cmd.source, sub.id]
+    return [cmd.kind, value, cmd.source, sub.id] + ([True] if sub.override else [])
 
 
-def _command_from_json(item: list) -> tuple[OperatorCommand, int]:
-    kind, value, source, command_id = item
-    return OperatorCommand(kind, tuple(value) if isinstance(value, list) else value, source), int(command_id)
+def _command_from_json(item: list) -> tuple[OperatorCommand, int, bool]:
+    kind, value, source, command_id, *override = item
+    cmd = OperatorCommand(kind, tuple(value) if isinstance(value, list) else value, source)
+    return cmd, int(command_id), bool(override and override[0])
 
 
 def _write_events(link: OperatorLink, written: int, events_f, say: Callable[[str], None]) -> int:
@@ -1269,6 +1367,8 @@ def _summary(pipe: _Pipeline, n_ticks: int, overruns: int, skipped: int, max_lat
         "max_tick_late_s": max_late,
         "holds": pipe.counts["hold"],
         "aborted": pipe.aborted,
+        "abort_latched": pipe.abort_latched,
+        "watchdog_flaps": pipe.flaps,
         "vehicle_lost": pipe.counts["vehicle_lost"],
         "operator_yields": pipe.counts["operator"],
         "commands_sent": pipe.commands_sent,
@@ -1361,8 +1461,9 @@ def replay(
                 float(tk["t_s"]),
                 dvl_chunks[di:dn],
                 mav_chunks[mi:mn],
-                tuple(c for c, _ in ops),
-                tuple(i for _, i in ops),
+                tuple(c for c, _, _ in ops),
+                tuple(i for _, i, _ in ops),
+                tuple(o for _, _, o in ops),
             )
             di, mi = dn, mn
             overrun = bool(tk["overrun"])

@@ -201,7 +201,7 @@ function drawCoverage(row) {
 // ---------------------------------------------------------------- panels
 function setBadge(el, text, cls) { el.textContent = text; el.className = "badge " + (cls || ""); }
 
-function drawThrust(row) {
+function drawThrust(row, frame) {
   const n = state.info ? state.info.n_thrusters : 0, auth = state.info ? state.info.authority_n : [1, 1, 1, 1];
   const bars = [];
   for (let i = 1; i <= n; i++) {
@@ -210,11 +210,14 @@ function drawThrust(row) {
     const v = row[`thruster_demand_${i}`];
     if (finite(v)) bars.push([`T${i}`, v, 1, `${(100 * v).toFixed(0)} %`]);
   }
-  // The demand the runner sent to the autopilot, as fractions of the full-stick authority.
-  ["cmd_x_n", "cmd_y_n", "cmd_z_n", "cmd_n_nm"].forEach((k, i) => {
-    const v = row[k];
-    if (finite(v)) bars.push([["X", "Y", "Z", "N"][i] + " sent", v / auth[i], 1, `${(100 * v / auth[i]).toFixed(0)} %`]);
-  });
+  // What was sent to the autopilot per axis, as a share of the full-stick authority (never past
+  // 100 %: a stick ends there); when the brain asked for more, the bar says so (the server's
+  // sent_thrust works it out).
+  const sent = frame && frame.thrust_sent ? frame.thrust_sent : [];
+  for (const a of sent) {
+    const over = Math.abs(a.asked) > Math.abs(a.sent) + 0.005;
+    bars.push([a.axis + " sent", a.sent, 1, `${(100 * a.sent).toFixed(0)} %` + (over ? ` (asked ${(100 * a.asked).toFixed(0)} %)` : "")]);
+  }
   $("thrust").innerHTML = bars.map(([name, v, full, txt]) => {
     const f = Math.max(-1, Math.min(1, v / full)), left = 50 + Math.min(0, f) * 50, width = Math.abs(f) * 50;
     return `<div class="bar"><span class="name">${name}</span><span class="track"><span class="fill${Math.abs(f) >= 0.99 ? " sat" : ""}" style="left:${left}%;width:${width}%"></span></span><span class="val">${txt}</span></div>`;
@@ -236,7 +239,11 @@ function showRow(row, frame) {
   if (finite(row.overruns)) state.overruns = row.overruns;
   $("overruns").textContent = String(state.overruns);
   if (frame && finite(frame.dvl_hz)) $("dvl-hz").textContent = frame.dvl_hz.toFixed(1);
-  drawThrust(row);
+  drawThrust(row, frame);
+  const rs = row.runner_state || "–";
+  setBadge($("runner-state"), rs, rs === "following" ? "ok"
+    : ["aborted", "surfacing", "vehicle_lost", "disarmed"].includes(rs) ? "bad" : "warn");
+  if (finite(row.watchdog_flaps)) $("flaps").textContent = String(row.watchdog_flaps);
 }
 
 function addEvent(ev) {
@@ -275,6 +282,8 @@ function onAck(entry, res) {
 
 // ---------------------------------------------------------------- commands
 function send(kind, value = null, quiet = false) {
+  // manual input past the floor only while the operator ticks the override (the runner logs it)
+  const override = kind === "manual" && $("in-override").checked;
   const entry = { label: value === null ? kind : `${kind} ${value}`, kind };
   window.netpenConsole.sent.push({ kind, value, t_ms: performance.now() });
   if (!quiet) {
@@ -286,11 +295,11 @@ function send(kind, value = null, quiet = false) {
   if (state.cmdWs && state.cmdReady) {
     const cid = ++state.cid;
     state.pending.set(cid, entry);
-    state.cmdWs.send(JSON.stringify({ cid, kind, value }));
+    state.cmdWs.send(JSON.stringify(override ? { cid, kind, value, override } : { cid, kind, value }));
   } else {
     fetch("/api/command", {
       method: "POST", headers: { "Content-Type": "application/json", "X-Netpen-Token": state.token },
-      body: JSON.stringify({ kind, value }),
+      body: JSON.stringify(override ? { kind, value, override } : { kind, value }),
     }).then((r) => r.json()).then((res) => onAck(entry, res))
       .catch((e) => onAck(entry, { ok: false, error: String(e) }));
   }
@@ -436,6 +445,15 @@ function onHello(msg) {
   if (finite(g.speed_mps)) $("in-speed").value = g.speed_mps;
   if (finite(g.depth_m)) $("in-depth").value = g.depth_m;
   if (g.direction) { $("in-direction").value = g.direction; state.direction = g.direction; }
+  const lim = msg.info.limits;
+  if (lim) { // the bands every command is checked against (operator_limits), shown where they are typed
+    const hi = (v, unit) => (v === null ? "no limit" : `${v.toFixed(2)} ${unit}`);
+    $("limits").textContent = `limits: depth ${lim.depth_min_m.toFixed(1)}–${hi(lim.depth_max_m, "m")}, ` +
+      `d_d >= ${lim.distance_min_m.toFixed(2)} m` + (lim.camera_max_m !== null ? ` (<= ${lim.camera_max_m} m camera)` : "") +
+      `, U_d <= ${lim.speed_max_mps.toFixed(2)} m/s`;
+    $("in-depth").min = lim.depth_min_m; if (lim.depth_max_m !== null) $("in-depth").max = lim.depth_max_m;
+    $("in-distance").min = lim.distance_min_m; $("in-speed").max = lim.speed_max_mps.toFixed(2);
+  }
   state.rows = msg.history || [];
   for (const c of msg.coverage || []) state.coverage.add(c.join(","));
   $("events").innerHTML = "";
