@@ -91,10 +91,13 @@ Watchdogs (all on the brain's clock)
   a lock is alive) for more than
   ``hold_after_s`` (1 s): **hold**: the along-net (X, Y) demand is zeroed, the depth and
   heading demand (Z, N) stay the brain's; state ``hold``. The hold ends once
-  ``resume_after_reports`` fresh reports came in a row (1: the first; more keeps a DVL that
-  flickers between a lock and none from starting and stopping the vehicle at every report).
-* the same for more than ``abort_after_s`` (5 s): **abort** (latched): the runner commands
-  the surface (Z up at ``abort_up_fraction`` of the authority, nothing else); ``abort``.
+  ``resume_after_reports`` fresh reports came in a row (default 5: one second at the DVL's
+  5 Hz, as long as the silence that starts a hold; fewer lets a DVL that delivers in bursts
+  on a loaded machine start and stop the vehicle every second). Each hold that ends is a
+  *flap*: ``watchdog_flaps`` in the log and the summary.
+* the same for more than ``abort_after_s`` (5 s): **abort** (latched until the operator
+  re-arms): the runner commands the surface (Z up at ``abort_up_fraction`` of the authority,
+  nothing else); ``abort``.
 * vehicle heartbeat older than ``heartbeat_timeout_s`` (3 s): logged, nothing is sent
   (the vehicle's own failsafes act); ``vehicle_lost``.
 * MANUAL_CONTROL from another GCS within ``operator_within_s`` (1 s): the brain yields
@@ -108,13 +111,26 @@ Operators and viewers
 ---------------------
 Every run has an :class:`~netpen.live.operator_link.OperatorLink`: each tick publishes its
 log row there, and the commands submitted since the previous tick (checked against the
-scenario when they arrive) are applied before the brain steps: brain commands
+scenario and the run's limits when they arrive, :mod:`netpen.operator_limits`) are applied
+before the brain steps: brain commands
 (:mod:`netpen.brain.operator`) go to :meth:`Brain.command`, ``arm``/``disarm`` to the
 vehicle (in a worker thread: the acknowledgement wait must not stall the ticks). The
 commands applied are in the log (``operator_command``) and ``ticks.jsonl`` (so
 :func:`replay` applies them at the same ticks), and with the brain's own events
 (mission and operator, typed) in ``events.jsonl``. ``viewers`` (the console, a
 Foxglove feed) are attached to the link before the first tick and closed at the end.
+
+* Manual sticks pass :func:`netpen.operator_limits.limit_manual` at the tick (it needs the
+  brain's distance and depth of the previous tick): forward surge closer than the floor and
+  heave down below the net's depth limit are cut (a ``manual_limited`` event), unless the
+  command carries the operator's override (a ``manual_override`` event). The brain's own
+  safety filter, when it has one, sits under this; this is the operator's check point.
+* An abort (the watchdog's, or the operator's, which the brain latches) holds until an
+  ``arm`` is applied: the runner clears its latch and starts the brain afresh (a ``rearmed``
+  event), which holds once it has a heading and a depth; ``resume`` then flies the task. The
+  link refuses ``resume`` meanwhile ("aborted: re-arm first").
+* ``runner_state`` is the header's word: vehicle_lost, surfacing, aborted, disarmed,
+  yielding, holding, manual, following, or else the mission phase.
 
 Output folder
 -------------
