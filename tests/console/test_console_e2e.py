@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import re
 import threading
 import time
 
@@ -154,6 +155,15 @@ def session(tmp_path_factory):
                 lambda: "applied" in (t := page.inner_text("#acks li:first-child")) and t, 10.0, "applied"
             )
             t_set = row()["t_s"]
+            # a depth below the net's foot is refused on the page, with the reason
+            rec["state_following"] = page.inner_text("#runner-state")
+            rec["limits_text"] = page.inner_text("#limits")
+            page.fill("#in-depth", "100")
+            page.click("#btn-set-depth")
+            rec["depth_refused_text"] = _wait(
+                lambda: "error" in (t := page.inner_text("#acks li:first-child")) and t, 10.0, "depth refused"
+            )
+            rec["thrust_text"] = page.inner_text("#thrust")
             _wait(lambda: row()["t_s"] >= t_set + DISTANCE_WINDOW_S, 60.0, "the distance window")
             page.click("#btn-hold")
             rec["hold_ack_text"] = _wait(
@@ -163,6 +173,7 @@ def session(tmp_path_factory):
             )
             t_hold = row()["t_s"]
             _wait(lambda: row()["t_s"] >= t_hold + AFTER_S, 20.0, "holding")
+            rec["state_holding"] = page.inner_text("#runner-state")
             # 4. the gamepad: sway right, then let go
             rec["manual_sent_before"] = len([s for s in page.evaluate(f"{nc}.sent") if s["kind"] == "manual"])
             page.evaluate("window.__pad.axes[0] = 0.7")
@@ -281,13 +292,25 @@ def test_command_without_token_is_refused_and_logged(session):
     assert status == 403 and not body["ok"] and "no token" in body["error"]
     assert session["tokenless_ws"]["type"] == "refused" and "no token" in session["tokenless_ws"]["error"]
     assert session["tokenless_ws_close"] == 4401
-    rejected = [e for e in session["events"] if e["event"] == "rejected"]
+    rejected = [e for e in session["events"] if e["event"] == "rejected" and "token" in e["detail"]]
     assert len(rejected) == 2 and all(
         "no token" in e["detail"] and "console 127.0.0.1" in e["detail"] for e in rejected
     )
-    assert session["summary"]["operator_rejected"] == 2
+    assert session["summary"]["operator_rejected"] == 3  # and the page's set_depth 100 (below)
     ops = " ".join(session["log"]["operator_command"])
     assert ops.count("hold") == 1  # only the page's hold reached the brain
+
+
+def test_the_header_and_the_refusals_are_the_runners(session):
+    assert session["state_following"] == "following" and session["state_holding"] == "holding"
+    assert "depth 0.5–14.00 m" in session["limits_text"] and "U_d <= 0.54 m/s" in session["limits_text"]
+    assert (
+        "set_depth 100: error: guidance.depth_m: 100 m is deeper than the net allows, 14 m"
+        in (session["depth_refused_text"])
+    )
+    shares = [float(s.split()[0]) for s in re.findall(r"sent\n?\s*(-?\d+ %)", session["thrust_text"])]
+    assert shares and all(abs(v) <= 100 for v in shares), session["thrust_text"]
+    print(f"header: {session['state_following']} -> {session['state_holding']}; {session['limits_text']}")
 
 
 def test_run_was_clean(session):
