@@ -1444,6 +1444,8 @@ def replay(
     if scenario is None:
         scenario = scenario_from_dict(meta["scenario"], source=str(rec / FILES["meta"]))
     opts = dict(meta["options"])
+    # a recording from before the option resumed at the first fresh report: replay it so
+    opts.setdefault("resume_after_reports", 1)
     if opts.get("authority_n") is not None:
         opts["authority_n"] = tuple(opts["authority_n"])
     options = LiveOptions(**opts)
