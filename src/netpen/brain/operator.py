@@ -22,9 +22,12 @@ An :class:`OperatorCommand` comes from the console (or a script) and is applied 
 
 Parameter changes (``set_distance``, ``set_speed``, ``set_depth``, ``set_direction``)
 change the guidance at the next tick without resetting it (a direction change clears
-the LOS integral, whose sign it flips). They are checked against the scenario schema
+the LOS integral, whose sign it flips). They are checked before they reach the brain
 (:func:`netpen.operator_input.validate`, outside the brain, which never reads the
-scenario) so a bad value gets the schema's one-line message naming the field.
+scenario): against the schema, and against the farm and the vehicle
+(:mod:`netpen.operator_limits`: a depth inside the net, d_d at least the safety floor and
+within the DVL's reach, U_d within the thrust), so a bad value gets one line naming the
+field and the limit.
 During an inspection the mission owns the depth and the direction: those two are
 refused with a message saying so.
 """
