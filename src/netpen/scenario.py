@@ -866,6 +866,32 @@ class ControlSpec(_Model):
         return self
 
 
+class SafetySpec(_Model):
+    """The safety floor under every task (net following, path following, reference tracking, the
+    inspection, the operator's manual control): a control-barrier filter on the commanded force
+    that keeps the vehicle from closing on the net faster than it can stop before the floor, from
+    the brain's own measurements and vehicle model (brain/safety.py)."""
+
+    enabled: bool = True
+    """Filter the commanded force (false: the tasks command what they like)."""
+    min_distance_m: PosFloat = 1.0
+    """The floor, m: the filter keeps the distance to the net, less the stopping distance and the
+    wave margin, above this. It sits under mission.min_distance_m, where the inspection backs off
+    first."""
+    gamma_per_s: PosFloat = 0.5
+    """How fast the barrier may shrink, 1/s: larger lets the vehicle approach the floor later and
+    brake harder."""
+    authority_fraction: Annotated[float, Field(gt=0, le=1)] = 0.9
+    """Share of the allocator's horizontal thrust away from the net the filter counts on (the rest
+    is left for heading and depth)."""
+    wave_sigmas: NonNegFloat = 2.0
+    """Wave margin in standard deviations of the measured wave excursion (seakeeping.wave_filter;
+    none without it)."""
+    beyond_s: PosFloat = 5.0
+    """The estimated current onto the net beyond what the away thrust holds for this long: the
+    inspection leaves the net (escape to the surface)."""
+
+
 class SeakeepingSpec(_Model):
     """The brain's additions for holding the line in a real sea (netpen's;
     netpen.brain.sea): each off by default, which is the thesis."""
@@ -1023,6 +1049,8 @@ class Scenario(_Model):
     """Control laws and gains."""
     seakeeping: SeakeepingSpec = SeakeepingSpec()
     """The brain's wave filter, current feedforward and adaptive safety margin."""
+    safety: SafetySpec = SafetySpec()
+    """The safety floor under every task: never closer to the net than min_distance_m."""
     sim: SimSpec = SimSpec()
     """Simulation settings."""
     metrics: MetricsSpec = MetricsSpec()

@@ -129,6 +129,11 @@ TEXTS = {
         "thruster(s) 2 failed: too little thrust left to work near the net"
         ": escaping away from the net to the surface",
     ),
+    EventCode.ESCAPE_CURRENT: (
+        (0.7, 0.0, 0.44),
+        "current 0.70 m/s onto the net toward 000 deg beyond the vehicle's 0.44 m/s"
+        ": escaping away from the net to the surface",
+    ),
     EventCode.NET_LOST_COASTING: ((), "net lost: coasting on the last estimate"),
     EventCode.SATURATED: ((5.0,), "thrusters saturated for 5 s: along-net speed yields to distance keeping"),
     EventCode.VELOCITY_LOST: ((), "no DVL velocity: holding the last horizontal thrust while coasting"),

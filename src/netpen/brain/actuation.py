@@ -44,6 +44,7 @@ from netpen.brain.references import (
     REF_V_D,
     REF_V_DOT_D,
 )
+from netpen.brain.safety import AUTHORITY_DIRECTIONS, SafetyBound, SafetyParams, safety_apply
 from netpen.brain.sea import sea_control
 from netpen.frames import wrap_angle
 
@@ -62,6 +63,7 @@ class ControlParams(NamedTuple):
     escape_force_n: float
     damping_linear: tuple[float, float]  # D_l of surge, sway (2.24)
     damping_quadratic: tuple[float, float]  # D_q of surge, sway
+    safety: SafetyParams  # the safety floor under every task (netpen.brain.safety)
 
 
 # -- the control stage's state: one float array, a name for every slot ----------------------------
@@ -75,7 +77,15 @@ class ControlParams(NamedTuple):
     C_FAILED,  # bit i set: thruster i failed (the ESC telemetry's report)
 ) = range(10)  # fmt: skip
 C_APPLIED = 10  # [X, Y, Z, N] the last allocation delivered, N and N m [4]
-C_SIZE = 14
+# the safety floor of this tick (netpen.brain.safety.SafetyBound, NaN: none), what it did, and its memory
+(
+    C_SAFE_ALPHA, C_SAFE_BOUND, C_SAFE_AWAY, C_SAFE_MARGIN, C_SAFE_CLOSING, C_SAFE_ONTO, C_SAFE_LIMIT,
+    C_SAFE_NORMAL,  # the normal's heading toward the net, rad, NED
+    C_SAFE_FORCE, C_SAFE_ACTIVE,  # the force moved away from the net (N) and whether it was (0/1)
+    C_SAFE_BEYOND_T,  # since when the current onto the net is beyond the vehicle, s (NaN: it is not)
+    C_SAFE_D_LAST, C_SAFE_T_LAST, C_SAFE_RATE,  # the distance's last value (m), time (s), rate (m/s)
+) = range(14, 28)  # fmt: skip
+C_SIZE = 28
 
 
 def control_state() -> np.ndarray:
@@ -89,7 +99,45 @@ def control_state() -> np.ndarray:
     C = np.zeros(C_SIZE)
     C[C_FF_X] = C[C_FF_Y] = math.nan
     C[C_HSCALE] = C[C_SPEED_SCALE] = 1.0
+    C[C_SAFE_ALPHA:C_SIZE] = math.nan
     return C
+
+
+@njit
+def safety_store(C, b: SafetyBound) -> None:
+    """Keep this tick's safety bound in the control state, for :func:`safety_enforce`.
+
+    Parameters
+    ----------
+    C : numpy.ndarray, shape (C_SIZE,)
+        The stage's state, written in place.
+    b : SafetyBound
+        The bound (:data:`~netpen.brain.safety.NO_BOUND`: none).
+    """
+    C[C_SAFE_ALPHA], C[C_SAFE_BOUND], C[C_SAFE_AWAY] = b.alpha_rad, b.bound_n, b.away_n
+    C[C_SAFE_MARGIN] = b.margin_m
+    C[C_SAFE_CLOSING], C[C_SAFE_ONTO], C[C_SAFE_LIMIT] = b.closing_mps, b.onto_mps, b.limit_mps
+
+
+@njit
+def safety_enforce(C, tau) -> None:
+    """The safety floor on the demand, in place, before allocation (:func:`~netpen.brain.safety.safety_apply`
+    with the bound :func:`safety_store` kept; no bound: nothing changes and nothing is noted).
+
+    Parameters
+    ----------
+    C : numpy.ndarray, shape (C_SIZE,)
+        The stage's state (the bound in, what it did out).
+    tau : numpy.ndarray, shape (4,)
+        The demanded [X, Y, Z, N], N and N m, {b}.
+    """
+    if math.isnan(C[C_SAFE_ALPHA]):
+        C[C_SAFE_FORCE] = C[C_SAFE_ACTIVE] = math.nan
+        return
+    b = SafetyBound(C[C_SAFE_ALPHA], C[C_SAFE_BOUND], C[C_SAFE_AWAY], C[C_SAFE_MARGIN], C[C_SAFE_CLOSING],
+                    C[C_SAFE_ONTO], C[C_SAFE_LIMIT])  # fmt: skip
+    force = safety_apply(b, tau)
+    C[C_SAFE_FORCE], C[C_SAFE_ACTIVE] = force, 1.0 if force > 0.0 else 0.0
 
 
 @njit
@@ -193,6 +241,7 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     tau[3], s3 = control_step(laws[3], s3, wrap_angle(psi_rad - refs[REF_PSI_D]),
                               r_radps - refs[REF_PSI_RATE_D], refs[REF_PSI_ACCEL_D], dt_s, C[C_APPLIED + 3],
                               have_applied)  # fmt: skip
+    safety_enforce(C, tau)  # the floor under every task: the laws' anti-windup sees what it let through
     first = sea and sea_p.surge_priority  # distance keeping first
     share = sea_p.sway_share if first else 1.0
     h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, forces, commands, achieved)
@@ -241,9 +290,13 @@ class ControlStage:
         "sta-shtessel") and its gain overrides.
     governor : SpeedGovernorParams
         Parameters of the thrust-limited speed governor.
+    safety : SafetyParams or None
+        The safety floor's settings (its model part is filled here, from ``vehicle``; None: the
+        defaults).
     """
 
-    def __init__(self, vehicle, controllers: dict[str, tuple[str, dict]], governor: SpeedGovernorParams):
+    def __init__(self, vehicle, controllers: dict[str, tuple[str, dict]], governor: SpeedGovernorParams,
+                 safety: SafetyParams | None = None):  # fmt: skip
         self.vehicle = vehicle
         self.controllers = {
             dof: make_controller(kind, dof, overrides, vehicle)
@@ -255,10 +308,18 @@ class ControlStage:
         self.reverse_authority_n = self._axis_authority(-1.0)
         # escape push: three quarters of the forward surge force, leaving the rest for turning
         self.escape_force_n = 0.75 * float(self.authority_n[0])
-        D_l, D_q = vehicle.D_linear, vehicle.D_quadratic
+        D_l, D_q, M = vehicle.D_linear, vehicle.D_quadratic, vehicle.M
+        # the safety floor's model: the brain's own mass, damping and authority along every direction
+        angles = 2.0 * np.pi * np.arange(AUTHORITY_DIRECTIONS) / AUTHORITY_DIRECTIONS
+        demands = 1e6 * np.stack([np.cos(angles), np.sin(angles), 0 * angles, 0 * angles], axis=1)
+        authority = tuple(float(np.hypot(*self.allocator.allocate(t).tau_achieved[:2])) for t in demands)
+        self.safety = (safety or SafetyParams())._replace(
+            mass_kg=(float(M[0, 0]), float(M[1, 1])), damping_linear=(float(D_l[0]), float(D_l[1])),
+            damping_quadratic=(float(D_q[0]), float(D_q[1])), authority_n=authority,
+        )  # fmt: skip
         self.params = ControlParams(
             tuple(self.controllers[d].law for d in ORDER), governor_params(governor), self.escape_force_n,
-            (float(D_l[0]), float(D_l[1])), (float(D_q[0]), float(D_q[1])),
+            (float(D_l[0]), float(D_l[1])), (float(D_q[0]), float(D_q[1])), self.safety,
         )  # fmt: skip
         # scratch for control_tick's allocation: thruster forces (N) and the delivered [X, Y, Z, N]
         self.forces, self.achieved = np.empty(vehicle.thrusters.count), np.empty(4)
@@ -320,7 +381,8 @@ class ControlStage:
         """Manual control: [X, Y, Z, N] as fractions of :attr:`authority_n`, allocated directly.
 
         The laws do not run; they are reset, so the hold that follows a release starts afresh
-        rather than from a state that integrated while the operator drove.
+        rather than from a state that integrated while the operator drove. The safety floor
+        (the bound the brain kept this tick, :func:`safety_store`) acts on the sticks too.
 
         Parameters
         ----------
@@ -335,6 +397,7 @@ class ControlStage:
             The thruster commands and the force they deliver.
         """
         tau = np.clip(np.asarray(fractions, float), -1.0, 1.0) * self.authority_n
+        safety_enforce(self.C, tau)
         for c in self.controllers.values():
             c.reset()
         alloc = self.allocator.allocate(tau)

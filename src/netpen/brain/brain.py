@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from netpen.brain.actuation import C_FAILED, C_HSCALE, ControlStage
+from netpen.brain.actuation import C_HSCALE, ControlStage
 from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.control import DOFS
 from netpen.brain.current_estimate import WaterCurrentEstimate
@@ -63,6 +63,7 @@ from netpen.brain.references import (
     hold_references,
     schedule_references,
 )
+from netpen.brain.safety import SafetyParams
 from netpen.brain.sea import SeaParams, SeaStage
 from netpen.brain.tasks import PLANE, NetFollowingReferences, PathReferences
 from netpen.brain.telemetry import TELEMETRY_KEYS, TELEMETRY_STRING_KEYS, BrainOutput
@@ -85,6 +86,7 @@ from netpen.brain.tick import (
     path_telemetry,
     reaction_offset_m,
     remember_references,
+    safety_tick,
     telemetry_row,
     tick_end,
     tick_start,
@@ -162,6 +164,9 @@ class BrainConfig:
     net_circumference_m : float or None
         The cage's nominal collar circumference (the farm's specification), m, for the
         prediction; None: no lap to predict (no prediction).
+    safety : SafetyParams
+        The safety floor under every task (:mod:`netpen.brain.safety`; its model part is the
+        brain's vehicle's, filled by the control stage).
     """
 
     vehicle: VehicleConfig
@@ -185,6 +190,7 @@ class BrainConfig:
     sea: SeaParams = field(default_factory=SeaParams)
     mission_plan: str = "fixed"
     net_circumference_m: float | None = None
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
 
 class Brain:
@@ -228,7 +234,7 @@ class Brain:
             if config.path is not None
             else None
         )
-        self.control = ControlStage(config.vehicle, config.controllers, config.speed_governor)
+        self.control = ControlStage(config.vehicle, config.controllers, config.speed_governor, config.safety)
         self.sea = SeaStage(self._sea_params(config))
         self._refs = np.zeros(REF_SIZE)  # this tick's references (the REF_* slots)
         # reference tracking's signals as rows (schedule_references)
@@ -540,9 +546,9 @@ class Brain:
         nav, mission, nf, los = self.navigation, self.mission, self.net_following, self.guidance.los
         B, F, C, sea = self.B, self.front.F, self.control.C, self.sea
         mission.record, self.current.state, n = inspection_notes(
-            B, F, nav.R, nav.N, nav.params, self.current.params,
-            mission.kernel_params.abort_on_thruster_failure, C[C_FAILED], t_s, mission.record,
-            self.current.state, mission.buffer, 0,
+            B, F, nav.R, nav.N, C, nav.params, self.current.params, self.control.safety,
+            mission.kernel_params.abort_on_thruster_failure, t_s, mission.record, self.current.state,
+            mission.buffer, 0,
         )  # fmt: skip
         mission.keep(n)
         self._apply_findings(t_s)
@@ -684,6 +690,13 @@ class Brain:
         else:  # the sticks, allocated directly; the laws do not run
             hold_references(refs, F[F_YAW], 0.0, F[F_DEPTH])
             remember_references(self.B, refs)
+            nav, current = self.navigation, self.current.state
+            have_current = not math.isnan(current.north_mps)
+            cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
+            safety_tick(
+                self.control.safety, self.control.C, F, nav.R, nav.N, nav.params, self.sea.params,
+                self.sea.state, t_s, have_current, cn, ce,
+            )  # fmt: skip
             tau, alloc = self.control.direct(self._manual[1])
             commands = alloc.commands
             nav, control = self.navigation, self.control

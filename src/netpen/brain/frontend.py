@@ -60,8 +60,11 @@ def depth_rate_update(rate_mps: float, last_m: float, last_t_s: float, depth_m: 
     F_WX, F_WY, F_WZ, F_HAVE_WATER,  # velocity through the water at the CO, {b}, m/s
     F_CLOSEST,  # the second-nearest valid DVL return along the boresight, from the CO, m (NaN: none)
     F_NORTH, F_EAST, F_HAVE_POS,  # the last position fix, m, NED, and whether one has come
-) = range(24)  # fmt: skip
-F_SIZE = 24
+    F_HITS_T,  # the time of the last ping's beam hits, s (the safety floor's raw returns)
+) = range(25)  # fmt: skip
+F_HIT_X = 25  # the last ping's hit points, x (ahead) and y (starboard) in {b}, m, [4] each (NaN: invalid)
+F_HIT_Y = 29
+F_SIZE = 33
 
 
 def front_state() -> np.ndarray:
@@ -75,7 +78,8 @@ def front_state() -> np.ndarray:
     """
     F = np.zeros(F_SIZE)
     F[F_VEL_T] = -math.inf
-    F[F_CLOSEST] = F[F_NORTH] = F[F_EAST] = math.nan
+    F[F_CLOSEST] = F[F_NORTH] = F[F_EAST] = F[F_HITS_T] = math.nan
+    F[F_HIT_X:F_SIZE] = math.nan
     return F
 
 
@@ -142,6 +146,38 @@ def front_closest_return(F, ranges_m, valid, cos_beam_angle, p_dvl_x_m) -> None:
             elif ranges_m[j] < second:
                 second = ranges_m[j]
     F[F_CLOSEST] = second * cos_beam_angle + p_dvl_x_m if math.isfinite(second) else math.nan
+
+
+@njit
+def front_hits(F, t_s, ranges_m, valid, beam_vectors_d, cos_beam_angle, p_dvl_b_m) -> None:
+    """Keep the ping's beam hits in {b}: p_dvl + a_j r_j^d, (6.1), the raw returns the safety floor
+    projects on the net normal (:func:`~netpen.brain.safety.nearest_return_m`).
+
+    Parameters
+    ----------
+    F : numpy.ndarray, shape (F_SIZE,)
+        The readings; the ``F_HIT_*`` slots and ``F_HITS_T`` are written.
+    t_s : float
+        The ping's time, s.
+    ranges_m : numpy.ndarray, shape (4,)
+        Slant ranges, m.
+    valid : numpy.ndarray of bool, shape (4,)
+        Beam validity (after sanitising).
+    beam_vectors_d : numpy.ndarray, shape (4, 3)
+        Beam directions with unit boresight component, {d} (its axes are {b}'s).
+    cos_beam_angle : float
+        cos of the beam tilt from the boresight.
+    p_dvl_b_m : numpy.ndarray, shape (3,)
+        The transducer's position, m, {b}.
+    """
+    F[F_HITS_T] = t_s
+    for j in range(4):
+        if valid[j] and math.isfinite(ranges_m[j]):
+            a = ranges_m[j] * cos_beam_angle
+            F[F_HIT_X + j] = p_dvl_b_m[0] + a * beam_vectors_d[j, 0]
+            F[F_HIT_Y + j] = p_dvl_b_m[1] + a * beam_vectors_d[j, 1]
+        else:
+            F[F_HIT_X + j] = F[F_HIT_Y + j] = math.nan
 
 
 @njit

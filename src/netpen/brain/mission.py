@@ -321,6 +321,11 @@ class EventCode(IntEnum):
         20,
         "thruster(s) {thrusters:mask} failed: too little thrust left to work near the net" + ESCAPING,
     )
+    ESCAPE_CURRENT = (  # the safety floor's measure of the sea (netpen.brain.safety)
+        61,
+        "current {speed_mps:.2f} m/s onto the net toward {toward_deg:03.0f} deg beyond the vehicle's "
+        "{limit_mps:.2f} m/s" + ESCAPING,
+    )
     # notes (from the supervisor, then from the brain)
     NET_LOST_COASTING = 21, "net lost: coasting on the last estimate", True
     SATURATED = (

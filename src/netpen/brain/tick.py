@@ -30,9 +30,21 @@ from netpen.brain.actuation import (
     C_FF_X,
     C_FF_Y,
     C_HSCALE,
+    C_SAFE_ACTIVE,
+    C_SAFE_BEYOND_T,
+    C_SAFE_CLOSING,
+    C_SAFE_D_LAST,
+    C_SAFE_FORCE,
+    C_SAFE_LIMIT,
+    C_SAFE_MARGIN,
+    C_SAFE_NORMAL,
+    C_SAFE_ONTO,
+    C_SAFE_RATE,
+    C_SAFE_T_LAST,
     C_SPEED_SCALE,
     ControlParams,
     control_tick,
+    safety_store,
     sliding_telemetry,
 )
 from netpen.brain.actuation import ORDER as CONTROL_ORDER
@@ -52,6 +64,9 @@ from netpen.brain.frontend import (
     F_HAVE_DEPTH,
     F_HAVE_POS,
     F_HAVE_WATER,
+    F_HIT_X,
+    F_HIT_Y,
+    F_HITS_T,
     F_NORTH,
     F_PITCH,
     F_R,
@@ -64,6 +79,7 @@ from netpen.brain.frontend import (
     front_closest_return,
     front_depth_rate,
     front_feedback_velocity,
+    front_hits,
     front_net_track,
     front_velocity_fresh,
     front_velocity_stale,
@@ -114,6 +130,15 @@ from netpen.brain.references import (
     hold_references,
     schedule_references,
 )
+from netpen.brain.safety import (
+    NO_BOUND,
+    SAFETY_MAX_RATE_MPS,
+    SAFETY_RATE_TIME_S,
+    SafetyParams,
+    nearest_return_m,
+    normal_angle_rad,
+    safety_bound,
+)
 from netpen.brain.sea import SeaParams, sea_on, sea_sample, sea_tick, wave_excursion_m, wave_frequency_radps
 from netpen.brain.tasks import (
     NET_PHASES,
@@ -146,10 +171,11 @@ DVL_BEAM_REJECTED, CURRENT, CURRENT_CHANGED, VELOCITY_LOST, DVL_NAN_RANGES = (
     int(EventCode.DVL_BEAM_REJECTED), int(EventCode.CURRENT), int(EventCode.CURRENT_CHANGED),
     int(EventCode.VELOCITY_LOST), int(EventCode.DVL_NAN_RANGES),
 )  # fmt: skip
-THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_FAILED = (
+THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_FAILED, ESCAPE_CURRENT = (
     int(EventCode.THRUSTERS_REPORT_FAILURE), int(EventCode.THRUSTERS_HEALTHY),
-    int(EventCode.ESCAPE_THRUSTERS_FAILED), int(EventCode.THRUSTERS_FAILED),
+    int(EventCode.ESCAPE_THRUSTERS_FAILED), int(EventCode.THRUSTERS_FAILED), int(EventCode.ESCAPE_CURRENT),
 )  # fmt: skip
+HIT_MAX_AGE_S = 1.0  # the safety floor trusts beam hits this young (five pings at 5 Hz)
 
 # -- the tick state: one float array, a name for every slot ---------------------------------------
 (
@@ -184,6 +210,12 @@ T_NORTH_EST, T_EAST_EST, T_YE_PATH = (
     TELEMETRY_KEYS.index(k) for k in ("north_est_m", "east_est_m", "ye_path_m")
 )
 T_PSI_F, T_YE_FF, T_YE_CURVED = (TELEMETRY_KEYS.index(k) for k in ("psi_f_rad", "ye_ff_m", "ye_curved_m"))
+T_SAFE_ACTIVE, T_SAFE_MARGIN, T_SAFE_FORCE, T_SAFE_CLOSING, T_SAFE_ONTO, T_SAFE_LIMIT, T_SAFE_NORMAL = (
+    TELEMETRY_KEYS.index(k) for k in (
+        "safety_active", "safety_margin_m", "safety_force_n", "safety_closing_mps", "safety_onto_net_mps",
+        "safety_limit_mps", "safety_normal_rad",
+    )
+)  # fmt: skip
 T_S = tuple(TELEMETRY_KEYS.index(f"s_{d}") for d in CONTROL_ORDER)  # by control_tick's DOF order
 T_ALPHA = tuple(TELEMETRY_KEYS.index(f"alpha_{d}") for d in CONTROL_ORDER)
 
@@ -334,6 +366,7 @@ def on_dvl(B, F, R, N, M, nav: NavParams, map_p: MapParams, current_p, sea_p, t_
     velocity_valid = velocity_valid and math.isfinite(v0) and math.isfinite(v1) and math.isfinite(v2)
     p_dvl = nav.p_dvl_b_m
     front_closest_return(F, ranges_m, valid, nav.cos_beam_angle, p_dvl[0])
+    front_hits(F, t_s, ranges_m, valid, nav.beam_vectors_d, nav.cos_beam_angle, p_dvl)
     fitted = navigation_update(R, N, nav, t_s, ranges_m, valid, velocity_d_mps, velocity_valid, fom_mps,
                                F[F_ROLL], F[F_PITCH], F[F_YAW])  # fmt: skip
     if map_p.on and fitted:
@@ -613,23 +646,26 @@ def model_telemetry(tel, psi_f_rad, ye_ff_m, ye_curved_m) -> None:
 
 
 @njit
-def inspection_notes(B, F, R, N, nav: NavParams, current_p, abort_on_thruster_failure, failed_mask, t_s,
+def inspection_notes(B, F, R, N, C, nav: NavParams, current_p, safety_p, abort_on_thruster_failure, t_s,
                      mission, current, events, n):  # fmt: skip
     """What the mission hears before its step: failed beams (once each), the queued notes, the
-    current's reports, a thruster failure (escape, or abort without a net) and a lost velocity.
+    current's reports, a thruster failure (escape, or abort without a net), a current onto the
+    net beyond what the vehicle holds (escape: :func:`safety_tick` timed it last tick) and a lost
+    velocity.
 
     Parameters
     ----------
-    B, F, R, N : numpy.ndarray
-        The tick state, the readings, the raw fit and the filter.
+    B, F, R, N, C : numpy.ndarray
+        The tick state, the readings, the raw fit, the filter and the control stage (the failed
+        thrusters, the safety floor's measure of the current).
     nav : NavParams
         The navigation's parameters.
     current_p : CurrentParams
         The current estimate's parameters.
+    safety_p : SafetyParams
+        The safety floor's parameters (``beyond_s``).
     abort_on_thruster_failure : bool
         The mission leaves the net on a thruster failure.
-    failed_mask : float
-        Bit i set: thruster i failed.
     t_s : float
         Time, s.
     mission : MissionState
@@ -670,6 +706,12 @@ def inspection_notes(B, F, R, N, nav: NavParams, current_p, abort_on_thruster_fa
         mission, n = mission_note(mission, t_s, CURRENT, speed, toward, math.nan, events, n)
     elif kind == REPORT_CHANGED:
         mission, n = mission_note(mission, t_s, CURRENT_CHANGED, speed, toward, was, events, n)
+    failed_mask = C[C_FAILED]
+    beyond_t = C[C_SAFE_BEYOND_T]
+    if have and safety_p.enabled and math.isfinite(beyond_t) and t_s - beyond_t >= safety_p.beyond_s:
+        toward_deg = float(round(math.degrees(C[C_SAFE_NORMAL])) % 360)
+        mission, n = mission_escape(mission, t_s, heading, ESCAPE_CURRENT, C[C_SAFE_ONTO], toward_deg,
+                                    C[C_SAFE_LIMIT], events, n)  # fmt: skip
     if failed_mask > 0 and abort_on_thruster_failure:  # leave the net, surface
         if have:
             mission, n = mission_escape(mission, t_s, heading, ESCAPE_THRUSTERS_FAILED, failed_mask, math.nan,
@@ -968,10 +1010,89 @@ def telemetry_row(tel, t_s, F, R, N, C, nav: NavParams, d_d_m, yaw_bias_rad, ref
         tel[T_WAVE_PERIOD] = 2.0 * math.pi / w0 if not math.isnan(w0) else math.nan
     sliding_telemetry(laws, laws_state, tel, T_S, T_ALPHA)
     tel[T_STALE] = 1.0 if stale else 0.0
+    tel[T_SAFE_ACTIVE], tel[T_SAFE_MARGIN], tel[T_SAFE_FORCE] = (
+        C[C_SAFE_ACTIVE], C[C_SAFE_MARGIN], C[C_SAFE_FORCE]
+    )  # fmt: skip
+    tel[T_SAFE_CLOSING], tel[T_SAFE_ONTO] = C[C_SAFE_CLOSING], C[C_SAFE_ONTO]
+    tel[T_SAFE_LIMIT], tel[T_SAFE_NORMAL] = C[C_SAFE_LIMIT], C[C_SAFE_NORMAL]
     tel[T_D_FIT] = fit_distance_m(R, N, nav)
     if nav.kalman:
         tel[T_NAV_AGE] = t_s - N[N_TFIT] if math.isfinite(N[N_TFIT]) else math.nan
         tel[T_NAV_REJECTED] = N[N_REJECTED]
+
+
+@njit
+def safety_tick(p: SafetyParams, C, F, R, N, nav: NavParams, sea_p, sea, t_s, have_current, current_n_mps,
+                current_e_mps) -> None:  # fmt: skip
+    """The safety floor's bound for this tick (:func:`~netpen.brain.safety.safety_bound`), from what
+    the brain measures, kept in ``C`` for control (:func:`~netpen.brain.actuation.safety_enforce`).
+
+    The distance is the nearer of the trusted net estimate's and the nearest raw beam hit on its
+    normal (a hit at most ``HIT_MAX_AGE_S`` old, less what the vehicle closed since); the
+    closing speed the DVL's velocity over ground along the normal, else the distance's rate; the
+    current onto the net the water-current estimate's component along the normal. The time since
+    the current onto the net has been beyond what the vehicle holds is kept for the mission. No
+    net in sight: no bound.
+
+    Parameters
+    ----------
+    p : SafetyParams
+        The floor's parameters.
+    C, F, R, N : numpy.ndarray
+        The control stage (written), the readings, the raw fit and the filter.
+    nav : NavParams
+        The navigation's parameters.
+    sea_p : SeaParams
+        The sea laws' parameters.
+    sea : SeaState
+        Their state (the measured wave excursion).
+    t_s : float
+        Time, s.
+    have_current : bool
+        Whether the water current estimate has a value.
+    current_n_mps, current_e_mps : float
+        The averaged water current, m/s, {n}.
+    """
+    if not p.enabled:
+        safety_store(C, NO_BOUND)
+        return
+    have, _, d_est, heading, _, _ = net_estimate(R, N, nav, t_s)
+    status = navigation_status(R, N, nav, t_s)
+    trusted = have and status in (NAV_OK, NAV_COASTING)
+    psi = F[F_YAW]
+    alpha = normal_angle_rad(trusted, heading, psi)
+    d = d_est if trusted else math.inf
+    age = t_s - F[F_HITS_T]
+    fresh = front_velocity_fresh(F, t_s)
+    closing = F[F_VX] * math.cos(alpha) + F[F_VY] * math.sin(alpha) if fresh else C[C_SAFE_RATE]
+    if age <= HIT_MAX_AGE_S:  # the raw returns, moved by what the vehicle closed since the ping
+        raw = nearest_return_m(F[F_HIT_X : F_HIT_X + 4], F[F_HIT_Y : F_HIT_Y + 4], alpha)
+        d = min(d, raw - max(0.0 if math.isnan(closing) else closing, 0.0) * age)
+    if not math.isfinite(d):
+        safety_store(C, NO_BOUND)
+        C[C_SAFE_BEYOND_T] = C[C_SAFE_D_LAST] = C[C_SAFE_RATE] = math.nan
+        return
+    if math.isfinite(C[C_SAFE_D_LAST]) and t_s > C[C_SAFE_T_LAST]:  # the distance's rate, low-passed
+        dt = t_s - C[C_SAFE_T_LAST]
+        rate = -(d - C[C_SAFE_D_LAST]) / dt
+        if abs(rate) > SAFETY_MAX_RATE_MPS:  # a jump (another source, a new fit): no rate from it
+            rate = 0.0 if math.isnan(C[C_SAFE_RATE]) else C[C_SAFE_RATE]
+        k = min(1.0, dt / SAFETY_RATE_TIME_S)
+        C[C_SAFE_RATE] = rate if math.isnan(C[C_SAFE_RATE]) else C[C_SAFE_RATE] + k * (rate - C[C_SAFE_RATE])
+    C[C_SAFE_D_LAST], C[C_SAFE_T_LAST] = d, t_s
+    if math.isnan(closing):
+        closing = 0.0 if math.isnan(C[C_SAFE_RATE]) else C[C_SAFE_RATE]
+    closing = min(max(closing, -SAFETY_MAX_RATE_MPS), SAFETY_MAX_RATE_MPS)
+    normal = wrap_angle(psi + alpha)
+    onto = current_n_mps * math.cos(normal) + current_e_mps * math.sin(normal) if have_current else 0.0
+    b = safety_bound(p, d, alpha, closing, onto, wave_excursion_m(sea_p, sea))
+    safety_store(C, b)
+    C[C_SAFE_NORMAL] = normal
+    if onto > b.limit_mps:
+        if math.isnan(C[C_SAFE_BEYOND_T]):
+            C[C_SAFE_BEYOND_T] = t_s
+    else:
+        C[C_SAFE_BEYOND_T] = math.nan
 
 
 @njit
@@ -1039,6 +1160,7 @@ def tick_end(ctrl, nav: NavParams, sea_p, C, F, R, N, B, laws_state, sea, refs, 
         The navigation status code (:data:`~netpen.brain.estimator.NAV_STATUS`).
     """
     remember_references(B, refs)
+    safety_tick(ctrl.safety, C, F, R, N, nav, sea_p, sea, t_s, have_current, current_n_mps, current_e_mps)
     relative = refs[REF_RELATIVE] > 0.5
     u, v = front_feedback_velocity(F, relative)
     stale = front_velocity_stale(F, t_s, relative)
@@ -1111,8 +1233,8 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, M, laws_state, los_state, 
     model = PLANE
     if setup.inspection:
         mission, current, n = inspection_notes(
-            B, F, R, N, nav, setup.current, setup.mission.abort_on_thruster_failure, C[C_FAILED], t_s,
-            mission, current, events, n,
+            B, F, R, N, C, nav, setup.current, setup.control.safety, setup.mission.abort_on_thruster_failure,
+            t_s, mission, current, events, n,
         )  # fmt: skip
         mission, cmd, n = inspection_step(
             setup.mission, setup.plan, F, R, N, nav, sea_p, sea, C[C_HSCALE], t_s, mission, events, n

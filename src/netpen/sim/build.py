@@ -13,6 +13,7 @@ from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams, Superviso
 from netpen.brain.mission import CameraConfig, MissionParams, depth_bands
 from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
+from netpen.brain.safety import SafetyParams
 from netpen.brain.sea import SeaParams
 from netpen.dvl_geometry import DvlGeometry
 from netpen.inspection.payload import InspectionPayload, PayloadConfig, ReactionConfig
@@ -225,6 +226,14 @@ def build_brain(s: Scenario) -> Brain:
             net_circumference_m=getattr(s.net, "circumference_m", None) if s.net.kind == "cage" else None,
             camera=camera_config(s),
             sea=sea_params(s),
+            safety=SafetyParams(
+                s.safety.enabled,
+                s.safety.min_distance_m,
+                s.safety.gamma_per_s,
+                s.safety.authority_fraction,
+                s.safety.wave_sigmas,
+                s.safety.beyond_s,
+            ),
         )
     )
 

@@ -111,6 +111,9 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
                 f"metrics.settle_s = {s.metrics.settle_s:g} s",
             )
         )
+    beyond = beyond_the_vehicle(cols)
+    if beyond is not None:
+        reasons.append((WARNING, beyond))
     saturated = metrics.get("thrust_saturation_fraction", 0.0)
     if saturated > SATURATION_WARNING:
         reasons.append((WARNING, f"thrusters saturated {saturated:.0%} of the time"))
@@ -122,6 +125,43 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
     status = max((r[0] for r in reasons), key=_RANK.__getitem__)
     texts = [r[1] for r in reasons]
     return status, f"{status.upper()}: " + "; ".join(texts), texts
+
+
+def beyond_the_vehicle(cols: dict) -> str | None:
+    """The sea beyond the vehicle, from the brain's safety floor columns: the estimated current
+    onto the net against the current its away thrust holds (brain/safety.py), and when the
+    mission left the net (its first escape or abort tick after that).
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns (``safety_onto_net_mps``, ``safety_limit_mps``, ``safety_normal_rad``,
+        ``t_s``, ``phase``).
+
+    Returns
+    -------
+    str or None
+        E.g. "current 0.70 m/s toward 000 deg beyond the vehicle's 0.43 m/s: left the net at
+        52.3 s"; None when the current never was beyond it (or the floor is off).
+    """
+    if "safety_onto_net_mps" not in cols or "safety_limit_mps" not in cols:
+        return None
+    onto = np.asarray(cols["safety_onto_net_mps"], float)
+    limit = np.asarray(cols["safety_limit_mps"], float)
+    beyond = np.nan_to_num(onto - limit, nan=-1.0) > 0
+    if not beyond.any():
+        return None
+    t = np.asarray(cols["t_s"], float)
+    worst = int(np.argmax(np.where(beyond, onto - limit, -np.inf)))
+    toward_deg = round(math.degrees(float(np.asarray(cols["safety_normal_rad"], float)[worst]))) % 360
+    text = f"current {onto[worst]:.2f} m/s toward {toward_deg:03.0f} deg"
+    text += f" beyond the vehicle's {limit[worst]:.2f} m/s"
+    first = int(np.argmax(beyond))
+    phase = np.asarray(cols.get("phase", []), dtype=object)
+    left = [i for i in range(first, len(phase)) if phase[i] in ("abort", "aborted")]
+    if left:
+        return text + f": left the net at {t[left[0]]:.1f} s"
+    return text + f" from {t[first]:.1f} s: nothing to leave the net with (no mission)"
 
 
 def _why_unseen(s) -> str:

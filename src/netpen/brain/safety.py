@@ -1,0 +1,292 @@
+"""The safety floor under every task: the commanded wrench never drives the vehicle into the net.
+
+A control-barrier-function filter on the horizontal force [X, Y], from the brain's own
+measurements and its own vehicle model. Along the net normal n (body frame, toward the net) it
+keeps the stopping-distance barrier
+
+    h_s = d - d_min - k_w sigma_w - max(v_c, 0)^2 / (2 a)                      (S.1)
+
+non-negative, where d is the nearer of the net estimate's distance and the nearest raw beam
+return projected on n (a bad estimate cannot hide a near net), v_c the closing speed along n
+(the DVL's velocity over ground, else the distance's rate), sigma_w the sea laws' measured wave
+excursion (:func:`~netpen.brain.sea.wave_excursion_m`; 0 without them) and
+
+    a = (F_away - D_n(c_n)) / m_n                                              (S.2)
+
+the deceleration the thrusters can hold away from the net: F_away the allocation's force along
+-n (its share ``authority_fraction`` left for heading and depth), c_n the estimated current onto
+the net, m_n and D_n the brain's mass (rigid body + added) and damping (2.24) along n. The
+filter requires dh_s/dt >= -gamma h_s, which for the closing acceleration reads
+
+    dv_c/dt <= a (gamma h_s - v_c) / max(v_c, v_min)                          (S.3)
+
+(v_min keeps the bound finite at rest: at v_c <= 0 the stopping term is zero and (S.3) turns
+into a spring on h_s that pushes back once the floor is crossed). With m_n dv_c/dt = F_n -
+D_n(v_c - c_n), the force toward the net is bounded by
+
+    F_n <= m_n a (gamma h_s - v_c) / max(v_c, v_min) + min(D_n(v_c - c_n), 0)  (S.4)
+
+The damping counts only where it pushes toward the net (the current's push): the braking drag
+of the brain's model is not relied on, so a model that overestimates damping cannot make the
+floor unsafe. Where (S.4) binds, the excess toward-net force is removed (and an away force added
+down to -F_away); when an away force is needed, the tangential force yields in proportion, so
+the allocator's saturation (which keeps the demand's direction) cannot starve the away push.
+Far from the net (S.4) does not bind and the wrench passes bit for bit.
+
+Which axis acts: the filter keeps the heading law's yaw untouched and pushes along -n at the
+present heading. Facing the net, that is reverse thrust, the weaker one; turning the stern to
+the net would give the stronger forward thrust, but the forward-looking DVL would lose the net
+while turning and after, and a turn near the net sweeps the stern toward it. The floor keeps
+its eyes on the net; where the reverse thrust cannot hold the current (``limit_mps``), the
+mission's escape turns the bow away and leaves with forward thrust
+(:data:`~netpen.brain.mission.EventCode.ESCAPE_CURRENT`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from netpen._jit import njit
+from netpen.frames import wrap_angle
+
+AUTHORITY_DIRECTIONS = 72  # the allocator's horizontal authority sampled every 5 degrees of body angle
+SAFETY_MIN_SPEED_MPS = 0.05  # v_min of (S.3)
+SAFETY_MIN_DECEL_MPS2 = 0.01  # a floor on a of (S.2): beyond the vehicle the stopping term still grows
+SAFETY_RATE_TIME_S = 0.5  # the distance rate's low-pass (the closing speed without a velocity)
+SAFETY_MAX_RATE_MPS = 1.0  # a faster distance rate is a jump between sources, not motion
+
+
+class SafetyParams(NamedTuple):
+    """The safety floor's parameters: the scenario's ``[safety]`` keys, then the brain's own model
+    (filled by :class:`~netpen.brain.actuation.ControlStage` from its vehicle and allocator)."""
+
+    enabled: bool = True
+    min_distance_m: float = 1.0  # d_min of (S.1)
+    gamma_per_s: float = 0.5  # gamma of (S.3): how fast h_s may shrink
+    authority_fraction: float = 0.9  # share of the horizontal authority the floor counts on
+    wave_sigmas: float = 2.0  # k_w of (S.1)
+    beyond_s: float = 5.0  # the current beyond the vehicle this long: the mission leaves
+    mass_kg: tuple[float, float] = (144.0, 162.0)  # M_11, M_22 = M_RB + M_A of surge, sway
+    damping_linear: tuple[float, float] = (250.0, 200.0)  # D_l of surge, sway (2.24)
+    damping_quadratic: tuple[float, float] = (350.0, 350.0)  # D_q of surge, sway
+    authority_n: tuple = (1.0,) * AUTHORITY_DIRECTIONS  # max force along body angle 2 pi k / K, N
+
+
+class SafetyBound(NamedTuple):
+    """What :func:`safety_bound` found this tick."""
+
+    alpha_rad: float  # body angle of the net normal toward the net (NaN: no net, no bound)
+    bound_n: float  # max force toward the net (S.4), N
+    away_n: float  # F_away of (S.2), N
+    margin_m: float  # h_s of (S.1), m
+    closing_mps: float  # v_c, m/s
+    onto_mps: float  # c_n: the estimated current onto the net, m/s (0: no estimate)
+    limit_mps: float  # the current onto the net the away force can hold, m/s
+
+
+NO_BOUND = SafetyBound(math.nan, math.inf, math.nan, math.nan, math.nan, math.nan, math.nan)
+
+
+@njit
+def authority_along_n(p: SafetyParams, angle_rad) -> float:
+    """The allocator's horizontal force along a body direction, linear between samples.
+
+    Parameters
+    ----------
+    p : SafetyParams
+        The floor's parameters (``authority_n``).
+    angle_rad : float
+        Body angle of the direction (0: ahead, pi/2: starboard), rad.
+
+    Returns
+    -------
+    float
+        The force, N.
+    """
+    k = AUTHORITY_DIRECTIONS
+    x = (angle_rad % (2.0 * math.pi)) / (2.0 * math.pi) * k
+    i = int(x) % k
+    f = x - math.floor(x)
+    return (1.0 - f) * p.authority_n[i] + f * p.authority_n[(i + 1) % k]
+
+
+@njit
+def damping_n(dl, dq, v_mps) -> float:
+    """D_n(v) = D_l v + D_q v |v|, the damping force along a direction (2.24).
+
+    Parameters
+    ----------
+    dl, dq : float
+        Linear (N s/m) and quadratic (N s^2/m^2) damping along it.
+    v_mps : float
+        Velocity through the water along it, m/s.
+
+    Returns
+    -------
+    float
+        The force, N.
+    """
+    return dl * v_mps + dq * v_mps * abs(v_mps)
+
+
+@njit
+def holdable_speed_mps(dl, dq, force_n) -> float:
+    """The current a force holds a vehicle at rest against: D_n(c) = F.
+
+    Parameters
+    ----------
+    dl, dq : float
+        Linear and quadratic damping, N s/m and N s^2/m^2.
+    force_n : float
+        The force, N.
+
+    Returns
+    -------
+    float
+        c, m/s.
+    """
+    if force_n <= 0.0:
+        return 0.0
+    if dq <= 0.0:
+        return force_n / dl
+    return (-dl + math.sqrt(dl * dl + 4.0 * dq * force_n)) / (2.0 * dq)
+
+
+@njit
+def stopping_distance_m(closing_mps, decel_mps2) -> float:
+    """The distance to stop a closing speed at a constant deceleration: v^2 / (2 a), (S.1).
+
+    Parameters
+    ----------
+    closing_mps : float
+        v_c, m/s (not closing: 0).
+    decel_mps2 : float
+        a, m/s^2.
+
+    Returns
+    -------
+    float
+        The distance, m.
+    """
+    v = max(closing_mps, 0.0)
+    return v * v / (2.0 * decel_mps2)
+
+
+@njit
+def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m) -> SafetyBound:
+    """The bound (S.4) on the force toward the net.
+
+    Parameters
+    ----------
+    p : SafetyParams
+        The floor's parameters.
+    d_m : float
+        Distance CO -> net along the normal, m.
+    alpha_rad : float
+        Body angle of the normal toward the net, rad.
+    closing_mps : float
+        v_c, m/s (positive: closing).
+    onto_mps : float
+        c_n, the current onto the net, m/s.
+    wave_m : float
+        sigma_w, the measured wave excursion, m.
+
+    Returns
+    -------
+    SafetyBound
+        The bound and what it was made of.
+    """
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    m = p.mass_kg[0] * ca * ca + p.mass_kg[1] * sa * sa
+    dl = p.damping_linear[0] * ca * ca + p.damping_linear[1] * sa * sa
+    dq = p.damping_quadratic[0] * ca * ca + p.damping_quadratic[1] * sa * sa
+    away = p.authority_fraction * authority_along_n(p, alpha_rad + math.pi)
+    hold = damping_n(dl, dq, onto_mps) if onto_mps > 0.0 else 0.0
+    a = max((away - hold) / m, SAFETY_MIN_DECEL_MPS2)  # (S.2)
+    h = d_m - p.min_distance_m - p.wave_sigmas * wave_m - stopping_distance_m(closing_mps, a)  # (S.1)
+    accel = a * (p.gamma_per_s * h - closing_mps) / max(closing_mps, SAFETY_MIN_SPEED_MPS)  # (S.3)
+    bound = m * accel + min(damping_n(dl, dq, closing_mps - onto_mps), 0.0)  # (S.4)
+    return SafetyBound(alpha_rad, max(bound, -away), away, h, closing_mps, onto_mps,
+                       holdable_speed_mps(dl, dq, away))  # fmt: skip
+
+
+@njit
+def safety_apply(b: SafetyBound, tau) -> float:
+    """Enforce the bound on the demanded [X, Y, Z, N] in place (the module docstring).
+
+    Parameters
+    ----------
+    b : SafetyBound
+        This tick's bound.
+    tau : numpy.ndarray, shape (4,)
+        The demand, N and N m, {b}; X and Y changed where the bound binds.
+
+    Returns
+    -------
+    float
+        The force the filter moved away from the net along the normal, N (0: inactive).
+    """
+    if math.isnan(b.alpha_rad):
+        return 0.0
+    ca, sa = math.cos(b.alpha_rad), math.sin(b.alpha_rad)
+    toward = tau[0] * ca + tau[1] * sa
+    if toward <= b.bound_n:
+        return 0.0
+    tangential = -tau[0] * sa + tau[1] * ca
+    if b.bound_n < 0.0:  # the away push first: the tangential force yields in proportion
+        tangential *= max(0.0, 1.0 + b.bound_n / b.away_n)
+    tau[0] = b.bound_n * ca - tangential * sa
+    tau[1] = b.bound_n * sa + tangential * ca
+    return toward - b.bound_n
+
+
+@njit
+def nearest_return_m(hits_x_m, hits_y_m, alpha_rad) -> float:
+    """The second-nearest beam hit projected on the normal: the distance from the CO to the plane
+    through it (inf: fewer than two valid hits). Two beams must agree that the net is that near,
+    as for the mission's back-off, so one fish echo does not push the vehicle off the net.
+
+    Parameters
+    ----------
+    hits_x_m, hits_y_m : array of float, shape (4,)
+        The last ping's hit points, m, {b} (NaN: invalid beam).
+    alpha_rad : float
+        Body angle of the normal toward the net, rad.
+
+    Returns
+    -------
+    float
+        The distance, m.
+    """
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    nearest, second = math.inf, math.inf
+    for j in range(4):
+        if math.isfinite(hits_x_m[j]) and math.isfinite(hits_y_m[j]):
+            d = hits_x_m[j] * ca + hits_y_m[j] * sa
+            if d < nearest:
+                nearest, second = d, nearest
+            elif d < second:
+                second = d
+    return second
+
+
+@njit
+def normal_angle_rad(have_estimate, net_heading_rad, psi_rad) -> float:
+    """Body angle of the normal toward the net: the estimate's, else the boresight.
+
+    Parameters
+    ----------
+    have_estimate : bool
+        Whether there is a net estimate.
+    net_heading_rad : float
+        Its normal's heading toward the net, rad, NED.
+    psi_rad : float
+        The vehicle's heading, rad, NED.
+
+    Returns
+    -------
+    float
+        The angle, rad.
+    """
+    return wrap_angle(net_heading_rad - psi_rad) if have_estimate else 0.0

@@ -1,0 +1,120 @@
+"""The safety floor's filter (brain/safety.py): its analytic properties."""
+
+import math
+
+import numpy as np
+import pytest
+
+from netpen.brain.actuation import ControlStage
+from netpen.brain.control import DOFS
+from netpen.brain.guidance import SpeedGovernorParams
+from netpen.brain.safety import (
+    SafetyParams,
+    damping_n,
+    holdable_speed_mps,
+    nearest_return_m,
+    safety_apply,
+    safety_bound,
+    stopping_distance_m,
+)
+from netpen.scenario import default_scenario
+from netpen.sim.build import brain_vehicle
+
+
+@pytest.fixture(scope="module")
+def params() -> SafetyParams:
+    """The floor with the default brain's own model (mass, damping, allocator authority)."""
+    vehicle = brain_vehicle(default_scenario())
+    stage = ControlStage(vehicle, {d: ("pid", {}) for d in DOFS}, SpeedGovernorParams())
+    return stage.safety
+
+
+def test_model_is_the_brains_own(params):
+    # M_11 = 90 + 54, M_22 = 90 + 72 (SPEC 2); reverse thrust is weaker than forward
+    assert params.mass_kg == (144.0, 162.0)
+    ahead, astern = params.authority_n[0], params.authority_n[len(params.authority_n) // 2]
+    assert astern < ahead
+    assert astern == pytest.approx(4 * 75.0 * math.cos(math.pi / 4), rel=1e-6)  # 212 N
+
+
+def test_stopping_distance_formula():
+    assert stopping_distance_m(0.3, 0.5) == pytest.approx(0.09)
+    assert stopping_distance_m(-0.3, 0.5) == 0.0
+
+
+def test_holdable_speed_solves_the_damping():
+    c = holdable_speed_mps(250.0, 350.0, 212.13)
+    assert damping_n(250.0, 350.0, c) == pytest.approx(212.13)
+    assert c == pytest.approx(0.5, abs=0.01)  # the vehicle's limit facing the net
+
+
+def test_no_op_far_from_the_net(params):
+    b = safety_bound(params, 6.0, 0.0, 0.3, 0.2, 0.0)
+    tau = np.array([180.0, -40.0, 12.0, 3.0])
+    before = tau.copy()
+    assert safety_apply(b, tau) == 0.0
+    assert np.array_equal(tau, before)  # bit for bit
+
+
+def test_at_the_floor_closing_the_toward_force_is_bounded(params):
+    # at d = d_min, closing at 0.2 m/s: the barrier is negative; no force toward the net is let
+    # through, and the push away is the whole away authority
+    b = safety_bound(params, params.min_distance_m, 0.0, 0.2, 0.0, 0.0)
+    assert b.margin_m < 0.0
+    assert b.bound_n == pytest.approx(-b.away_n)
+    tau = np.array([150.0, 60.0, 5.0, -2.0])
+    force = safety_apply(b, tau)
+    assert tau[0] == pytest.approx(-b.away_n)  # the normal is ahead: X is the toward component
+    assert tau[1] == pytest.approx(0.0)  # the tangential force yields to the away push
+    assert tau[2:].tolist() == [5.0, -2.0]  # depth and heading are untouched
+    assert force == pytest.approx(150.0 + b.away_n)
+
+
+def test_bound_is_the_barrier_condition(params):
+    # (S.3)-(S.4) at a normal to starboard: dh_s/dt = -gamma h_s exactly at the bound
+    d, v, c, alpha = 2.0, 0.15, 0.1, math.pi / 2
+    b = safety_bound(params, d, alpha, v, c, 0.0)
+    m, dl, dq = params.mass_kg[1], params.damping_linear[1], params.damping_quadratic[1]
+    a = (b.away_n - damping_n(dl, dq, c)) / m
+    h = d - params.min_distance_m - v * v / (2 * a)
+    assert b.margin_m == pytest.approx(h)
+    accel = (b.bound_n - min(damping_n(dl, dq, v - c), 0.0)) / m
+    h_dot = -v - (v / a) * accel
+    assert h_dot == pytest.approx(-params.gamma_per_s * h)
+
+
+def test_bound_tightens_as_the_net_closes(params):
+    bounds = [safety_bound(params, d, 0.0, 0.2, 0.0, 0.0).bound_n for d in (3.0, 2.0, 1.5, 1.2)]
+    assert all(x > y for x, y in zip(bounds, bounds[1:], strict=False))
+
+
+def test_wave_margin_moves_the_floor_out(params):
+    calm = safety_bound(params, 2.0, 0.0, 0.1, 0.0, 0.0)
+    sea = safety_bound(params, 2.0, 0.0, 0.1, 0.0, 0.2)
+    assert calm.margin_m - sea.margin_m == pytest.approx(params.wave_sigmas * 0.2)
+
+
+def test_current_onto_the_net_lowers_what_the_vehicle_holds(params):
+    calm = safety_bound(params, 2.0, 0.0, 0.1, 0.0, 0.0)
+    current = safety_bound(params, 2.0, 0.0, 0.1, 0.3, 0.0)
+    assert current.margin_m < calm.margin_m  # less deceleration left: a longer stopping distance
+    assert current.limit_mps == calm.limit_mps  # the limit is the vehicle's, not the sea's
+
+
+def test_raw_returns_take_two_beams():
+    # one fish echo at 0.5 m does not count; the second-nearest hit does
+    x = np.array([0.5, 2.0, 2.1, np.nan])
+    y = np.array([0.3, -0.3, 0.3, -0.3])
+    assert nearest_return_m(x, y, 0.0) == pytest.approx(2.0)
+    assert nearest_return_m(np.array([0.5, np.nan, np.nan, np.nan]), y, 0.0) == math.inf
+
+
+def test_disabled_is_no_bound():
+    from netpen.brain.actuation import C_SAFE_ACTIVE, control_state, safety_enforce, safety_store
+    from netpen.brain.safety import NO_BOUND
+
+    C = control_state()
+    safety_store(C, NO_BOUND)
+    tau = np.array([500.0, 0.0, 0.0, 0.0])
+    safety_enforce(C, tau)
+    assert tau[0] == 500.0 and math.isnan(C[C_SAFE_ACTIVE])
