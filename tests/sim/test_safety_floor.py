@@ -90,3 +90,12 @@ def test_beyond_the_vehicle_the_verdict_names_the_current():
     verdict = result.metrics["verdict"]
     assert "current 0.70 m/s toward 000 deg beyond the vehicle's" in verdict
     assert np.nanmax(cols["safety_onto_net_mps"]) > np.nanmax(cols["safety_limit_mps"])
+
+
+def test_beyond_the_vehicle_the_inspection_leaves_the_net():
+    result, _ = _run(True, **{**CURRENT, "task": "inspection", "guidance.distance_m": 3.0,
+                              "current.speed_mps": 0.7, "mission.first_depth_m": 6.0,
+                              "mission.last_depth_m": 6.0, "duration_s": 60.0})  # fmt: skip
+    m = result.metrics
+    assert "onto the net toward 000 deg beyond the vehicle's" in m["abort_reason"]
+    assert "left the net at" in m["verdict"]
