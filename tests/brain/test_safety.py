@@ -118,3 +118,17 @@ def test_disabled_is_no_bound():
     tau = np.array([500.0, 0.0, 0.0, 0.0])
     safety_enforce(C, tau)
     assert tau[0] == 500.0 and math.isnan(C[C_SAFE_ACTIVE])
+
+
+def test_manual_sticks_pass_through_the_floor(params):
+    # the operator's full-forward stick at the floor: the bound the brain kept this tick holds
+    from netpen.brain.actuation import C_SAFE_ACTIVE, safety_store
+
+    vehicle = brain_vehicle(default_scenario())
+    stage = ControlStage(vehicle, {d: ("pid", {}) for d in DOFS}, SpeedGovernorParams())
+    b = safety_bound(stage.safety, stage.safety.min_distance_m + 0.1, 0.0, 0.1, 0.0, 0.0)
+    safety_store(stage.C, b)
+    tau, alloc = stage.direct(np.array([1.0, 0.0, 0.0, 0.0]))
+    assert tau[0] == pytest.approx(b.bound_n)
+    assert alloc.tau_achieved[0] <= b.bound_n + 1e-9
+    assert stage.C[C_SAFE_ACTIVE] == 1.0
