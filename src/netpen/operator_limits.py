@@ -11,8 +11,8 @@ depth (``set_depth``)
     lowest followable depth: a cage's wall depth (below it the conical bottom slopes inward),
     a basin's floor. A wall or a mesh net gives no depth bound from its description.
 distance (``set_distance``)
-    at least the safety floor (``[safety] min_distance_m`` when the scenario has that table,
-    else :data:`DEFAULT_MIN_DISTANCE_M`; during an inspection also beyond
+    at least the safety floor (``[safety] min_distance_m``, which the brain's safety layer
+    enforces; during an inspection also beyond
     ``mission.min_distance_m``); at most what the DVL's beams reach
     (:func:`netpen.sim.verdict.standoff_slant_range_m` within ``dvl.max_range_m``) and, when a
     camera looks at the net (an inspection, or ``camera.images``), its useful range.
@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-DEFAULT_MIN_DISTANCE_M = 1.0  # the safety floor when the scenario has no [safety] table
 SURFACE_MARGIN_M = 0.5  # shallower than this the vehicle is at the surface (an abort ends there)
 NET_MARGIN_M = 1.0  # kept above the net's foot: the vehicle's height plus its depth-keeping error
 
@@ -97,18 +96,16 @@ def distance_floor_m(scenario) -> tuple[float, str]:
     Parameters
     ----------
     scenario : Scenario
-        The running scenario; ``[safety] min_distance_m`` is used when the schema has it.
+        The running scenario (its ``[safety] min_distance_m``, the floor the brain's safety
+        layer enforces).
 
     Returns
     -------
     tuple of (float, str)
         The floor, m, and where it comes from.
     """
-    safety = getattr(scenario, "safety", None)
-    floor = getattr(safety, "min_distance_m", None)
-    if isinstance(floor, int | float) and math.isfinite(floor) and floor > 0:
-        return float(floor), f"safety.min_distance_m = {floor:g} m"
-    return DEFAULT_MIN_DISTANCE_M, f"the safety floor {DEFAULT_MIN_DISTANCE_M:g} m"
+    floor = scenario.safety.min_distance_m
+    return float(floor), f"safety.min_distance_m = {floor:g} m"
 
 
 def max_along_net_speed_mps(vehicle) -> float:
@@ -265,7 +262,6 @@ def limit_manual(
 
 
 __all__ = [
-    "DEFAULT_MIN_DISTANCE_M",
     "LimitError",
     "NET_MARGIN_M",
     "OperatorLimits",

@@ -4,7 +4,6 @@ and their use at the one check point every command source goes through (operator
 from __future__ import annotations
 
 import math
-import types
 
 import numpy as np
 import pytest
@@ -12,7 +11,6 @@ import pytest
 from netpen.brain.allocation import ThrustAllocator
 from netpen.operator_input import OperatorCommandError, validate
 from netpen.operator_limits import (
-    DEFAULT_MIN_DISTANCE_M,
     NET_MARGIN_M,
     SURFACE_MARGIN_M,
     LimitError,
@@ -41,13 +39,14 @@ def test_the_depth_band_follows_the_nets_description():
         check_setting("set_depth", 3.5, basin)
 
 
-def test_the_safety_floor_reads_a_safety_table_when_the_schema_has_one():
+def test_the_safety_floor_is_the_safety_layers():
     s = default_scenario()
-    assert distance_floor_m(s) == (DEFAULT_MIN_DISTANCE_M, "the safety floor 1 m")
-    with_table = types.SimpleNamespace(safety=types.SimpleNamespace(min_distance_m=1.8))
-    assert distance_floor_m(with_table) == (1.8, "safety.min_distance_m = 1.8 m")
-    broken = types.SimpleNamespace(safety=types.SimpleNamespace(min_distance_m=float("nan")))
-    assert distance_floor_m(broken)[0] == DEFAULT_MIN_DISTANCE_M
+    assert distance_floor_m(s) == (
+        s.safety.min_distance_m,
+        f"safety.min_distance_m = {s.safety.min_distance_m:g} m",
+    )
+    raised = s.with_changes(**{"safety.min_distance_m": 1.8})
+    assert distance_floor_m(raised) == (1.8, "safety.min_distance_m = 1.8 m")
 
 
 def test_the_speed_limit_is_where_damping_takes_the_whole_sway_thrust():

@@ -354,7 +354,10 @@ def _assert_same_run(ref, fast) -> None:
             assert np.array_equal(np.isnan(a), np.isnan(b)), name
             finite = ~np.isnan(a)
             if finite.any():  # (s and alpha exist only for the sliding laws)
-                assert np.max(np.abs(a[finite] - b[finite])) <= TOL, name
+                gap = a[finite] - b[finite]
+                if name.endswith("_rad"):  # an angle at the wrap is +pi in one engine, -pi in the other
+                    gap = np.angle(np.exp(1j * gap))
+                assert np.max(np.abs(gap)) <= TOL, name
         compared += 1
     assert compared == len(ref.log.column_names) - len(KNOWN_COLUMN_DIFFERENCES)
     assert ref.metrics.keys() == fast.metrics.keys()
