@@ -23,6 +23,8 @@ import numpy as np
 from netpen.frames import skew
 
 GRAVITY_MPS2 = 9.81
+# Sea water at a net-pen site (35 PSU, 5-15 C: 1026-1027 kg/m^3; the usual round value)
+SEA_WATER_DENSITY_KGPM3 = 1025.0
 VEHICLE_DIR = Path(__file__).parent / "vehicles"
 
 
@@ -96,6 +98,10 @@ class VehicleConfig:
         Thruster geometry and limits.
     p_dvl_b_m : numpy.ndarray, shape (3,)
         DVL position in {b}, m.
+    hull_size_m : numpy.ndarray, shape (3,)
+        Outer size of the vehicle (length along x_b, width along y_b, height along z_b), m:
+        the box centred on the CO that touches the net (``[hull] size_m``; without it, a cube
+        of the displaced volume, :func:`default_hull_size_m`).
     """
 
     name: str
@@ -111,11 +117,29 @@ class VehicleConfig:
     r_b_m: np.ndarray
     thrusters: ThrusterConfig
     p_dvl_b_m: np.ndarray  # DVL position in {b}
+    hull_size_m: np.ndarray | None = None  # [length, width, height]; None: default_hull_size_m
 
     @property
     def M(self) -> np.ndarray:
         """Total mass matrix M = M_RB + M_A, shape (6, 6), in {b}."""
         return self.M_RB + self.M_A
+
+
+def default_hull_size_m(buoyancy_n: float) -> np.ndarray:
+    """The hull of a vehicle file without ``[hull]``: a cube of the displaced volume B / (rho g).
+
+    Parameters
+    ----------
+    buoyancy_n : float
+        B, N.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        [length, width, height], m (all equal).
+    """
+    edge = (buoyancy_n / (SEA_WATER_DENSITY_KGPM3 * GRAVITY_MPS2)) ** (1.0 / 3.0)
+    return _readonly([edge, edge, edge])
 
 
 def rigid_body_mass_matrix(mass_kg: float, inertia_diag: np.ndarray, r_g: np.ndarray) -> np.ndarray:
@@ -228,8 +252,8 @@ def vehicle_config_from_dict(raw: dict, default_name: str = "vehicle") -> Vehicl
     Parameters
     ----------
     raw : dict
-        Tables ``[rigid_body]``, ``[hydrodynamics]``, ``[thrusters]`` with ``[[thrusters.unit]]``
-        and ``[dvl]``, in the vehicle file's units (kg, kg m^2, m, N, s).
+        Tables ``[rigid_body]``, ``[hydrodynamics]``, ``[thrusters]`` with ``[[thrusters.unit]]``,
+        ``[dvl]`` and optionally ``[hull]``, in the vehicle file's units (kg, kg m^2, m, N, s).
     default_name : str
         Name used when ``raw`` has no ``name``.
 
@@ -274,4 +298,5 @@ def vehicle_config_from_dict(raw: dict, default_name: str = "vehicle") -> Vehicl
         r_b_m=_readonly(rb.get("r_b_m", [0.0, 0.0, 0.0])),
         thrusters=thrusters,
         p_dvl_b_m=_readonly(raw["dvl"]["position_m"]),
+        hull_size_m=_readonly(raw["hull"]["size_m"]) if "hull" in raw else default_hull_size_m(buoyancy),
     )

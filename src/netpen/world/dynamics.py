@@ -13,6 +13,19 @@ velocity, {n}) and its acceleration a_c give nu_c = R^T v_c and
 nu_c_dot = R^T a_c - omega x nu_c in {b}. The added-mass part of the wave
 inertia force, M_A a_c, comes with M_A nu_r_dot; the Froude-Krylov part,
 rho Vol a_c = (B / g) a_c, is added on the translational DOFs (SPEC §3).
+
+The world's plant adds two things the free rigid body (:func:`nu_dot_from_forces`, a vehicle
+deep in open water) does not have:
+
+- The sea surface. Buoyancy falls as the hull leaves the water: B is scaled by the submerged
+  volume fraction of a sphere of the displaced volume (radius r_B = (3 B / (4 pi rho g))^(1/3))
+  centred on the centre of buoyancy, :func:`submerged_fraction`, with the surface at the local
+  wave elevation zeta (z = -zeta in {n}; z = 0 in calm water). A positively buoyant vehicle
+  therefore floats with its CB at the depth where B f = W. The CB stays at r_b, and damping,
+  added mass and the Froude-Krylov force are those of the submerged hull (a model of the
+  vehicle below the surface, not of a planing or heaving floating body).
+- The net, a compliant barrier: :mod:`netpen.world.contact` (the hull box's spring-damper and
+  friction at the contact point), queried only when the hull can reach the net.
 """
 
 from __future__ import annotations
@@ -24,7 +37,9 @@ import numpy as np
 
 from netpen._jit import njit
 from netpen.frames import eta_dot_from_nu, rotation_from_euler
-from netpen.world.waves import wave_kinematics, wave_sums, wave_sums_anchor, wave_sums_near
+from netpen.world.contact import NO_CONTACT, ContactParams, gated_hull_contact, hull_reach_m, may_touch
+from netpen.world.net_kernels import NO_NET, NetKernel
+from netpen.world.waves import elevation_from_terms, wave_kinematics, wave_sums_anchor, wave_sums_near
 
 
 class PlantParams(NamedTuple):
@@ -52,6 +67,12 @@ class PlantParams(NamedTuple):
         First-order lag of the spin state toward its command, s.
     displaced_mass_kg : float
         rho * volume = B / g, kg, for the Froude-Krylov force.
+    hull_half_m : numpy.ndarray, shape (3,)
+        Half extents of the hull box along x_b, y_b, z_b (``[hull] size_m`` / 2), m: what meets
+        the net (:mod:`netpen.world.contact`).
+    buoyancy_radius_m : float
+        r_B, radius of the sphere of the displaced volume B / (rho g) about the CB, m: how the
+        buoyancy falls at the surface (:func:`submerged_fraction`).
     """
 
     M_RB: np.ndarray  # (6, 6)
@@ -68,6 +89,8 @@ class PlantParams(NamedTuple):
     thrust_reverse_n: float  # k for n < 0
     thruster_time_constant_s: float
     displaced_mass_kg: float  # rho * volume = B / g, for the Froude-Krylov force
+    hull_half_m: np.ndarray  # (3,) half extents of the hull box, m
+    buoyancy_radius_m: float  # r_B of the displaced-volume sphere about the CB, m
 
 
 class EnvParams(NamedTuple):
@@ -92,6 +115,13 @@ class EnvParams(NamedTuple):
         so the next call continues from them (:func:`new_wave_anchor` makes both).
     wave_anchor_at : numpy.ndarray, shape (5,)
         Where and when that was: [valid, x_b m, z m, t s, t of the last direct evaluation s].
+    net : NetKernel
+        The net the hull can touch (default: none).
+    contact : ContactParams
+        Its contact law for this vehicle (default: off), :func:`netpen.world.contact.contact_params`.
+    contact_gate : numpy.ndarray, shape (5,)
+        Scratch of the contact's shortcut (:func:`netpen.world.contact.gated_hull_contact`):
+        where the net was last measured from; :func:`new_contact_gate` makes it.
     """
 
     current_n: np.ndarray  # (3,) m/s in {n}
@@ -102,6 +132,20 @@ class EnvParams(NamedTuple):
     wave_direction_ne: np.ndarray  # (2,) unit vector the waves travel toward
     wave_anchor: np.ndarray  # (3, N) rk4_advance's scratch: the last step's wave terms
     wave_anchor_at: np.ndarray  # (5,) [valid, x_b, z, t, t of the last direct evaluation]
+    net: NetKernel = NO_NET
+    contact: ContactParams = NO_CONTACT
+    contact_gate: np.ndarray = np.zeros(5)  # never written while contact is off
+
+
+def new_contact_gate() -> np.ndarray:
+    """An empty ``contact_gate`` for :class:`EnvParams` (0: no measurement yet).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,)
+        [valid, x, y, z, distance].
+    """
+    return np.zeros(5)
 
 
 REANCHOR_S = 1.0  # rk4_advance evaluates the waves directly at least this often (rounding hygiene)
@@ -228,6 +272,34 @@ def restoring_forces(
     g[4] = (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi
     g[5] = -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth
     return g
+
+
+@njit
+def submerged_fraction(depth_m: float, radius_m: float) -> float:
+    """Submerged volume fraction of a sphere whose centre is ``depth_m`` below the surface.
+
+    A spherical cap of height h has volume pi h^2 (3 r - h) / 3, so with h = depth + r clipped
+    to [0, 2 r] the fraction is h^2 (3 r - h) / (4 r^3): 0 in the air, 1/2 with the centre on
+    the surface, exactly 1 once the top is under water; its derivative is continuous.
+
+    Parameters
+    ----------
+    depth_m : float
+        Depth of the sphere's centre below the local surface, m (negative: above it).
+    radius_m : float
+        Sphere radius, m.
+
+    Returns
+    -------
+    float
+        The fraction in [0, 1].
+    """
+    h = depth_m + radius_m
+    if h >= 2.0 * radius_m:
+        return 1.0
+    if h <= 0.0:
+        return 0.0
+    return h * h * (3.0 * radius_m - h) / (4.0 * radius_m**3)
 
 
 @njit
@@ -369,7 +441,8 @@ def thrust_from_spin(n: np.ndarray, forward_n: float, reverse_n: float) -> np.nd
 def plant_derivative(
     x: np.ndarray, t_s: float, n_cmd: np.ndarray, E: EnvParams, P: PlantParams
 ) -> np.ndarray:
-    """State derivative of the plant: kinematics (2.6), kinetics (2.24), thruster lag.
+    """State derivative of the plant: kinematics (2.6), kinetics (2.24), thruster lag, with the
+    sea surface and the net's contact (module docstring).
 
     Parameters
     ----------
@@ -430,7 +503,10 @@ def plant_derivative_into(
 
     The same equations as eta_dot_from_nu (2.6), water_motion, nu_dot_from_forces (2.24)
     with Froude-Krylov, thrust_from_spin and the first-order thruster lag, written out
-    in scalars: small-array allocations, not arithmetic, are what a plant step costs.
+    in scalars: small-array allocations, not arithmetic, are what a plant step costs. Then
+    the world's two additions (module docstring): the buoyancy of the submerged fraction
+    (:func:`submerged_fraction` at the local wave surface) and the net's contact wrench
+    (:func:`netpen.world.contact.gated_hull_contact`).
 
     Parameters
     ----------
@@ -451,15 +527,58 @@ def plant_derivative_into(
         Scratch space, overwritten.
     """
     dn = E.wave_direction_ne
-    waves = wave_sums(
-        dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0), t_s, E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase
-    )
-    _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves)
+    terms = np.empty((3, E.wave_omega.shape[0]))
+    waves = wave_sums_anchor(
+        terms, dn[0] * x[0] + dn[1] * x[1], max(x[2], 0.0), t_s, E.wave_omega, E.wave_amp, E.wave_k,
+        E.wave_phase,
+    )  # fmt: skip
+    touching = gated_hull_contact(x, x[6:12], P.hull_half_m, E.net, E.contact, E.contact_gate, ws[12:18])
+    wet = buoyancy_fraction(x, elevation_from_terms(terms, E.wave_amp), P)
+    _plant_derivative_with_waves(x, n_cmd, E.current_n, dn, P, out, ws, waves, wet, touching)
 
 
 @njit
-def _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves) -> None:
-    """:func:`plant_derivative_into` given the wave sums at the vehicle (waves.wave_sums)."""
+def buoyancy_fraction(x: np.ndarray, zeta_m: float, P: PlantParams) -> float:
+    """The submerged fraction of the displaced-volume sphere about the CB (:func:`submerged_fraction`).
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (>= 6,)
+        Pose [x, y, z, phi, theta, psi] first: position in {n} (m), zyx Euler angles (rad).
+    zeta_m : float
+        Surface elevation above the vehicle, m (positive up; 0 in calm water).
+    P : PlantParams
+        The vehicle (r_b and r_B).
+
+    Returns
+    -------
+    float
+        f in [0, 1]: B is scaled by it.
+    """
+    sphi, cphi = math.sin(x[3]), math.cos(x[3])
+    sth, cth = math.sin(x[4]), math.cos(x[4])
+    # depth of the CB, z + (R_nb r_b)_z with the last row of R_nb (2.7), below the surface z = -zeta
+    z_cb = x[2] - sth * P.r_b_m[0] + cth * sphi * P.r_b_m[1] + cth * cphi * P.r_b_m[2]
+    return submerged_fraction(z_cb + zeta_m, P.buoyancy_radius_m)
+
+
+@njit
+def _surface_reach_m(E: EnvParams, P: PlantParams) -> float:
+    """The CO depth below which the buoyancy sphere is under water whatever the waves: no crest
+    rises above sum(a), and the CB lies within |r_b| of the CO (deeper, f = 1 and zeta is moot)."""
+    bound = math.sqrt(P.r_b_m[0] ** 2 + P.r_b_m[1] ** 2 + P.r_b_m[2] ** 2) + P.buoyancy_radius_m
+    for i in range(E.wave_amp.shape[0]):
+        bound += abs(E.wave_amp[i])
+    return bound
+
+
+@njit
+def _plant_derivative_with_waves(x, n_cmd, current_n, dn, P, out, ws, waves, wet, touching) -> None:
+    """:func:`plant_derivative_into` given the wave sums at the vehicle (waves.wave_sums), the
+    submerged fraction of the buoyancy (:func:`buoyancy_fraction`) and, when
+    ``touching``, the net's contact wrench in ws[12:18] (contact.gated_hull_contact). It takes
+    the current and the waves' direction, not EnvParams: passing the net into every stage
+    costs more than the stage itself."""
     phi, theta, psi = x[3], x[4], x[5]
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
@@ -477,9 +596,8 @@ def _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves) -> None:
     out[4] = cphi * q - sphi * r
     out[5] = sphi / cth * q + cphi / cth * r
     # the water: current plus wave orbital motion at the vehicle (waves.wave_sums)
-    dn = E.wave_direction_ne
     u_h, vz, a_h, az = waves
-    vc0, vc1, vc2 = u_h * dn[0] + E.current_n[0], u_h * dn[1] + E.current_n[1], vz + E.current_n[2]
+    vc0, vc1, vc2 = u_h * dn[0] + current_n[0], u_h * dn[1] + current_n[1], vz + current_n[2]
     ac0, ac1, ac2 = a_h * dn[0], a_h * dn[1], az
     # nu_c = R^T v_c; nu_r = nu - nu_c (in ws[0:6]); a_c in {b}; nu_c_dot = R^T a_c - omega x nu_c
     c0 = R00 * vc0 + R10 * vc1 + R20 * vc2
@@ -508,9 +626,9 @@ def _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves) -> None:
     _subtract_coriolis(P.M_A, nu_r, 0, rhs)
     for i in range(6):
         rhs[i] -= (P.D_linear[i] + P.D_quadratic[i] * abs(nu_r[i])) * nu_r[i]
-    W, B = P.weight_n, P.buoyancy_n
     xg, yg, zg = P.r_g_m[0], P.r_g_m[1], P.r_g_m[2]
     xb, yb, zb = P.r_b_m[0], P.r_b_m[1], P.r_b_m[2]
+    W, B = P.weight_n, P.buoyancy_n * wet  # the buoyancy of the submerged part
     rhs[0] -= (W - B) * sth  # g(eta) of (2.23)
     rhs[1] -= -(W - B) * cth * sphi
     rhs[2] -= -(W - B) * cth * cphi
@@ -523,6 +641,9 @@ def _plant_derivative_with_waves(x, n_cmd, E, P, out, ws, waves) -> None:
     rhs[0] += m_fk * ab0
     rhs[1] += m_fk * ab1
     rhs[2] += m_fk * ab2
+    if touching:  # the net pushing back (contact.py); nothing is added while clear of it
+        for i in range(6):
+            rhs[i] += ws[12 + i]
     for i in range(6):
         acc = 0.0
         for j in range(6):
@@ -573,6 +694,10 @@ def rk4_advance(
     omega, amp, k, phase, dn = E.wave_omega, E.wave_amp, E.wave_k, E.wave_phase, E.wave_direction_ne
     anchor, at = E.wave_anchor, E.wave_anchor_at
     stage = np.empty_like(anchor)  # the terms at stages 2-4
+    surface_reach = _surface_reach_m(E, P)  # deeper than this the surface does not matter
+    net, C, gate, current_n = E.net, E.contact, E.contact_gate, E.current_n
+    reach = hull_reach_m(P.hull_half_m)
+    tau_c = ws[12:18]
     h = 0.5 * dt_s
     for i in range(steps):
         t = t0_s + i * dt_s
@@ -584,25 +709,41 @@ def rk4_advance(
             waves = wave_sums_near(anchor, anchor, x_b - at[1], z - at[2], t - at[3], omega, k)
         at[1], at[2], at[3] = x_b, z, t
         x_b0, z0 = x_b, z  # the stages below are relative to this step's anchor
-        _plant_derivative_with_waves(x, n_cmd, E, P, k1, ws, waves)
+        wet = buoyancy_fraction(x, elevation_from_terms(anchor, amp), P) if x[2] <= surface_reach else 1.0
+        touching = may_touch(x, gate, reach, C) and gated_hull_contact(
+            x, x[6:12], P.hull_half_m, net, C, gate, tau_c
+        )
+        _plant_derivative_with_waves(x, n_cmd, current_n, dn, P, k1, ws, waves, wet, touching)
         for j in range(n):
             xt[j] = x[j] + h * k1[j]
         waves = wave_sums_near(
             anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
         )
-        _plant_derivative_with_waves(xt, n_cmd, E, P, k2, ws, waves)
+        wet = buoyancy_fraction(xt, elevation_from_terms(stage, amp), P) if xt[2] <= surface_reach else 1.0
+        touching = may_touch(xt, gate, reach, C) and gated_hull_contact(
+            xt, xt[6:12], P.hull_half_m, net, C, gate, tau_c
+        )
+        _plant_derivative_with_waves(xt, n_cmd, current_n, dn, P, k2, ws, waves, wet, touching)
         for j in range(n):
             xt[j] = x[j] + h * k2[j]
         waves = wave_sums_near(
             anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, h, omega, k
         )
-        _plant_derivative_with_waves(xt, n_cmd, E, P, k3, ws, waves)
+        wet = buoyancy_fraction(xt, elevation_from_terms(stage, amp), P) if xt[2] <= surface_reach else 1.0
+        touching = may_touch(xt, gate, reach, C) and gated_hull_contact(
+            xt, xt[6:12], P.hull_half_m, net, C, gate, tau_c
+        )
+        _plant_derivative_with_waves(xt, n_cmd, current_n, dn, P, k3, ws, waves, wet, touching)
         for j in range(n):
             xt[j] = x[j] + dt_s * k3[j]
         waves = wave_sums_near(
             anchor, stage, dn[0] * xt[0] + dn[1] * xt[1] - x_b0, max(xt[2], 0.0) - z0, dt_s, omega, k
         )
-        _plant_derivative_with_waves(xt, n_cmd, E, P, k4, ws, waves)
+        wet = buoyancy_fraction(xt, elevation_from_terms(stage, amp), P) if xt[2] <= surface_reach else 1.0
+        touching = may_touch(xt, gate, reach, C) and gated_hull_contact(
+            xt, xt[6:12], P.hull_half_m, net, C, gate, tau_c
+        )
+        _plant_derivative_with_waves(xt, n_cmd, current_n, dn, P, k4, ws, waves, wet, touching)
         for j in range(n):
             x[j] = x[j] + (dt_s / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return x

@@ -123,7 +123,7 @@ class MeshNet:
         outline = no_outline()
         return NetKernel(
             True, np.zeros(5), np.zeros(0), outline[:6], outline,
-            self._v0, self._e1, self._e2, self._centres, self._radii,
+            self._v0, self._e1, self._e2, self._centres, self._radii, outline,
         )  # fmt: skip
 
     def closest_point(self, p_n: np.ndarray) -> np.ndarray:

@@ -523,6 +523,9 @@ class NetKernel(NamedTuple):
         Their centroids, {n}, m.
     radii : numpy.ndarray, shape (m,)
         Their bounding-sphere radii, m.
+    wall : tuple of numpy.ndarray
+        The whole side wall's outline, eight arrays (:func:`outline_closest`): what the hull can
+        touch (``truth`` may be only the followed part of it).
     """
 
     mesh: bool
@@ -535,6 +538,7 @@ class NetKernel(NamedTuple):
     e2: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
+    wall: tuple
 
 
 def no_outline() -> tuple:
@@ -559,6 +563,14 @@ def no_mesh() -> tuple:
     """
     e3 = np.zeros((0, 3))
     return e3, e3, e3, e3, np.zeros(0)
+
+
+def _no_net() -> NetKernel:
+    outline = no_outline()
+    return NetKernel(False, np.zeros(5), np.zeros(0), outline[:6], outline, *no_mesh(), outline)
+
+
+NO_NET = _no_net()  # a net with no surfaces, for a plant without one (contact off)
 
 
 @njit
@@ -604,3 +616,34 @@ def net_closest(p0, p1, p2, net):
         q = closest_on_mesh(np.array([p0, p1, p2]), net.v0, net.e1, net.e2, net.centres, net.radii)
         return q[0], q[1], q[2]
     return net_closest_point(p0, p1, p2, net.net_f, net.rim_r, net.truth, net.outline)
+
+
+@njit
+def hull_closest(p0, p1, p2, net):
+    """The nearest point of any surface the hull can touch: every side wall (not only the
+    followed part), a basin's floor, a net cone, or a mesh.
+
+    Unlike :func:`net_closest` (ground truth d*, which for a basin refers to the followed wall
+    and leaves the concrete floor out), this is what the contact model presses against.
+
+    Parameters
+    ----------
+    p0, p1, p2 : float
+        Point in {n}, m.
+    net : NetKernel
+        The net.
+
+    Returns
+    -------
+    tuple of float
+        Nearest surface point (north, east, down) in {n}, m.
+    """
+    if net.mesh:
+        q = closest_on_mesh(np.array([p0, p1, p2]), net.v0, net.e1, net.e2, net.centres, net.radii)
+        return q[0], q[1], q[2]
+    q0, q1, q2 = net_closest_point(p0, p1, p2, net.net_f, net.rim_r, net.wall, net.outline)
+    if net.net_f[1] == 1.0:  # a flat floor at the wall's depth, under the whole basin
+        d_side = (q0 - p0) ** 2 + (q1 - p1) ** 2 + (q2 - p2) ** 2
+        if (net.net_f[0] - p2) ** 2 < d_side:
+            return p0, p1, net.net_f[0]
+    return q0, q1, q2

@@ -235,7 +235,9 @@ class Net:
         outline = self.outline.kernel_arrays[:6]
         rim_r = cone_rim_radii(self.kernel_params, *outline) if self.bottom == "cone" else np.zeros(0)
         truth = (self.truth_outline or self.outline).kernel_arrays
-        return NetKernel(False, self.kernel_params, rim_r, outline, truth, *no_mesh())
+        return NetKernel(
+            False, self.kernel_params, rim_r, outline, truth, *no_mesh(), wall=self.outline.kernel_arrays
+        )
 
     def _closest_on_cone(self, p: np.ndarray) -> np.ndarray:
         k = self.kernel

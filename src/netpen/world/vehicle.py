@@ -8,7 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from netpen.vehicle_config import GRAVITY_MPS2, VehicleConfig, load_vehicle_config
+from netpen.vehicle_config import (
+    GRAVITY_MPS2,
+    SEA_WATER_DENSITY_KGPM3,
+    VehicleConfig,
+    default_hull_size_m,
+    load_vehicle_config,
+)
 from netpen.world.dynamics import (
     PlantParams,
     eta_dot_from_nu,
@@ -94,9 +100,13 @@ def plant_params_from_config(cfg: VehicleConfig) -> PlantParams:
     Returns
     -------
     PlantParams
-        Contiguous float64 copies, M_inv = (M_RB + M_A)^-1 and displaced mass B / g (kg).
+        Contiguous float64 copies, M_inv = (M_RB + M_A)^-1, displaced mass B / g (kg), the hull
+        box's half extents and the displaced-volume sphere's radius
+        r_B = (3 B / (4 pi rho g))^(1/3) (m).
     """
     thr = cfg.thrusters
+    size = cfg.hull_size_m if cfg.hull_size_m is not None else default_hull_size_m(cfg.buoyancy_n)
+    volume_m3 = cfg.buoyancy_n / (SEA_WATER_DENSITY_KGPM3 * GRAVITY_MPS2)
     return PlantParams(
         M_RB=np.ascontiguousarray(cfg.M_RB, dtype=float),
         M_A=np.ascontiguousarray(cfg.M_A, dtype=float),
@@ -112,6 +122,8 @@ def plant_params_from_config(cfg: VehicleConfig) -> PlantParams:
         thrust_reverse_n=float(thr.max_reverse_n),
         thruster_time_constant_s=float(thr.time_constant_s),
         displaced_mass_kg=float(cfg.buoyancy_n / GRAVITY_MPS2),
+        hull_half_m=0.5 * np.array(size, dtype=float),
+        buoyancy_radius_m=float((3.0 * volume_m3 / (4.0 * np.pi)) ** (1.0 / 3.0)),
     )
 
 

@@ -235,6 +235,29 @@ def wave_sums_anchor(
 
 
 @njit
+def elevation_from_terms(terms: np.ndarray, amp: np.ndarray) -> float:
+    """Surface elevation zeta = sum a cos theta (positive up, m) from each component's cos theta
+    (``terms[0]``, as :func:`wave_sums_anchor` and :func:`wave_sums_near` leave them).
+
+    Parameters
+    ----------
+    terms : numpy.ndarray, shape (3, N)
+        cos theta, sin theta and a w e^{-kz} per component.
+    amp : numpy.ndarray, shape (N,)
+        Amplitudes, m.
+
+    Returns
+    -------
+    float
+        zeta, m (the same law as :meth:`WaveComponents.elevation_m`).
+    """
+    zeta = 0.0
+    for i in range(amp.shape[0]):
+        zeta += amp[i] * terms[0, i]
+    return zeta
+
+
+@njit
 def wave_sums(
     x_b: float, z: float, t_s: float, omega: np.ndarray, amp: np.ndarray, k: np.ndarray, phase: np.ndarray
 ) -> tuple[float, float, float, float]:

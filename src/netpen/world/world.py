@@ -26,7 +26,13 @@ from netpen.vehicle_config import VehicleConfig
 from netpen.world.camera import NetCamera
 from netpen.world.current import ConstantCurrent
 from netpen.world.damage import NetDamage
-from netpen.world.dynamics import EnvParams, new_wave_anchor, rk4_advance, thrust_from_spin, water_motion
+from netpen.world.dynamics import (
+    EnvParams,
+    new_wave_anchor,
+    rk4_advance,
+    thrust_from_spin,
+    water_motion,
+)
 from netpen.world.nets import Net
 from netpen.world.sensors import AttitudeSensor, DepthSensor, DvlSensor, NavigationDvl, PositionSensor
 from netpen.world.vehicle import plant_params_from_config
