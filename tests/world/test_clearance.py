@@ -49,28 +49,31 @@ def _drive(net: dict, position, yaw_deg, surge_mps=0.0, depth_m=None, duration_s
     ],
     ids=["wall", "basin end wall", "cone bottom"],
 )
-def test_driving_through_a_surface_is_a_collision_at_that_surface(
+def test_driving_into_a_surface_is_a_contact_at_that_surface_and_not_a_pass_through(
     net, start, yaw_deg, surge_mps, depth_m, surface
 ):
+    """The net pushes back (world/contact.py): the vehicle stops at the surface it drives into,
+    and the metrics and the verdict name the contact."""
     r = _drive(net, start, yaw_deg, surge_mps, depth_m)
     m = r.metrics
-    assert m["collided"]
-    first = m["contacts"][0]
-    assert first["surface"] == surface
-    assert first["passed_through_s"] is not None and m["min_clearance_m"] < 0
+    assert m["collided"] and m["min_clearance_m"] > 0
+    assert all(c["passed_through_s"] is None for c in m["contacts"])
+    met = next(c for c in m["contacts"] if c["surface"] == surface)
+    assert met["peak_force_n"] > 100.0 and 0.0 < met["max_penetration_m"] < 0.06
     assert m["verdict_status"] == "failed"
-    assert f"passed through the {surface} at {first['passed_through_s']:.1f} s" in m["verdict"]
+    assert f"contact with the {surface} at {met['t_s']:.1f} s" in m["verdict"]
 
 
-def test_basin_example_reports_leaving_through_the_east_wall():
+def test_basin_example_reports_the_contact_with_the_east_wall():
+    """The basin example drives into its east wall (it used to leave the basin through it)."""
     s = netpen.load_scenario(EXAMPLES / "basin-trial.toml").with_changes(duration_s=120.0)
     r = netpen.simulate(s)
-    crossing = next(c for c in r.metrics["contacts"] if c["passed_through_s"] is not None)
-    assert crossing["surface"] == "east wall"
-    # the time is where the logged track crosses the east wall's line, east = width
-    t, east = r.column("t_s"), r.column("east_m")
-    assert crossing["passed_through_s"] == pytest.approx(t[np.argmax(east > s.net.width_m)], abs=1e-9)
-    assert r.metrics["collided"] and r.metrics["min_true_distance_m"] > s.metrics.collision_distance_m
+    first = r.metrics["contacts"][0]
+    assert first["surface"] == "east wall" and first["passed_through_s"] is None
+    assert first["peak_force_n"] > 0.0
+    assert first["place_ned_m"][1] == pytest.approx(s.net.width_m, abs=0.06)  # on the wall, east = width
+    assert r.metrics["collided"] and np.max(r.column("east_m")) < s.net.width_m
+    assert "contact with the east wall" in r.metrics["verdict"]
 
 
 def test_clearance_inside_a_basin_is_the_distance_to_the_nearest_of_its_surfaces():

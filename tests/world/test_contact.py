@@ -1,4 +1,4 @@
-"""The sea has a surface (world/dynamics.py) and the contact law of the net (world/contact.py)."""
+"""The net is a compliant barrier and the sea has a surface (world/contact.py, world/dynamics.py)."""
 
 import math
 
@@ -9,10 +9,12 @@ import netpen
 from netpen.sim.build import build_world
 from netpen.world.contact import (
     NET_STIFFNESS_NPM,
+    NO_CONTACT,
     contact_params,
+    gated_hull_contact,
     hull_contact,
 )
-from netpen.world.dynamics import submerged_fraction
+from netpen.world.dynamics import plant_derivative, submerged_fraction
 from netpen.world.nets import wall_net
 
 FULL_AHEAD = np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0])  # the four vectored thrusters all forward
@@ -43,10 +45,145 @@ def _world(net: dict, nose_at=None, yaw_deg: float = 0.0, depth_m: float = 6.0, 
     return world
 
 
+def _drive(world, seconds: float, command=FULL_AHEAD, dt_s: float = 0.01):
+    """Advance with ``command`` held; per step the contact force (N) and penetration (m)."""
+    world.command(command)
+    force, penetration, states = [], [], []
+    for _ in range(int(round(seconds / dt_s))):
+        world.advance(dt_s, 1)
+        f, p, _ = world.contact()
+        force.append(f)
+        penetration.append(p)
+        states.append(world.x.copy())
+    return np.array(force), np.array(penetration), np.array(states)
+
+
+@pytest.mark.parametrize("kind", list(NETS))
+def test_a_vehicle_at_full_thrust_and_1_mps_does_not_pass_through_the_net(kind):
+    net, nose_at, yaw_deg = NETS[kind]
+    world = _world(net, nose_at, yaw_deg, depth_m=2.0 if kind == "basin" else 6.0)
+    world.x[6] = 1.0  # 1 m/s into the net
+    d0 = world.net.distance_and_bearing(world.x[0:3])[0] if kind != "basin" else None
+    force, penetration, states = _drive(world, 10.0)
+    # the impact is stopped within a few centimetres and the hull rests where thrust = k delta
+    assert penetration.max() < 0.06, penetration.max()
+    assert penetration[-1] == pytest.approx(SURGE_THRUST_N / NET_STIFFNESS_NPM, rel=0.1)
+    assert force[-1] == pytest.approx(SURGE_THRUST_N, rel=0.05)
+    # bounded: no energy from the contact (the speed never exceeds the impact's), no bounce away
+    speed = np.hypot(states[:, 6], states[:, 7])
+    assert speed.max() < 1.0 + 1e-6
+    assert np.all(np.isfinite(states))
+    assert abs(states[-1, 6]) < 1e-3
+    if d0 is not None:  # the CO is still on its side of the net, a hull's half length from it
+        d = np.array([world.net.distance_and_bearing(x[0:3])[0] for x in states[::50]])
+        assert d.min() > 0.5 * world.params.hull_half_m[0]
+
+
+def test_an_impact_at_a_coarse_physics_step_stays_bounded():
+    """Stiff contact at 25 Hz (omega_n dt = 0.33): RK4 still stops the vehicle, nothing blows up."""
+    net, nose_at, _ = NETS["wall"]
+    world = _world(net, nose_at)
+    world.x[6] = 1.0
+    _, penetration, states = _drive(world, 10.0, dt_s=0.04)
+    assert np.all(np.isfinite(states)) and penetration.max() < 0.06
+    assert penetration[-1] == pytest.approx(SURGE_THRUST_N / NET_STIFFNESS_NPM, rel=0.1)
+
+
+def test_an_askew_impact_turns_the_hull_flat_against_the_net():
+    """The leading corner takes the load, and its moment turns the box face-on to the net."""
+    net, nose_at, _ = NETS["wall"]
+    world = _world(net, nose_at, yaw_deg=20.0)
+    world.x[0] -= 0.15  # the corner, not the nose centre, meets the wall first
+    world.x[6] = 0.5
+    _drive(world, 15.0)
+    assert abs(math.degrees(world.x[5])) < 3.0
+
+
+def test_no_contact_force_when_the_hull_is_clear_of_the_net():
+    world = _world(*NETS["wall"][:2])
+    world.x[0] -= 0.05  # the nose 6 cm short of the net
+    world.x[6:12] = [1.0, 0.2, 0.1, 0.1, 0.1, 0.1]
+    force, penetration, _ = world.contact()
+    assert force == 0.0 and penetration < 0.0
+    tau = np.full(6, 7.0)
+    hull = world.params.hull_half_m
+    assert not gated_hull_contact(world.x, world.x[6:12], hull, world.env.net, world.env.contact,
+                                  np.zeros(5), tau)  # fmt: skip
+    assert np.all(tau == 0.0)  # written as zero by the query, never added
+    # the plant with the net is bit for bit the plant without one
+    clear = plant_derivative(world.x, 0.0, np.zeros(6), world.env, world.params)
+    off = plant_derivative(world.x, 0.0, np.zeros(6), world.env._replace(contact=NO_CONTACT), world.params)
+    assert np.array_equal(clear, off)
+
+
+def test_the_contact_shortcut_gives_the_same_trajectory_as_querying_every_stage():
+    net, nose_at, _ = NETS["deformed cage"]
+    a = _world(net, nose_at)
+    b = _world(net, nose_at)
+    a.x[6] = b.x[6] = 0.8
+    a.x[0] -= 1.0
+    b.x[0] -= 1.0
+    a.command(FULL_AHEAD)
+    b.command(FULL_AHEAD)
+    for _ in range(400):
+        a.advance(0.01, 1)
+        b.env.contact_gate[0] = 0.0  # forget: query the net at the next stage
+        b.advance(0.01, 1)
+    assert a.contact()[0] > 0.0
+    assert np.array_equal(a.x, b.x)
+
+
+def test_friction_opposes_sliding_along_the_net():
+    world = _world(*NETS["wall"][:2])
+    world.x[0] += 0.03  # 2 cm into the net
+    world.x[7] = 0.5  # sliding east along it
+    tau = np.empty(6)
+    _, force, penetration, *_ = hull_contact(
+        world.x, world.x[6:12], world.params.hull_half_m, world.env.net, world.env.contact, tau
+    )
+    k_delta = NET_STIFFNESS_NPM * penetration
+    assert tau[0] == pytest.approx(-k_delta)  # pushed back south, along the normal
+    mu = world.env.contact.friction
+    assert tau[1] == pytest.approx(-mu * k_delta * math.tanh(0.5 / world.env.contact.slip_speed_mps))
+    assert force == pytest.approx(k_delta * math.hypot(1.0, mu * math.tanh(10.0)))
+
+
 def test_contact_damping_is_critical_for_the_surge_mass_with_added_mass():
     m_11 = 90.0 + 54.0
     C = contact_params(m_11)
     assert C.damping_nspm == pytest.approx(2.0 * math.sqrt(NET_STIFFNESS_NPM * m_11))
+
+
+def test_driving_into_the_net_is_a_contact_in_the_metrics_and_the_verdict():
+    """Reference tracking at 1 m/s into a wall: the surge controller saturates (full thrust)."""
+    s = netpen.default_scenario().with_changes(
+        task="reference_tracking",
+        duration_s=40.0,
+        net={"kind": "wall", "point_ne_m": [10.0, 0.0], "bearing_deg": 90.0},
+        **{
+            "vehicle.position_ned_m": [4.0, 0.0, 6.0],
+            "vehicle.euler_deg": [0.0, 0.0, 0.0],
+            "nav_dvl.enabled": True,
+            "references.heading.offset_deg": 0.0,
+            "references.surge.offset_mps": 1.0,
+            "references.depth.offset_m": 6.0,
+        },
+    )
+    r = netpen.simulate(s)
+    m = r.metrics
+    assert m["collided"]
+    touching = [c for c in m["contacts"] if c["peak_force_n"] > 0.0]
+    assert len(touching) == 1
+    c = touching[0]
+    assert c["surface"] == "net" and c["passed_through_s"] is None
+    assert c["peak_force_n"] > 250.0 and 0.02 < c["max_penetration_m"] < 0.06
+    assert c["place_ned_m"][0] == pytest.approx(10.0, abs=0.06)  # on the wall's line, north = 10
+    assert c["place_ned_m"][2] == pytest.approx(6.0, abs=0.3)
+    assert c["duration_s"] > 20.0
+    assert np.max(r.column("north_m")) < 10.0 - 0.4  # the CO stays a hull's half length off
+    assert m["verdict_status"] == "failed"
+    assert f"contact with the net at {c['t_s']:.1f} s" in m["verdict"]
+    assert f"peak {c['peak_force_n']:.0f} N" in m["verdict"]
 
 
 def _analytic_float_depth_of_cb_m(weight_over_buoyancy: float, radius_m: float) -> float:

@@ -4,8 +4,15 @@ Everything except the safety metrics is computed over t >= settle_s; the
 safety metrics cover the whole run. Safety is measured against every surface
 (``world/clearance.py``: each wall, the floor, the cone, a mesh), not only the
 net being followed: ``min_clearance_m``, ``closest_surface``, ``contacts`` (each
-span closer than the collision distance, with the surface and whether it passed
-through) and ``collided``. What each metric means: ``metric_info.py``.
+span closer than the collision distance or touching the net, with the surface,
+whether it passed through, and the net's peak contact force, penetration and
+place) and ``collided``. What each metric means: ``metric_info.py``.
+
+The contact force is not a log column (the log's columns are a fixed schema): it is
+a function of the state, so :func:`net_contact` recomputes it from the logged truth
+state with the very function the plant integrates (``world/contact.py``), at the log's
+rate. An impact's first instants between two logged ticks can be harder than the
+logged peak.
 """
 
 from __future__ import annotations
@@ -16,7 +23,9 @@ import numpy as np
 
 from netpen.scenario import Scenario
 from netpen.world.clearance import contact_events, surface_clearance
+from netpen.world.contact import contact_params, hull_contacts
 from netpen.world.nets import Net
+from netpen.world.vehicle import plant_params_from_config
 
 
 def _rms(x: np.ndarray) -> float:
@@ -164,6 +173,34 @@ def first_lap(cols: dict, net: Net, direction: str, start_s: float) -> tuple[flo
     return float(t[0]), float(t[done[0]])
 
 
+def net_contact(cols: dict, s: Scenario, net: Net) -> dict:
+    """The net's contact force on the hull at each logged tick, from the logged truth state.
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns (the pose ``north_m`` ... ``yaw_rad`` and velocity ``u_mps`` ... ``r_radps``).
+    s : Scenario
+        The scenario that ran (its world's vehicle: the hull and the contact law).
+    net : Net or MeshNet
+        The world's net (truth).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        As :func:`netpen.world.contact.hull_contacts`: ``force_n``, ``penetration_m``, ``point_ned_m``.
+    """
+    from netpen.sim.build import world_vehicle
+
+    vehicle = world_vehicle(s)
+    pose = ("north_m", "east_m", "down_m", "roll_rad", "pitch_rad", "yaw_rad")
+    velocity = ("u_mps", "v_mps", "w_mps", "p_radps", "q_radps", "r_radps")
+    eta = np.column_stack([cols[c] for c in pose]) if len(cols["t_s"]) else np.zeros((0, 6))
+    nu = np.column_stack([cols[c] for c in velocity]) if len(cols["t_s"]) else np.zeros((0, 6))
+    half_m = plant_params_from_config(vehicle).hull_half_m
+    return hull_contacts(eta, nu, half_m, net.kernel, contact_params(float(vehicle.M[0, 0])))
+
+
 FOLLOWING_PHASES = ("follow", "hold")  # the mission's and net following's tracking phases
 
 
@@ -261,6 +298,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
     clearance = surface_clearance(net, cols["north_m"], cols["east_m"], cols["down_m"])
     limit = s.metrics.collision_distance_m
     nearest = int(np.argmin(clearance.distance_m)) if t.size else None
+    contacts = contact_events(t, clearance, limit, net_contact(cols, s, net))
     along = along_net_distance_m(cols, side, settled)
     ratio = {}
     if s.task == "inspection" and along > 0.0:  # the mission's time over the distance's at U_d
@@ -277,8 +315,8 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "min_clearance_m": float(clearance.distance_m[nearest]) if nearest is not None else math.nan,
         "closest_surface": clearance.names[int(clearance.surface[nearest])] if nearest is not None else "",
         "min_true_distance_m": min_d,
-        "collided": bool(nearest is not None and clearance.distance_m[nearest] < limit),
-        "contacts": contact_events(t, clearance, limit),
+        "collided": bool(contacts),  # closer than the limit, or touching the net, at some time
+        "contacts": contacts,
         "along_net_distance_m": along,
         "laps": laps_completed(cols, net, side, settled),
         "mean_abs_thrust_n": float(np.mean(np.abs(thrust[settled]))) if settled.any() else math.nan,

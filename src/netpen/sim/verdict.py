@@ -91,11 +91,7 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
     """
     reasons: list[tuple[str, str]] = []
     for c in metrics.get("contacts", []):
-        where = f"{c['surface']} at {c['t_s']:.1f} s"
-        if c["passed_through_s"] is not None:
-            reasons.append((FAILED, f"passed through the {c['surface']} at {c['passed_through_s']:.1f} s"))
-        else:
-            reasons.append((FAILED, f"collision with the {where} (clearance {c['clearance_m']:.2f} m)"))
+        reasons.append((FAILED, contact_text(c)))
     if metrics.get("mission_outcome") == "aborted":
         reasons.append((FAILED, f"mission aborted: {metrics.get('abort_reason', '')}"))
     elif metrics.get("mission_outcome") == "incomplete":
@@ -122,6 +118,33 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
     status = max((r[0] for r in reasons), key=_RANK.__getitem__)
     texts = [r[1] for r in reasons]
     return status, f"{status.upper()}: " + "; ".join(texts), texts
+
+
+def contact_text(c: dict) -> str:
+    """One line on one contact (an entry of the ``contacts`` metric): where, when, how hard.
+
+    Parameters
+    ----------
+    c : dict
+        A contact event (:func:`netpen.world.clearance.contact_events`).
+
+    Returns
+    -------
+    str
+        "passed through the ..." when it crossed the surface; "contact with the ..." with the
+        peak force, penetration, place and duration when the net pushed back; else "collision
+        with the ..." and the clearance.
+    """
+    if c["passed_through_s"] is not None:
+        return f"passed through the {c['surface']} at {c['passed_through_s']:.1f} s"
+    if c.get("peak_force_n", 0.0) > 0.0:
+        n, e, d = c["place_ned_m"]
+        return (
+            f"contact with the {c['surface']} at {c['t_s']:.1f} s for {c['duration_s']:.1f} s: peak "
+            f"{c['peak_force_n']:.0f} N, {100 * c['max_penetration_m']:.0f} cm into it at "
+            f"N {n:.1f} E {e:.1f} D {d:.1f} m"
+        )
+    return f"collision with the {c['surface']} at {c['t_s']:.1f} s (clearance {c['clearance_m']:.2f} m)"
 
 
 def _why_unseen(s) -> str:

@@ -160,8 +160,10 @@ def surface_clearance(net, north_m: np.ndarray, east_m: np.ndarray, down_m: np.n
     return _mesh_clearance(net, points)
 
 
-def contact_events(t_s: np.ndarray, clearance: Clearance, limit_m: float) -> list[dict]:
-    """Each span of time closer than ``limit_m`` to a surface (or through it), in order.
+def contact_events(
+    t_s: np.ndarray, clearance: Clearance, limit_m: float, contact: dict | None = None
+) -> list[dict]:
+    """Each span of time closer than ``limit_m`` to a surface, through it, or touching the net, in order.
 
     Parameters
     ----------
@@ -171,15 +173,26 @@ def contact_events(t_s: np.ndarray, clearance: Clearance, limit_m: float) -> lis
         The clearance at those times (:func:`surface_clearance`).
     limit_m : float
         Clearance below which the vehicle counts as in contact, m.
+    contact : dict, optional
+        The net's contact force on the hull at those times
+        (:func:`netpen.world.contact.hull_contacts`: ``force_n``, ``penetration_m``,
+        ``point_ned_m``); a row with a force counts as in contact whatever its clearance.
 
     Returns
     -------
     list of dict
         ``t_s`` (start of the span, s), ``surface`` (the nearest surface then: the one met),
         ``clearance_m`` (smallest in the span, m, negative when it passed through) and
-        ``passed_through_s`` (when it crossed the surface, s, or None).
+        ``passed_through_s`` (when it crossed the surface, s, or None); with ``contact`` also
+        ``duration_s`` (from the span's first to its last row, s), ``peak_force_n`` (the
+        largest contact force logged in the span, N; 0: it came close but did not touch),
+        ``max_penetration_m`` (the hull's deepest penetration into the net, m; 0 when it did not
+        touch) and ``place_ned_m`` (the hull's point nearest the net at the peak force, or at
+        the smallest clearance without one: [north, east, down], m).
     """
     close = clearance.distance_m < limit_m
+    if contact is not None:
+        close |= contact["force_n"] > 0.0
     events = []
     i, n = 0, len(close)
     while i < n:
@@ -191,13 +204,23 @@ def contact_events(t_s: np.ndarray, clearance: Clearance, limit_m: float) -> lis
             j += 1
         span = slice(i, j + 1)
         crossed = np.flatnonzero(clearance.distance_m[span] < 0.0)
-        events.append(
-            {
-                "t_s": round(float(t_s[i]), 1),
-                "surface": clearance.names[int(clearance.surface[i])],
-                "clearance_m": round(float(clearance.distance_m[span].min()), 3),
-                "passed_through_s": round(float(t_s[i + crossed[0]]), 1) if crossed.size else None,
+        event = {
+            "t_s": round(float(t_s[i]), 1),
+            "surface": clearance.names[int(clearance.surface[i])],
+            "clearance_m": round(float(clearance.distance_m[span].min()), 3),
+            "passed_through_s": round(float(t_s[i + crossed[0]]), 1) if crossed.size else None,
+        }
+        if contact is not None:
+            force = contact["force_n"][span]
+            at = i + (
+                int(np.argmax(force)) if force.max() > 0.0 else int(np.argmin(clearance.distance_m[span]))
+            )
+            event |= {
+                "duration_s": round(float(t_s[j] - t_s[i]), 1),
+                "peak_force_n": round(float(force.max()), 1),
+                "max_penetration_m": round(max(0.0, float(contact["penetration_m"][span].max())), 3),
+                "place_ned_m": [round(float(v), 2) for v in contact["point_ned_m"][at]],
             }
-        )
+        events.append(event)
         i = j + 1
     return events

@@ -24,10 +24,12 @@ from netpen.messages import (
 )
 from netpen.vehicle_config import VehicleConfig
 from netpen.world.camera import NetCamera
+from netpen.world.contact import contact_params, hull_contact
 from netpen.world.current import ConstantCurrent
 from netpen.world.damage import NetDamage
 from netpen.world.dynamics import (
     EnvParams,
+    new_contact_gate,
     new_wave_anchor,
     rk4_advance,
     thrust_from_spin,
@@ -142,6 +144,9 @@ class World:
             w.phase_rad,
             w.direction_ne,
             *new_wave_anchor(w.omega_radps.size),
+            self.net.kernel,
+            contact_params(float(self.vehicle.M[0, 0])),
+            new_contact_gate(),
         )
         self.t_s = 0.0
 
@@ -321,6 +326,23 @@ class World:
     def nu(self) -> np.ndarray:
         """True body velocity [u, v, w, p, q, r] in {b}, m/s and rad/s (a copy, shape (6,))."""
         return self.x[6:12].copy()
+
+    def contact(self) -> tuple[float, float, np.ndarray]:
+        """The net's contact on the hull now (truth, :mod:`netpen.world.contact`).
+
+        Returns
+        -------
+        force_n : float
+            Magnitude of the contact force, N (0 when clear).
+        penetration_m : float
+            How far the hull box is into the net, m (<= 0 when clear).
+        point_ned_m : numpy.ndarray, shape (3,)
+            The hull's point nearest the net in {n}, m.
+        """
+        _, force, pen, c0, c1, c2 = hull_contact(
+            self.x[0:6], self.x[6:12], self.params.hull_half_m, self.env.net, self.env.contact, np.empty(6)
+        )
+        return force, pen, np.array([c0, c1, c2])
 
     def thrust_n(self) -> np.ndarray:
         """True thrust of each thruster from its spin state (truth).
