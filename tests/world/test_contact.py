@@ -154,9 +154,9 @@ def test_contact_damping_is_critical_for_the_surge_mass_with_added_mass():
     assert C.damping_nspm == pytest.approx(2.0 * math.sqrt(NET_STIFFNESS_NPM * m_11))
 
 
-def test_driving_into_the_net_is_a_contact_in_the_metrics_and_the_verdict():
-    """Reference tracking at 1 m/s into a wall: the surge controller saturates (full thrust)."""
-    s = netpen.default_scenario().with_changes(
+def _into_a_wall(**changes):
+    """Reference tracking at 1 m/s north into a wall 6 m ahead: the surge controller saturates."""
+    return netpen.default_scenario().with_changes(
         task="reference_tracking",
         duration_s=40.0,
         net={"kind": "wall", "point_ne_m": [10.0, 0.0], "bearing_deg": 90.0},
@@ -167,9 +167,13 @@ def test_driving_into_the_net_is_a_contact_in_the_metrics_and_the_verdict():
             "references.heading.offset_deg": 0.0,
             "references.surge.offset_mps": 1.0,
             "references.depth.offset_m": 6.0,
+            **changes,
         },
     )
-    r = netpen.simulate(s)
+
+
+def test_driving_into_the_net_is_a_contact_in_the_metrics_and_the_verdict():
+    r = netpen.simulate(_into_a_wall())
     m = r.metrics
     assert m["collided"]
     touching = [c for c in m["contacts"] if c["peak_force_n"] > 0.0]
@@ -251,3 +255,17 @@ def test_contact_on_a_net_object_without_a_world():
     assert force == pytest.approx(0.02 * NET_STIFFNESS_NPM)
     assert (c0, c1, c2) == pytest.approx((10.02, 0.0, 6.0), abs=1e-8)  # the nose, 2 cm in
     assert tau[3:] == pytest.approx(np.zeros(3), abs=1e-9)  # face-on: through the CO, no moment
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{}, {"references.depth.offset_m": -1.0, "waves.hs_m": 1.0, "vehicle.position_ned_m": [4.0, 0.0, 1.0]}],
+    ids=["against the net", "at the surface in waves"],
+)
+def test_both_engines_agree_in_contact_and_at_the_surface(changes):
+    s = _into_a_wall(**changes)
+    a = netpen.simulate(s).log
+    b = netpen.simulate(s.with_changes(**{"sim.engine": "compiled"})).log
+    assert a.column_names == b.column_names and a.num_rows == b.num_rows
+    for name in ("north_m", "east_m", "down_m", "u_mps", "w_mps", "q_radps", "r_radps"):
+        np.testing.assert_allclose(b.column(name).to_numpy(), a.column(name).to_numpy(), rtol=0, atol=1e-9)
