@@ -49,7 +49,7 @@ def _link() -> OperatorLink:
         ("set_depth", 100.0, "deeper than the net allows, 14 m (net.wall_depth_m = 15 m"),
         ("set_depth", 1e308, "deeper than the net allows"),
         ("set_depth", 0.2, "shallower than the surface margin"),
-        ("set_distance", 0.3, "closer than the safety floor 1 m"),
+        ("set_distance", 0.3, "closer than safety.min_distance_m = 1 m"),
         ("set_distance", 9.0, "dvl.max_range_m"),
         ("set_speed", 3.0, "faster than the vehicle reaches along the net"),
         ("set_speed", "nan", "must be finite"),

@@ -85,7 +85,7 @@ def test_manual_toward_the_net_closer_than_the_floor_is_cut_unless_overridden():
         f.step([push])
     assert all(d.startswith("manual +0.00 +0.20") for d in _applied_sticks(f)), _applied_sticks(f)
     (cut,) = f.events("manual_limited")  # once, not at the sticks' 10 Hz
-    assert "surge toward the net" in cut["detail"] and "safety floor 1 m" in cut["detail"]
+    assert "surge toward the net" in cut["detail"] and "safety.min_distance_m = 1 m" in cut["detail"]
     # backing off is never cut
     f.step([OperatorCommand("manual", (-0.5, 0.0, 0.0, 0.0), "test")])
     assert _applied_sticks(f)[-1].startswith("manual -0.50")
