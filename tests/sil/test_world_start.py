@@ -191,7 +191,10 @@ def test_contact_and_surfacing_are_events(tmp_path):
             while not {"contact", "surfaced"} <= kinds and k < 900 and time.monotonic() < deadline:
                 t = t_start + k * period_s
                 assert clock.wait_world(t, timeout_s=30.0)
-                conn.mav.manual_control_send(1, 1000, 0, 1000, 0, 0)  # full forward, full up
+                # full forward and full up until the net stops the vehicle, then full up alone (the
+                # net's friction holds a hull pressed into it)
+                forward = 0 if "contact" in kinds else 1000
+                conn.mav.manual_control_send(1, forward, 0, 1000, 0, 0)
                 if k % 10 == 0:
                     conn.mav.heartbeat_send(6, 8, 0, 0, 4)
                 clock.serve(t)
@@ -218,8 +221,10 @@ def test_contact_and_surfacing_are_events(tmp_path):
     assert contact["clearance_m"] < SCENARIO.metrics.collision_distance_m
     assert contact["approach_mps"] > 0.0  # closing on the net
     assert contact["north_m"] == pytest.approx(_column(table, "north_m")[i], abs=1e-3)
-    assert surfaced["down_m"] < 0.0 and surfaced["rise_mps"] > 0.0
-    assert _column(table, "down_m")[t < surfaced["t_s"]].min() >= 0.0  # the first time above
+    params = srv.world.params  # at the surface: the buoyancy sphere about the CB breaks it
+    surface_down_m = params.buoyancy_radius_m - params.r_b_m[2]
+    assert surfaced["down_m"] < surface_down_m and surfaced["rise_mps"] > 0.0
+    assert _column(table, "down_m")[t < surfaced["t_s"]].min() >= surface_down_m  # the first time
     on_disk = [json.loads(line) for line in (tmp_path / "truth.events.jsonl").read_text().splitlines()]
     assert on_disk == events
     assert "CONTACT with the" in _event_line(contact) and "closing at" in _event_line(contact)

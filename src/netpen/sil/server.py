@@ -72,22 +72,21 @@ logged; then the world advances to the next event. The vehicle's ATTITUDE, VFR_H
 and SCALED_PRESSURE2 carry the world's attitude-sensor and depth-sensor readings
 (the latest samples), not the truth.
 
-Events
-------
-The world's events (:meth:`SilServer.events`), in memory and as JSON lines in
-``<truth_log stem>.events.jsonl`` (:attr:`SilServer.events_path`) as they happen;
-``netpen sil`` prints each as one line. ``start`` (the world's clock started, and why);
-``contact`` when the true clearance to the nearest net surface
-(:func:`netpen.world.clearance.surface_clearance`: side wall, bottom, mesh) falls below
-the scenario's ``metrics.collision_distance_m`` (the same limit the metrics call a
-collision; about the hull's half-length), with the surface, the clearance and the rate it
-closed at over the last control period (the approach speed); ``through_net`` when, in
-that contact, the vehicle's origin passed through the surface (nothing in this world
-stops it yet); ``surfaced`` when the origin rises above the sea surface (``down_m < 0``),
-with the rate it rose at. Each has the world time and the true position. A contact ends
-(and the next one is an event again) :data:`CONTACT_REARM_M` beyond the limit, a surfacing
-:data:`SURFACE_REARM_M` deep, so a vehicle that hovers at the limit is one event, not one
-per tick. Detected from the truth rows, at the control rate.
+Events ------ The world's events (:meth:`SilServer.events`), in memory and as JSON lines in
+``<truth_log stem>.events.jsonl`` (:attr:`SilServer.events_path`) as they happen; ``netpen
+sil`` prints each as one line. ``start`` (the world's clock started, and why); ``contact``
+when the true clearance to the nearest net surface
+(:func:`netpen.world.clearance.surface_clearance`: side wall, bottom, mesh) falls below the
+scenario's ``metrics.collision_distance_m`` (the same limit the metrics call a collision;
+about the hull's half-length), with the surface, the clearance and the rate it closed at over
+the last control period (the approach speed); ``through_net`` when, in that contact, the
+vehicle's origin passed through the surface (the world's net pushes back, so only a push
+beyond its stiffness does that); ``surfaced`` when the vehicle reaches the sea surface (its
+displaced volume starts to leave the water, where a buoyant vehicle floats), with the rate it
+rose at. Each has the world time and the true position. A contact ends (and the next one is an
+event again) :data:`CONTACT_REARM_M` beyond the limit, a surfacing :data:`SURFACE_REARM_M`
+deep, so a vehicle that hovers at the limit is one event, not one per tick. Detected from the
+truth rows, at the control rate.
 
 Truth log
 ---------
@@ -731,7 +730,7 @@ class SilServer:
         clearance to a net surface fell below the scenario's ``metrics.collision_distance_m``:
         ``surface``, ``clearance_m``, ``approach_mps`` the rate the clearance closed at) and
         ``through_net`` (during a contact, the vehicle's origin passed through that surface:
-        ``surface``, ``clearance_m``, negative) and ``surfaced`` (the vehicle's origin above the
+        ``surface``, ``clearance_m``, negative) and ``surfaced`` (the hull's top above the
         sea surface: ``rise_mps``); each with
         ``t_s`` (world time) and the true position ``north_m east_m down_m``. Also written to
         :attr:`events_path` (JSON lines) as they happen.
@@ -975,13 +974,16 @@ class SilServer:
         elif self._in_contact and clearance_m > self._contact_m + CONTACT_REARM_M:
             self._in_contact = self._through = False
         if self._in_contact and not self._through and clearance_m is not None and clearance_m < 0.0:
-            # Nothing in this world stops a vehicle at the net: say when it went through.
+            # the net pushes back (world/contact.py); a push beyond its stiffness still goes through
             self._through = True
             self._event("through_net", surface=c.names[int(c.surface[0])], clearance_m=clearance_m)
-        if not self._surfaced and down_m < 0.0:
+        # at the surface once the displaced volume starts to leave the water (the world's buoyancy
+        # sphere about the CB breaks the calm surface): where a buoyant vehicle floats
+        surface_down_m = float(self.world.params.buoyancy_radius_m - self.world.params.r_b_m[2])
+        if not self._surfaced and down_m < surface_down_m:
             self._surfaced = True
             self._event("surfaced", rise_mps=(prev[2] - down_m) / dt if dt > 0 else None)
-        elif self._surfaced and down_m > SURFACE_REARM_M:
+        elif self._surfaced and down_m > surface_down_m + SURFACE_REARM_M:
             self._surfaced = False
 
     def _lockstep_step(self) -> None:
