@@ -92,3 +92,22 @@ def test_surge_priority_meets_a_feasible_demand_exactly(tau, share):
     a = ALLOC.allocate(tau, sway_share=share)
     np.testing.assert_allclose(a.tau_achieved, tau, atol=1e-7)
     assert a.horizontal_scale == pytest.approx(1.0)
+
+
+def test_the_floors_push_is_served_before_a_saturating_yaw_demand():
+    # a heading law at the thrusters' limit: with one common scale the away force shrinks with
+    # it; served first, the push is delivered whole and the yaw gets what is left
+    tau = np.array([-150.0, 0.0, 0.0, 300.0])
+    shared = ALLOC.allocate(tau)
+    first = ALLOC.allocate(tau, push_xy=(-150.0, 0.0))
+    assert shared.tau_achieved[0] > -100.0  # the common scale starved the push
+    assert first.tau_achieved[0] == pytest.approx(-150.0, rel=1e-9)
+    assert 0.0 < first.tau_achieved[3] < 300.0
+    assert np.all(first.forces_n >= ALLOC.lo - 1e-9) and np.all(first.forces_n <= ALLOC.hi + 1e-9)
+
+
+def test_no_push_is_the_allocation_bit_for_bit():
+    tau = np.array([120.0, -80.0, 30.0, 150.0])
+    for kw in ({}, {"yaw_first": True}, {"sway_share": 0.3}):
+        a, b = ALLOC.allocate(tau, **kw), ALLOC.allocate(tau, push_xy=(0.0, 0.0), **kw)
+        assert np.array_equal(a.forces_n, b.forces_n)

@@ -36,7 +36,8 @@ from netpen.brain.mission import (
     mission_plan,
     mission_step,
 )
-from netpen.brain.tasks import expanding_square_leg
+from netpen.brain.references import REF_PSI_D, REF_PSI_RATE_D, REF_SIZE, REF_U_D, REF_V_D
+from netpen.brain.tasks import SEARCH_YAW_RATE_RADPS, expanding_square_leg, search_references
 from netpen.frames import wrap_angle
 from netpen.scenario import MissionSpec, default_inspection_scenario
 from netpen.sim.build import _mission
@@ -267,6 +268,22 @@ def test_expanding_square_legs_grow_one_unit_every_second_leg():
     for leg, (start, end) in enumerate(zip(starts, starts[1:], strict=False)):
         assert expanding_square_leg(start) == leg
         assert expanding_square_leg(end - 1e-6) == leg
+
+
+def test_the_search_goes_along_its_leg_while_the_bow_turns_round():
+    refs = np.zeros(REF_SIZE)
+    leg, speed, psi = math.radians(30.0), 0.2, math.radians(150.0)
+    for t in (0.0, 4.5, 9.0):
+        search_references(refs, leg, speed, 5.0, psi, t)
+        assert refs[REF_PSI_D] == pytest.approx(wrap_angle(leg + SEARCH_YAW_RATE_RADPS * t))
+        assert refs[REF_PSI_RATE_D] == SEARCH_YAW_RATE_RADPS
+        # the body-frame velocity is the leg's, whatever the heading: rotated back into {n}
+        north = refs[REF_U_D] * math.cos(psi) - refs[REF_V_D] * math.sin(psi)
+        east = refs[REF_U_D] * math.sin(psi) + refs[REF_V_D] * math.cos(psi)
+        assert (north, east) == pytest.approx((speed * math.cos(leg), speed * math.sin(leg)))
+    # one turn is quick enough that a drift at the holding capability (0.5 m/s) closes less than the
+    # DVL's 6 m range less the 1 m floor between two looks at the same wall
+    assert 0.5 * 2 * math.pi / SEARCH_YAW_RATE_RADPS < 6.0 - 1.0
 
 
 def test_the_search_flies_an_expanding_square_from_the_first_heading():

@@ -9,12 +9,15 @@ from netpen.brain.actuation import ControlStage
 from netpen.brain.control import DOFS
 from netpen.brain.guidance import SpeedGovernorParams
 from netpen.brain.safety import (
+    SAFETY_BREACH_M,
     SafetyParams,
     damping_n,
     holdable_speed_mps,
     nearest_return_m,
     safety_apply,
     safety_bound,
+    safety_heading_rad,
+    safety_push,
     stopping_distance_m,
 )
 from netpen.scenario import default_scenario
@@ -58,36 +61,90 @@ def test_no_op_far_from_the_net(params):
 
 def test_at_the_floor_closing_the_toward_force_is_bounded(params):
     # at d = d_min, closing at 0.2 m/s: the barrier is negative; no force toward the net is let
-    # through, and the push away is the whole away authority
+    # through, and the push away is at least the braking share of the away authority
     b = safety_bound(params, params.min_distance_m, 0.0, 0.2, 0.0, 0.0)
     assert b.margin_m < 0.0
-    assert b.bound_n == pytest.approx(-b.away_n)
+    full = b.away_n / params.authority_fraction
+    assert -full <= b.bound_n <= -b.away_n
     tau = np.array([150.0, 60.0, 5.0, -2.0])
     force = safety_apply(b, tau)
-    assert tau[0] == pytest.approx(-b.away_n)  # the normal is ahead: X is the toward component
-    assert tau[1] == pytest.approx(0.0)  # the tangential force yields to the away push ...
-    assert tau[3] == 0.0  # ... and the yaw moment: the allocator's common scale keeps the push whole
-    assert tau[2] == 5.0  # depth is untouched
-    assert force == pytest.approx(150.0 + b.away_n)
+    assert tau[0] == pytest.approx(b.bound_n)  # the normal is ahead: X is the toward component
+    assert tau[1] == pytest.approx(0.0)  # the tangential force yields to the away push
+    assert (
+        tau[3] == -2.0 and tau[2] == 5.0
+    )  # yaw and depth are untouched (the allocator serves the push first)
+    assert force == pytest.approx(150.0 - b.bound_n)
 
 
-def test_a_partial_away_push_leaves_tangent_and_yaw_in_proportion(params):
-    # a bound between 0 and -F_away: the tangential force and the yaw moment keep 1 + bound / F_away
+def test_inside_the_barrier_the_push_grows_to_the_whole_away_thrust(params):
+    # (S.5): a current near the limit leaves (S.2) almost no deceleration, so deep in the barrier
+    # (S.3)-(S.4) ask for only about m gamma v_c / 2 plus the current's drag; the floor pushes whole
+    d, v, c = 1.5, 0.3, 0.49
+    b = safety_bound(params, d, 0.0, v, c, 0.0)
+    full = b.away_n / params.authority_fraction
+    m, dl, dq = params.mass_kg[0], params.damping_linear[0], params.damping_quadratic[0]
+    a = max((b.away_n - damping_n(dl, dq, c)) / m, 0.01)
+    barrier_only = m * a * (params.gamma_per_s * b.margin_m - v) / v + min(damping_n(dl, dq, v - c), 0.0)
+    assert b.margin_m < -SAFETY_BREACH_M
+    assert barrier_only > -full / 2  # what (S.4) alone would push with
+    assert b.bound_n == pytest.approx(-full)
+    # and at rest just inside the barrier (S.4) is already the stronger
+    near = safety_bound(params, params.min_distance_m - 0.01, 0.0, 0.0, 0.0, 0.0)
+    assert near.bound_n < -full * 0.01 / SAFETY_BREACH_M
+
+
+def test_a_task_that_backs_off_harder_passes_bit_for_bit(params):
+    b = safety_bound(params, params.min_distance_m + 0.1, 0.0, 0.1, 0.0, 0.0)
+    assert -b.away_n < b.bound_n < 0.0
+    tau = np.array([-200.0, 10.0, 0.0, 80.0])
+    before = tau.copy()
+    assert safety_apply(b, tau) == 0.0
+    assert np.array_equal(tau, before)
+
+
+def test_the_required_push_is_what_the_allocator_serves_first(params):
+    b = safety_bound(params, params.min_distance_m + 0.1, 0.3, 0.1, 0.0, 0.0)
+    px, py = safety_push(b)
+    assert (px, py) == pytest.approx((b.bound_n * math.cos(0.3), b.bound_n * math.sin(0.3)))  # within F_away
+    assert safety_push(b, True) == (0.0, 0.0)  # beyond the vehicle the turn comes first
+    far = safety_bound(params, 6.0, 0.0, 0.0, 0.0, 0.0)
+    assert far.bound_n > 0.0 and safety_push(far) == (0.0, 0.0)
+
+
+def test_the_floor_squares_the_bow_up_in_proportion_to_its_push(params):
+    normal, task = math.radians(100.0), math.radians(90.0)  # the task's 10 deg bow offset
+    far = safety_bound(params, 6.0, math.radians(10.0), 0.0, 0.0, 0.0)
+    assert safety_heading_rad(far, normal, task) == task  # no push: the task's heading
+    deep = safety_bound(params, 0.5, math.radians(10.0), 0.0, 0.0, 0.0)
+    assert safety_heading_rad(deep, normal, task) == pytest.approx(normal)  # the whole push: squared up
+    part = safety_bound(params, params.min_distance_m + 0.1, math.radians(10.0), 0.1, 0.0, 0.0)
+    share = -part.bound_n / part.away_n
+    assert 0.0 < share < 1.0
+    assert safety_heading_rad(part, normal, task) == pytest.approx(task + share * (normal - task))
+    side = safety_bound(params, 0.5, math.radians(90.0), 0.0, 0.0, 0.0)  # the net abeam: no turn
+    assert safety_heading_rad(side, normal, task) == task
+
+
+def test_the_limit_is_the_squared_up_one_near_the_bow(params):
+    ahead = safety_bound(params, 3.0, 0.0, 0.0, 0.0, 0.0).limit_mps
+    offset = safety_bound(params, 3.0, math.radians(20.0), 0.0, 0.0, 0.0).limit_mps
+    abeam = safety_bound(params, 3.0, math.pi / 2, 0.0, 0.0, 0.0)
+    assert offset == ahead == pytest.approx(0.5, abs=0.01)
+    dl, dq = params.damping_linear[1], params.damping_quadratic[1]
+    sway = holdable_speed_mps(dl, dq, abeam.away_n / params.authority_fraction)
+    assert abeam.limit_mps == pytest.approx(sway)
+
+
+def test_a_partial_away_push_leaves_the_tangent_in_proportion(params):
+    # a bound between 0 and -F_away: the tangential force keeps 1 + bound / F_away, the yaw all of it
     b = safety_bound(params, params.min_distance_m + 0.1, 0.0, 0.1, 0.0, 0.0)  # closing at 0.1 m/s
     assert -b.away_n < b.bound_n < 0.0
     tau = np.array([100.0, 60.0, 5.0, -20.0])
     safety_apply(b, tau)
     share = 1.0 + b.bound_n / b.away_n
     assert tau[0] == pytest.approx(b.bound_n)
-    assert tau[1] == pytest.approx(60.0 * share) and tau[3] == pytest.approx(-20.0 * share)
+    assert tau[1] == pytest.approx(60.0 * share) and tau[3] == -20.0
     assert tau[2] == 5.0
-
-
-def test_beyond_the_vehicle_the_yaw_moment_is_kept_for_the_turn(params):
-    b = safety_bound(params, params.min_distance_m + 0.1, 0.0, 0.1, 0.0, 0.0)
-    tau = np.array([100.0, 60.0, 5.0, -20.0])
-    safety_apply(b, tau, True)
-    assert tau[0] == pytest.approx(b.bound_n) and tau[3] == -20.0
 
 
 def test_bound_is_the_barrier_condition(params):

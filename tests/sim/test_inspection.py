@@ -270,17 +270,20 @@ def test_current_step_to_half_a_metre_per_second():
     )
     _working_at_the_fault(r)
     assert not r.metrics["collided"]
-    # the step pushes the vehicle onto the net, beyond its reverse thrust (212 N = the drag at
-    # 0.5 m/s): it backs off, the trusted distance keeps closing, it escapes
+    # the step pushes the vehicle onto the net at its reverse thrust's limit (212 N = the drag at
+    # 0.5 m/s): it backs off with the safety floor pushing at full thrust, the thrusters stay
+    # saturated and the net keeps closing, and the mission's watch on that escapes
     (t_back, *back), (t_abort, *abort) = _transitions(r, FAULT_T_S)[:2]
     assert back[:2] == ["follow", "back_off"]
     closer = float(re.fullmatch(r"([0-9.]+) m from the net, closer than 1.5 m", back[2])[1])
     assert closer < MISSION.min_distance_m
     assert abort[:2] == ["back_off", "abort"]
-    m = re.fullmatch(r"net closing to ([0-9.]+) m at full reverse thrust" + ESCAPE, abort[2])
+    m = re.fullmatch(r"thrusters saturated for ([0-9]+) s and ([0-9.]+) m lost to the net" + ESCAPE, abort[2])
     assert m, abort[2]
-    assert float(m[1]) == pytest.approx(_at(r, "d_est_m", t_abort), abs=0.005)  # the logged estimate
-    assert float(m[1]) < closer
+    assert int(m[1]) >= MISSION.overpowered_s and float(m[2]) >= MISSION.overpowered_loss_m
+    t = r.column("t_s")
+    before = (t > t_abort - MISSION.overpowered_s) & (t <= t_abort)
+    assert np.mean(r.column("horizontal_scale")[before]) < MISSION.overpowered_scale  # the log agrees
     assert t_back < t_abort < t_back + MISSION.back_off_limit_s
     assert r.metrics["mission_outcome"] == "aborted" and r.metrics["abort_reason"] == abort[2]
     _ends_at_the_surface_bow_away(r)
@@ -335,8 +338,9 @@ def test_deformed_cage_in_half_a_metre_per_second(floor):
         late = t > t_abort + 15.0  # a half turn takes about 8 s
         off_upstream = [abs(wrap_angle(psi - upstream)) for psi in r.column("yaw_rad")[late]]
         assert max(off_upstream) < math.radians(30.0)
-        assert np.nanmin(d_true[after]) > s.safety.min_distance_m + 1.0  # the turn loses ~0.3 m
+        assert np.nanmin(d_true[after]) > s.safety.min_distance_m  # the floor holds through the turn
         assert d_true[-1] > _at(r, "d_true_m", t_abort)
     else:
-        assert np.nanmax(d_true[after]) > _at(r, "d_true_m", t_abort) + 1.0  # it got away
+        # it gets away: at the limit the ahead thrust (0.61 m/s) gains about 0.1 m/s on the sea
+        assert np.nanmax(d_true[after]) > _at(r, "d_true_m", t_abort) + 0.5
     _ends_at_the_surface_bow_away(r)

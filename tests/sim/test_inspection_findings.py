@@ -14,7 +14,10 @@ import netpen
 from netpen.scenario import default_inspection_scenario
 from netpen.sim.metric_info import METRICS
 
-HOLES = [(26.5, 3.0, 0.35, 0.3), (28.5, 3.4, 0.3, 0.4)]  # arc, depth, width, height
+HOLES = [
+    (30.5, 3.0, 0.35, 0.3),
+    (32.5, 3.4, 0.3, 0.4),
+]  # arc, depth, width, height (ahead of the acquisition)
 
 
 @pytest.fixture(scope="module")

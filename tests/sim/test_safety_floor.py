@@ -71,7 +71,9 @@ def test_the_floor_holds_on_truth(changes, breached_without):
     assert _closest_m(with_floor) >= FLOOR_M - TOLERANCE_M  # ... the floor stops it
     assert np.nansum(with_floor["safety_active"]) > 0  # and says so, tick by tick
     acted = with_floor["safety_active"] == 1
-    assert (with_floor["safety_force_n"][acted] > 0).all()
+    # acting is moving force off the net or requiring an away push; it never adds force toward it
+    moved = with_floor["safety_force_n"][acted]
+    assert (moved >= 0).all() and (moved > 0).any()
 
 
 def test_far_from_the_net_it_does_nothing():

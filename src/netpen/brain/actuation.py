@@ -53,7 +53,15 @@ from netpen.brain.references import (
     REF_V_D,
     REF_V_DOT_D,
 )
-from netpen.brain.safety import AUTHORITY_DIRECTIONS, SafetyBound, SafetyParams, damping_n, safety_apply
+from netpen.brain.safety import (
+    AUTHORITY_DIRECTIONS,
+    SafetyBound,
+    SafetyParams,
+    damping_n,
+    safety_apply,
+    safety_heading_rad,
+    safety_push,
+)
 from netpen.brain.sea import sea_control
 from netpen.frames import wrap_angle
 
@@ -135,7 +143,48 @@ def safety_store(C, b: SafetyBound) -> None:
 
 
 @njit
-def safety_enforce(C, tau) -> None:
+def stored_bound(C) -> SafetyBound:
+    """The bound :func:`safety_store` kept.
+
+    Parameters
+    ----------
+    C : numpy.ndarray, shape (C_SIZE,)
+        The stage's state.
+
+    Returns
+    -------
+    SafetyBound
+        This tick's bound (alpha NaN: none).
+    """
+    return SafetyBound(C[C_SAFE_ALPHA], C[C_SAFE_BOUND], C[C_SAFE_AWAY], C[C_SAFE_MARGIN], C[C_SAFE_CLOSING],
+                       C[C_SAFE_ONTO], C[C_SAFE_LIMIT])  # fmt: skip
+
+
+@njit
+def safety_heading(C, psi_d_rad) -> float:
+    """The heading reference under the floor (:func:`~netpen.brain.safety.safety_heading_rad` with
+    the bound :func:`safety_store` kept): the task's, squared up to a net near the bow while the
+    floor requires an away push; the task's where the sea is beyond the vehicle (the escape turns).
+
+    Parameters
+    ----------
+    C : numpy.ndarray, shape (C_SIZE,)
+        The stage's state (the bound).
+    psi_d_rad : float
+        The task's heading reference, rad, NED.
+
+    Returns
+    -------
+    float
+        The heading the heading law tracks, rad, NED.
+    """
+    if math.isnan(C[C_SAFE_ALPHA]) or math.isfinite(C[C_SAFE_BEYOND_T]):
+        return psi_d_rad
+    return safety_heading_rad(stored_bound(C), C[C_SAFE_NORMAL], psi_d_rad)
+
+
+@njit
+def safety_enforce(C, tau) -> tuple[float, float]:
     """The safety floor on the demand, in place, before allocation (:func:`~netpen.brain.safety.safety_apply`
     with the bound :func:`safety_store` kept; no bound: nothing changes and nothing is noted).
 
@@ -145,14 +194,20 @@ def safety_enforce(C, tau) -> None:
         The stage's state (the bound in, what it did out).
     tau : numpy.ndarray, shape (4,)
         The demanded [X, Y, Z, N], N and N m, {b}.
+
+    Returns
+    -------
+    tuple of float
+        The away push the allocator serves first (:func:`~netpen.brain.safety.safety_push`), N, {b}.
     """
     if math.isnan(C[C_SAFE_ALPHA]):
         C[C_SAFE_FORCE] = C[C_SAFE_ACTIVE] = math.nan
-        return
-    b = SafetyBound(C[C_SAFE_ALPHA], C[C_SAFE_BOUND], C[C_SAFE_AWAY], C[C_SAFE_MARGIN], C[C_SAFE_CLOSING],
-                    C[C_SAFE_ONTO], C[C_SAFE_LIMIT])  # fmt: skip
-    force = safety_apply(b, tau, math.isfinite(C[C_SAFE_BEYOND_T]))
-    C[C_SAFE_FORCE], C[C_SAFE_ACTIVE] = force, 1.0 if force > 0.0 else 0.0
+        return 0.0, 0.0
+    b = stored_bound(C)
+    turning = math.isfinite(C[C_SAFE_BEYOND_T])
+    force = safety_apply(b, tau)
+    C[C_SAFE_FORCE], C[C_SAFE_ACTIVE] = force, 1.0 if force > 0.0 or b.bound_n < 0.0 else 0.0
+    return safety_push(b, turning)
 
 
 @njit
@@ -231,13 +286,14 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     s0, s1, s2, s3 = laws_state
     have_applied = C[C_HAVE_APPLIED] > 0
     escaping = not math.isnan(escape_rad)
+    blind_hold = not escaping and not search and stale and u_d == 0.0 and v_d == 0.0 and have_current
     if escaping:  # the whole horizontal force away from the net, in {n}, while the bow turns
         away_b = escape_rad - psi_rad
         tau[0], tau[1] = p.escape_force_n * math.cos(away_b), p.escape_force_n * math.sin(away_b)
     elif stale and search:  # open water: the thrust the damping model says (2.24)
         tau[0] = damping_n(p.damping_linear[0], p.damping_quadratic[0], u_d)
         tau[1] = damping_n(p.damping_linear[1], p.damping_quadratic[1], v_d)
-    elif stale and u_d == 0.0 and v_d == 0.0 and have_current:
+    elif blind_hold:
         # hovering blind (the net lost, the DVL dark or frozen): hold against the estimated current
         # only; the held average also carries the along-net force, which on a curved wall drives the
         # vehicle into the net it can no longer see
@@ -262,16 +318,26 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     tau[2], s2 = control_step(laws[2], s2, depth_m - refs[REF_DEPTH_D],
                               depth_rate_mps - refs[REF_DEPTH_RATE_D], 0.0, dt_s, C[C_APPLIED + 2],
                               have_applied)  # fmt: skip
-    tau[3], s3 = control_step(laws[3], s3, wrap_angle(psi_rad - refs[REF_PSI_D]),
-                              r_radps - refs[REF_PSI_RATE_D], refs[REF_PSI_ACCEL_D], dt_s, C[C_APPLIED + 3],
-                              have_applied)  # fmt: skip
-    safety_enforce(C, tau)  # the floor under every task: the laws' anti-windup sees what it let through
+    tau[3], s3_next = control_step(laws[3], s3, wrap_angle(psi_rad - refs[REF_PSI_D]),
+                                   r_radps - refs[REF_PSI_RATE_D], refs[REF_PSI_ACCEL_D], dt_s,
+                                   C[C_APPLIED + 3], have_applied)  # fmt: skip
+    # the search turns the bow round: its lag is no heading error to integrate, and the law that
+    # takes the net's heading after it must not start wound up
+    s3 = ControlState(s3.integral, s3_next.last_command, s3_next.s, s3.alpha, s3.v) if search else s3_next
+    # the floor under every task: the laws' anti-windup sees what it let through, its push served first
+    push_x, push_y = safety_enforce(C, tau)
+    if escaping:  # the escape's own push is away from the net; its turn comes before anything else
+        push_x = push_y = 0.0
+    if blind_hold and push_x == 0.0 and push_y == 0.0:  # the hold against the current comes first too
+        push_x, push_y = tau[0], tau[1]
     first = sea and sea_p.surge_priority  # distance keeping first
     share = sea_p.sway_share if first else 1.0
     if p.mix.mode == 1:  # the thrust ArduSub delivers for the live runner's sticks
-        h_scale, _, s_x = allocate_ardusub_into(p.mix, tau, escaping, share, forces, commands, achieved)
+        h_scale, _, s_x = allocate_ardusub_into(p.mix, tau, escaping, share, push_x, push_y, forces, commands,
+                                                achieved)  # fmt: skip
     else:
-        h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, forces, commands, achieved)
+        h_scale, _, s_x = allocate_into(tau, B_pinv, B, lo, hi, escaping, share, push_x, push_y, forces,
+                                        commands, achieved)  # fmt: skip
     C[C_HSCALE], C[C_HAVE_APPLIED] = h_scale, 1.0
     for i in range(4):
         C[C_APPLIED + i] = achieved[i]
@@ -497,10 +563,11 @@ class ControlStage:
             The thruster commands and the force they deliver.
         """
         tau = np.clip(np.asarray(fractions, float), -1.0, 1.0) * self.authority_n
-        safety_enforce(self.C, tau)
+        push = safety_enforce(self.C, tau)
         for c in self.controllers.values():
             c.reset()
-        alloc = self.ardusub.allocate(tau) if self.ardusub is not None else self.allocator.allocate(tau)
+        allocator = self.ardusub if self.ardusub is not None else self.allocator
+        alloc = allocator.allocate(tau, push_xy=push)
         self.C[C_HAVE_APPLIED] = 0.0  # no anti-windup history across the hand-over
         self.C[C_HSCALE] = alloc.horizontal_scale
         return tau, alloc

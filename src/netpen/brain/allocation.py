@@ -17,6 +17,9 @@ along-net speed) the largest s_y of what is left (kappa > 0 keeps the vehicle mo
 along the net where the sea takes all the surge thrust). Saturation then takes
 force from the along-net motion, never from the distance to the net; the reported
 horizontal scale min(s_x, s_y) tells the speed governor to slow the along-net speed.
+The safety floor's away push (:func:`netpen.brain.safety.safety_push`) comes before all of
+the horizontal demand, right after the vertical: whatever the heading law asks for, the push
+away from the net is delivered first, and the rest shares what is left.
 
 Where the thrusters are driven through ArduSub's MANUAL sticks (``netpen live``), the
 feasible set is not a box of thrusts but ArduSub's: per-axis commands within the joystick
@@ -83,13 +86,15 @@ def _max_scale(base: np.ndarray, direction: np.ndarray, lo: float, hi: float) ->
 
 
 @njit
-def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, commands, achieved):
+def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, push_x, push_y, forces, commands,
+                  achieved):  # fmt: skip
     """The saturating allocation (2.29) into ``forces``, ``commands`` and ``achieved``.
 
-    The vertical demand is served first, then (with ``yaw_first``) the yaw moment, then the
-    horizontal demand scaled by the largest common factor that keeps every thruster within
-    [lo, hi], or with ``sway_share`` < 1 surge and yaw before sway (see the module docstring).
-    Compiled: the brain and the compiled engine share it.
+    The vertical demand is served first, then the safety floor's away push (part of ``tau``),
+    then (with ``yaw_first``) the yaw moment, then the rest of the horizontal demand scaled by
+    the largest common factor that keeps every thruster within [lo, hi], or with ``sway_share``
+    < 1 surge and yaw before sway (see the module docstring). Compiled: the brain and the
+    compiled engine share it.
 
     Parameters
     ----------
@@ -107,6 +112,9 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, command
         Without ``yaw_first`` and below 1: serve surge, yaw and this share of sway [X, kappa Y, N]
         before the rest of sway (distance keeping before the along-net speed); >= 1: one common
         scale (the thesis).
+    push_x, push_y : float
+        The part of [X, Y] served right after the vertical demand, N (the safety floor's away
+        push; 0: none, and the allocation is the one above bit for bit).
     forces : numpy.ndarray, shape (n_thr,)
         Output: thrust of each thruster, N.
     commands : numpy.ndarray, shape (n_thr,)
@@ -117,8 +125,8 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, command
     Returns
     -------
     horizontal_scale, vertical_scale : float
-        The scales s_h, s_v in [0, 1] applied to the horizontal and vertical demands
-        (``sway_share`` < 1: s_h = min(s_x, s_y)).
+        The scales s_h, s_v in [0, 1] applied to the horizontal demand less the push and to
+        the vertical demand (``sway_share`` < 1: s_h = min(s_x, s_y)).
     surge_scale : float
         s_x, the scale of the surge-first demand (s_h with one common scale).
     """
@@ -129,19 +137,25 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, command
         vertical[i] = B_pinv[i, 2] * tau[2]
     s_v = _max_scale(np.zeros(n), vertical, lo, hi)
     base = s_v * vertical
+    x, y = tau[0] - push_x, tau[1] - push_y  # the horizontal force less the push
+    if push_x != 0.0 or push_y != 0.0:  # the floor's push before everything it yields to
+        push = np.empty(n)
+        for i in range(n):
+            push[i] = B_pinv[i, 0] * push_x + B_pinv[i, 1] * push_y
+        base = base + _max_scale(base, push, lo, hi) * push
     if yaw_first:
         yaw = np.empty(n)
         for i in range(n):
             yaw[i] = B_pinv[i, 3] * tau[3]
         base = base + _max_scale(base, yaw, lo, hi) * yaw
         for i in range(n):
-            horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1]
+            horizontal[i] = B_pinv[i, 0] * x + B_pinv[i, 1] * y
     elif sway_share < 1.0:  # [X, kappa Y, 0, N] first, then [0, (1 - kappa) Y, 0, 0] with what is left
         primary = np.empty(n)
         kappa = max(sway_share, 0.0)
         for i in range(n):
-            primary[i] = B_pinv[i, 0] * tau[0] + kappa * B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
-            horizontal[i] = (1.0 - kappa) * B_pinv[i, 1] * tau[1]
+            primary[i] = B_pinv[i, 0] * x + kappa * B_pinv[i, 1] * y + B_pinv[i, 3] * tau[3]
+            horizontal[i] = (1.0 - kappa) * B_pinv[i, 1] * y
         s_x = _max_scale(base, primary, lo, hi)
         base = base + s_x * primary
         s_y = _max_scale(base, horizontal, lo, hi)
@@ -149,7 +163,7 @@ def allocate_into(tau, B_pinv, B, lo, hi, yaw_first, sway_share, forces, command
         return min(s_x, s_y), s_v, s_x
     else:
         for i in range(n):
-            horizontal[i] = B_pinv[i, 0] * tau[0] + B_pinv[i, 1] * tau[1] + B_pinv[i, 3] * tau[3]
+            horizontal[i] = B_pinv[i, 0] * x + B_pinv[i, 1] * y + B_pinv[i, 3] * tau[3]
     s_h = _max_scale(base, horizontal, lo, hi)
     _finish(base, horizontal, s_h, B, lo, hi, forces, commands, achieved)
     return s_h, s_v, s_h
@@ -199,7 +213,13 @@ class ThrustAllocator:
         self.lo = -thrusters.max_reverse_n
         self.hi = thrusters.max_forward_n
 
-    def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False, sway_share: float = 1.0) -> Allocation:
+    def allocate(
+        self,
+        tau_xyzn: np.ndarray,
+        yaw_first: bool = False,
+        sway_share: float = 1.0,
+        push_xy: tuple[float, float] = (0.0, 0.0),
+    ) -> Allocation:
         """Allocate a generalized force demand to the thrusters.
 
         Parameters
@@ -211,6 +231,8 @@ class ThrustAllocator:
         sway_share : float, optional
             Below 1: serve surge, yaw and this share of sway before the rest of sway (distance
             keeping first); 1: one common scale (the thesis).
+        push_xy : tuple of float, optional
+            The part of [X, Y] served right after the vertical demand (the floor's push), N.
 
         Returns
         -------
@@ -221,7 +243,18 @@ class ThrustAllocator:
         n = self.B_pinv.shape[0]
         forces, commands, achieved = np.empty(n), np.empty(n), np.empty(4)
         s_h, s_v, s_x = allocate_into(
-            tau, self.B_pinv, self.B, self.lo, self.hi, yaw_first, sway_share, forces, commands, achieved
+            tau,
+            self.B_pinv,
+            self.B,
+            self.lo,
+            self.hi,
+            yaw_first,
+            sway_share,
+            float(push_xy[0]),
+            float(push_xy[1]),
+            forces,
+            commands,
+            achieved,
         )
         return Allocation(forces, commands, achieved, s_h, s_v, s_x)
 
@@ -241,7 +274,13 @@ class ArduSubAllocation:
             raise ValueError("ArduSubAllocation needs a mixer record of mode 1")
         self.mix = mix
 
-    def allocate(self, tau_xyzn: np.ndarray, yaw_first: bool = False, sway_share: float = 1.0) -> Allocation:
+    def allocate(
+        self,
+        tau_xyzn: np.ndarray,
+        yaw_first: bool = False,
+        sway_share: float = 1.0,
+        push_xy: tuple[float, float] = (0.0, 0.0),
+    ) -> Allocation:
         """Allocate a generalized force demand inside ArduSub's linear range.
 
         Parameters
@@ -252,6 +291,8 @@ class ArduSubAllocation:
             Serve the yaw moment before the horizontal force (escape).
         sway_share : float, optional
             Below 1: surge, yaw and this share of sway before the rest of sway.
+        push_xy : tuple of float, optional
+            The part of [X, Y] served right after the vertical demand (the floor's push), N.
 
         Returns
         -------
@@ -262,6 +303,14 @@ class ArduSubAllocation:
         n = self.mix.factors.shape[0]
         forces, commands, achieved = np.empty(n), np.empty(n), np.empty(4)
         s_h, s_v, s_x = allocate_ardusub_into(
-            self.mix, tau, yaw_first, float(sway_share), forces, commands, achieved
+            self.mix,
+            tau,
+            yaw_first,
+            float(sway_share),
+            float(push_xy[0]),
+            float(push_xy[1]),
+            forces,
+            commands,
+            achieved,
         )
         return Allocation(forces, commands, achieved, s_h, s_v, s_x)

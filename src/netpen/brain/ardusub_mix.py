@@ -408,7 +408,8 @@ def _largest_share(p: MixParams, base, extra, c, mask, gains) -> float:
 
 
 @njit
-def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, c) -> tuple[float, float, float]:
+def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, push_x, push_y,
+                      c) -> tuple[float, float, float]:  # fmt: skip
     """The axis commands of the ``"ardusub"`` allocation: the brain's priorities inside ArduSub's
     linear range (see :func:`allocate_ardusub_into`).
 
@@ -422,6 +423,8 @@ def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, c) -> tuple[floa
         Serve the yaw moment before the horizontal force (escape).
     sway_share : float
         Below 1 (without ``yaw_first``): surge, yaw and this share of sway first.
+    push_x, push_y : float
+        The part of [X, Y] served right after the vertical demand (the safety floor's push), N.
     c : numpy.ndarray, shape (4,)
         Written: the axis commands [X, Y, Z, N].
 
@@ -446,6 +449,13 @@ def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, c) -> tuple[floa
     s_v = _scale_group(p, c, v_mask, gains)
     base = vertical * s_v
     h_mask = HORIZONTAL_MASK if p.separable else ALL_MASK
+    pushed = push_x != 0.0 or push_y != 0.0
+    if pushed:  # the floor's push before everything it yields to
+        push = np.zeros(4)
+        push[X_AXIS], push[Y_AXIS] = push_x, push_y
+        base = base + _largest_share(p, base, push, c, h_mask, gains) * push
+        horizontal[X_AXIS] -= push_x
+        horizontal[Y_AXIS] -= push_y
     if yaw_first or sway_share < 1.0:
         first, rest = horizontal.copy(), np.zeros(4)
         if yaw_first:  # the yaw moment, then the horizontal force with what is left
@@ -461,7 +471,7 @@ def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, c) -> tuple[floa
         if yaw_first:
             return s_rest, s_v, s_rest
         return min(s_first, s_rest), s_v, s_first
-    if p.separable:  # the horizontal group on its own: its share in closed form
+    if p.separable and not pushed:  # the horizontal group on its own: its share in closed form
         h = np.empty(4)
         mix_solve_exact(p, horizontal, zero, h)
         c[X_AXIS], c[Y_AXIS], c[N_AXIS] = h[X_AXIS], h[Y_AXIS], h[N_AXIS]
@@ -472,15 +482,17 @@ def mix_axis_commands(p: MixParams, tau, yaw_first, sway_share, c) -> tuple[floa
 
 
 @njit
-def allocate_ardusub_into(p: MixParams, tau, yaw_first, sway_share, forces, commands, achieved):
+def allocate_ardusub_into(p: MixParams, tau, yaw_first, sway_share, push_x, push_y, forces, commands,
+                          achieved):  # fmt: skip
     """The saturating allocation (2.29) inside ArduSub's mixer, into ``forces``, ``commands``, ``achieved``.
 
     The same priorities as :func:`~netpen.brain.allocation.allocate_into`: the vertical demand
-    first, then the horizontal demand [X, Y, N] at the largest share whose commands stay in
-    ArduSub's linear range (direction kept; :func:`mix_use`), or with ``yaw_first`` the yaw
-    moment before the horizontal force, or with ``sway_share`` < 1 surge, yaw and that share of
-    sway before the rest of sway. The feasible set is ArduSub's at the record's gains: what the
-    live runner's sticks (:meth:`netpen.sil.mixer.ArduSubMixer.sticks_for`) deliver whole.
+    first, then the safety floor's push, then the horizontal demand [X, Y, N] at the largest
+    share whose commands stay in ArduSub's linear range (direction kept; :func:`mix_use`), or
+    with ``yaw_first`` the yaw moment before the horizontal force, or with ``sway_share`` < 1
+    surge, yaw and that share of sway before the rest of sway. The feasible set is ArduSub's at
+    the record's gains: what the live runner's sticks
+    (:meth:`netpen.sil.mixer.ArduSubMixer.sticks_for`) deliver whole.
     The thruster commands are ArduSub's motor commands for those axis commands, so the wrench
     the brain reports is the one ArduSub's mixer delivers. Thruster failures are not seen
     (ArduSub mixes over every motor).
@@ -495,6 +507,8 @@ def allocate_ardusub_into(p: MixParams, tau, yaw_first, sway_share, forces, comm
         Serve the yaw moment before the horizontal force (escape).
     sway_share : float
         Below 1: surge, yaw and this share of sway before the rest of sway; >= 1 one common scale.
+    push_x, push_y : float
+        The part of [X, Y] served right after the vertical demand (the floor's push), N.
     forces : numpy.ndarray, shape (n_thr,)
         Output: steady thrust of each thruster, N.
     commands : numpy.ndarray, shape (n_thr,)
@@ -508,7 +522,7 @@ def allocate_ardusub_into(p: MixParams, tau, yaw_first, sway_share, forces, comm
         The shares of the horizontal, vertical and surge-first demands delivered, in [0, 1].
     """
     c = np.empty(4)
-    s_h, s_v, s_x = mix_axis_commands(p, tau, yaw_first, sway_share, c)
+    s_h, s_v, s_x = mix_axis_commands(p, tau, yaw_first, sway_share, push_x, push_y, c)
     mix_motor_commands(p, c, commands)
     for i in range(commands.shape[0]):
         forces[i] = thrust_n(p, commands[i])

@@ -30,22 +30,38 @@ D_n(v_c - c_n), the force toward the net is bounded by
 The damping counts only where it pushes toward the net (the current's push): the braking drag
 of the brain's model is not relied on, so a model that overestimates damping cannot make the
 floor unsafe. Where (S.4) binds, the excess toward-net force is removed (and an away force added
-down to -F_away); when an away force is needed, the tangential force and the yaw moment yield
-in proportion (none at the full away force), so the allocator's saturation, which scales the
-whole horizontal demand to keep its direction, cannot starve the away push: a heading law whose
-yaw demand chatters at the thrusters' limit (the super-twisting law's adaptive gain wound up)
-would otherwise leave a few per cent of the push. Where the sea is beyond the vehicle (the
-current onto the net beyond what the whole away thrust holds) the yaw moment is kept whole: the
-push cannot hold there, and the way out is the turn that puts the ahead thrust into the current.
-Far from the net (S.4) does not bind and the wrench passes bit for bit.
+down to -F_away); when an away force is needed, the tangential force yields in proportion
+(none at the full away force). The allocator serves the away force the bound requires
+(:func:`safety_push`, whether the filter or the task asked for it) before the rest of the
+horizontal demand, so its saturation, which scales the horizontal demand to keep its
+direction, cannot starve the push: a heading law whose yaw demand chatters at the thrusters'
+limit (the super-twisting law's adaptive gain wound up) would otherwise leave a few per cent
+of it. The yaw moment is never cut (it gets what the push leaves): the floor turns the bow
+onto the net while it pushes (below), and where the sea is beyond the vehicle the way out is
+the turn that puts the ahead thrust into the current. Far from the net (S.4) does not bind and
+the wrench passes bit for bit.
 
-Which axis acts: the filter keeps the heading law's direction and pushes along -n at the
-present heading. Facing the net, that is reverse thrust, the weaker one; turning the stern to
-the net would give the stronger forward thrust, but the forward-looking DVL would lose the net
-while turning and after, and a turn near the net sweeps the stern toward it. The floor keeps
-its eyes on the net; where the reverse thrust cannot hold the current (``limit_mps``), the
-mission's escape turns the bow upstream and leaves with forward thrust
-(:data:`~netpen.brain.mission.EventCode.ESCAPE_CURRENT`).
+The filter's margin ``authority_fraction`` of the away thrust is what it brakes with. Inside
+the barrier (h_s < 0: a wave, the thrusters' lag or a model error took the vehicle past what
+(S.3) planned) the required push grows to the whole away thrust F_full = F_away /
+``authority_fraction`` over :data:`SAFETY_BREACH_M`,
+
+    F_n <= -F_full min(1, -h_s / h_breach)                                      (S.5)
+
+where that is stronger than (S.4) (deep in the barrier (S.4) asks for only about m gamma v_c / 2
+where the current leaves little deceleration): the heading and the depth can wait, the net
+cannot.
+
+Which axis acts: the filter pushes along -n. With the net within :data:`FACE_NET_MAX_RAD` of
+the bow it also turns the bow onto the normal while it requires an away push
+(:func:`safety_heading_rad`, in proportion to the push): a task's bow offset (the inspection's
+10 deg) turns part of the reverse thrust along the net, and squared up the vehicle holds the
+most current it can with the net in the forward DVL's view. That squared-up holding speed is
+``limit_mps``, the sea beyond the vehicle. Turning the stern to the net would give the
+stronger forward thrust, but the forward-looking DVL would lose the net while turning and
+after, and a turn near the net sweeps the stern toward it. The floor keeps its eyes on the net;
+where the reverse thrust cannot hold the current, the mission's escape turns the bow upstream
+and leaves with forward thrust (:data:`~netpen.brain.mission.EventCode.ESCAPE_CURRENT`).
 """
 
 from __future__ import annotations
@@ -63,6 +79,10 @@ SAFETY_MIN_SPEED_MPS = 0.05  # v_min of (S.3)
 SAFETY_MIN_DECEL_MPS2 = 0.01  # a floor on a of (S.2): beyond the vehicle the stopping term still grows
 SAFETY_RATE_TIME_S = 0.5  # the distance rate's low-pass (the closing speed without a velocity)
 SAFETY_MAX_RATE_MPS = 1.0  # a faster distance rate is a jump between sources, not motion
+SAFETY_BREACH_M = 0.25  # how far into the barrier (h_s < 0) the push reaches the whole away thrust (S.5)
+# the net this near the bow: the floor squares the bow up to it while it pushes (the DVL's beams
+# are 25 deg off the boresight, so the net is still in view at this angle)
+FACE_NET_MAX_RAD = math.radians(45.0)
 # The raw returns count when the net was that near in this many pings in a row: an early echo
 # from fish comes and goes from ping to ping (a school moves, and the beams' echoes are drawn
 # independently each ping in netpen.world.sensors), the net stays.
@@ -210,10 +230,7 @@ def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m)
     SafetyBound
         The bound and what it was made of.
     """
-    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
-    m = p.mass_kg[0] * ca * ca + p.mass_kg[1] * sa * sa
-    dl = p.damping_linear[0] * ca * ca + p.damping_linear[1] * sa * sa
-    dq = p.damping_quadratic[0] * ca * ca + p.damping_quadratic[1] * sa * sa
+    m, dl, dq = _along(p, alpha_rad)
     full_away = authority_along_n(p, alpha_rad + math.pi)
     away = p.authority_fraction * full_away
     hold = damping_n(dl, dq, onto_mps) if onto_mps > 0.0 else 0.0
@@ -221,14 +238,27 @@ def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m)
     h = d_m - p.min_distance_m - p.wave_sigmas * wave_m - stopping_distance_m(closing_mps, a)  # (S.1)
     accel = a * (p.gamma_per_s * h - closing_mps) / max(closing_mps, SAFETY_MIN_SPEED_MPS)  # (S.3)
     bound = m * accel + min(damping_n(dl, dq, closing_mps - onto_mps), 0.0)  # (S.4)
-    # beyond the vehicle is where even the whole away thrust cannot hold the current; the share the
-    # filter counts on is its braking margin, not the vehicle's limit
-    return SafetyBound(alpha_rad, max(bound, -away), away, h, closing_mps, onto_mps,
-                       holdable_speed_mps(dl, dq, full_away))  # fmt: skip
+    if h < 0.0:  # (S.5): breached, the whole away thrust over SAFETY_BREACH_M
+        bound = min(bound, -full_away * min(1.0, -h / SAFETY_BREACH_M))
+    # beyond the vehicle is where even the whole away thrust cannot hold the current, at the
+    # heading the floor turns to (squared up to a net near the bow, safety_heading_rad)
+    alpha_hold = 0.0 if abs(wrap_angle(alpha_rad)) <= FACE_NET_MAX_RAD else alpha_rad
+    _, dl_h, dq_h = _along(p, alpha_hold)
+    limit = holdable_speed_mps(dl_h, dq_h, authority_along_n(p, alpha_hold + math.pi))
+    return SafetyBound(alpha_rad, max(bound, -full_away), away, h, closing_mps, onto_mps, limit)
 
 
 @njit
-def safety_apply(b: SafetyBound, tau, turning: bool = False) -> float:
+def _along(p: SafetyParams, alpha_rad) -> tuple[float, float, float]:
+    """The brain's mass, linear and quadratic damping along a body direction (surge and sway)."""
+    ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
+    c2, s2 = ca * ca, sa * sa
+    return (p.mass_kg[0] * c2 + p.mass_kg[1] * s2, p.damping_linear[0] * c2 + p.damping_linear[1] * s2,
+            p.damping_quadratic[0] * c2 + p.damping_quadratic[1] * s2)  # fmt: skip
+
+
+@njit
+def safety_apply(b: SafetyBound, tau) -> float:
     """Enforce the bound on the demanded [X, Y, Z, N] in place (the module docstring).
 
     Parameters
@@ -236,10 +266,7 @@ def safety_apply(b: SafetyBound, tau, turning: bool = False) -> float:
     b : SafetyBound
         This tick's bound.
     tau : numpy.ndarray, shape (4,)
-        The demand, N and N m, {b}; X and Y changed where the bound binds, N where it pushes away.
-    turning : bool
-        The sea is beyond the vehicle: the yaw moment is kept whole, since the way out is to turn
-        the strongest (ahead) thrust into the current, which the away push alone cannot hold.
+        The demand, N and N m, {b}; X and Y changed where the bound binds (Z and N never).
 
     Returns
     -------
@@ -253,14 +280,68 @@ def safety_apply(b: SafetyBound, tau, turning: bool = False) -> float:
     if toward <= b.bound_n:
         return 0.0
     tangential = -tau[0] * sa + tau[1] * ca
-    if b.bound_n < 0.0:  # the away push first: the tangential force and the yaw moment yield in proportion
-        share = max(0.0, 1.0 + b.bound_n / b.away_n)
-        tangential *= share
-        if not turning:
-            tau[3] *= share
+    if b.bound_n < 0.0:  # the away push first: the tangential force yields in proportion
+        tangential *= max(0.0, 1.0 + b.bound_n / b.away_n)
     tau[0] = b.bound_n * ca - tangential * sa
     tau[1] = b.bound_n * sa + tangential * ca
     return toward - b.bound_n
+
+
+@njit
+def safety_heading_rad(b: SafetyBound, normal_rad, psi_d_rad) -> float:
+    """The heading reference under the floor: the task's, turned toward the net normal in
+    proportion to the away push the bound requires (the module docstring).
+
+    Parameters
+    ----------
+    b : SafetyBound
+        This tick's bound.
+    normal_rad : float
+        The net normal's heading toward the net, rad, NED.
+    psi_d_rad : float
+        The task's heading reference, rad, NED.
+
+    Returns
+    -------
+    float
+        psi_d, rad: the task's where the bound requires no push or the net is not near the bow
+        (beyond :data:`FACE_NET_MAX_RAD` of it), the normal at the full push.
+    """
+    if not b.bound_n < 0.0 or abs(wrap_angle(b.alpha_rad)) > FACE_NET_MAX_RAD:
+        return psi_d_rad
+    share = min(1.0, -b.bound_n / b.away_n)
+    return wrap_angle(psi_d_rad + share * wrap_angle(normal_rad - psi_d_rad))
+
+
+@njit
+def safety_push(b: SafetyBound, turning: bool = False) -> tuple[float, float]:
+    """The away push the bound requires, in {b}: the part of the filtered [X, Y] that the
+    allocator serves before the rest of the horizontal demand (the module docstring).
+
+    A negative bound requires an away force of at least -bound along the normal; after
+    :func:`safety_apply` the demand holds it whether the filter changed the demand or the task
+    already asked for more, and saturation must not take it back: that share comes first, up
+    to the braking share F_away (beyond it, inside the barrier, the rest of the push shares
+    the allocator's scale with the yaw moment, which must still square the bow up).
+
+    Parameters
+    ----------
+    b : SafetyBound
+        This tick's bound.
+    turning : bool
+        The sea is beyond the vehicle: no push first, the turn into the current comes first.
+
+    Returns
+    -------
+    tuple of float
+        (X, Y) of the push, N, {b}; (0, 0) without a bound, with a bound that only caps the
+        force toward the net (>= 0), or where the sea is beyond the vehicle.
+    """
+    if turning or not b.bound_n < 0.0:  # NaN alpha comes with an infinite bound
+        return 0.0, 0.0
+    # at most the braking share first: the rest of the authority is the heading's, to square up
+    push = max(b.bound_n, -b.away_n)
+    return push * math.cos(b.alpha_rad), push * math.sin(b.alpha_rad)
 
 
 @njit

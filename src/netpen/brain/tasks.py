@@ -14,7 +14,8 @@ valid beams: hold the last net estimate (phase "hold"). No fit for
 ``net_timeout_s``: stop along-net motion and hover (phase "lost"). No net estimate: hover
 for :data:`SEARCH_AFTER_S` (phase "wait": the DVL's first pings), then search open water as
 the inspection's search does, an expanding square at :data:`SEARCH_SPEED_MPS` from the heading
-the vehicle had (phase "search"), under the safety floor like everything else. Where the sea is
+the vehicle had, its bow turning round as it goes so that the forward DVL looks every way
+(:func:`search_references`; phase "search"), under the safety floor like everything else. Where the sea is
 beyond the vehicle, :func:`netpen.brain.tick.net_task_references` leaves the net (phases
 "abort", then "aborted" at the surface).
 
@@ -70,6 +71,11 @@ WAIT, LOST, FOLLOW, HOLD, SEARCH, ABORT, ABORTED = range(1, 8)
 SEARCH_AFTER_S = 5.0  # no net estimate this long (25 pings at 5 Hz): the net is not in view, search
 SEARCH_SPEED_MPS = 0.2  # the open-water search's speed through the water (the inspection's default)
 SEARCH_LEG_S = 60.0  # the search's unit leg (the inspection's default)
+# The search turns the bow round as it goes: blind, the forward DVL sees only ahead, and a current
+# the brain cannot sense yet carries the vehicle onto a wall behind it. One turn in 9 s: drifting at
+# the Argus Mini's 0.5 m/s holding capability the vehicle closes 4.5 m a turn, less than the DVL's
+# 6 m range less the 1 m floor, so the bow passes a wall before the vehicle reaches it.
+SEARCH_YAW_RATE_RADPS = math.radians(40.0)
 # path following's phases, by code
 PATH_PHASES = ("wait", "track", "done")
 PATH_WAIT, PATH_TRACK, PATH_DONE = range(3)
@@ -163,6 +169,33 @@ def expanding_square_leg(elapsed_legs: float) -> int:
 
 
 @njit
+def search_references(refs, leg_heading_rad, speed_mps, depth_m, psi_rad, t_s) -> None:
+    """Write the open-water search's references: through the water at ``speed_mps`` toward the
+    leg's heading while the bow turns round at :data:`SEARCH_YAW_RATE_RADPS` (the constant's
+    comment says why); compiled.
+
+    Parameters
+    ----------
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        The references array, written in place.
+    leg_heading_rad : float
+        The direction the leg goes, rad, NED.
+    speed_mps : float
+        The speed through the water, m/s.
+    depth_m : float
+        Depth, m.
+    psi_rad : float
+        The present heading, rad, NED (the leg's velocity in the body frame).
+    t_s : float
+        Time, s (the bow's heading turns with it).
+    """
+    psi_d = wrap_angle(leg_heading_rad + SEARCH_YAW_RATE_RADPS * t_s)
+    hold_references(refs, psi_d, speed_mps * math.cos(leg_heading_rad - psi_rad), depth_m)
+    refs[REF_V_D] = speed_mps * math.sin(leg_heading_rad - psi_rad)
+    refs[REF_PSI_RATE_D] = SEARCH_YAW_RATE_RADPS
+
+
+@njit
 def net_following_step(p: NetFollowingParams, los_p, los_state, t_s, psi_rad, have_estimate, t_fit_s, fresh,
                        net_heading_rad, distance_m, model: NetModelInputs, search_heading_rad, unseen_s,
                        speed_scale, u_err, v_err, refs):  # fmt: skip
@@ -223,7 +256,8 @@ def net_following_step(p: NetFollowingParams, los_p, los_state, t_s, psi_rad, ha
             hold_references(refs, search_heading_rad, 0.0, p.depth_m)
             return WAIT, math.nan, los_state
         leg = expanding_square_leg((unseen_s - SEARCH_AFTER_S) / SEARCH_LEG_S)
-        hold_references(refs, wrap_angle(search_heading_rad + leg * math.pi / 2), SEARCH_SPEED_MPS, p.depth_m)
+        leg_heading = wrap_angle(search_heading_rad + leg * math.pi / 2)
+        search_references(refs, leg_heading, SEARCH_SPEED_MPS, p.depth_m, psi_rad, t_s)
         return SEARCH, math.nan, los_state
     if t_s - t_fit_s > p.net_timeout_s:
         hold_references(refs, net_heading_rad, 0.0, p.depth_m)

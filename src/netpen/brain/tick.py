@@ -47,6 +47,7 @@ from netpen.brain.actuation import (
     C_SPEED_SCALE,
     ControlParams,
     control_tick,
+    safety_heading,
     safety_store,
     sliding_telemetry,
 )
@@ -58,7 +59,17 @@ from netpen.brain.current_estimate import (
     current_report,
     current_update,
 )
-from netpen.brain.estimator import N_REJECT_RUN, N_REJECTED, N_REPEATS, N_TFIT, NAV_COASTING, NAV_OK
+from netpen.brain.estimator import (
+    N_CAND_PSI,
+    N_CAND_T,
+    N_HAVE_CAND,
+    N_REJECT_RUN,
+    N_REJECTED,
+    N_REPEATS,
+    N_TFIT,
+    NAV_COASTING,
+    NAV_OK,
+)
 from netpen.brain.frontend import (
     F_CLOSEST,
     F_DEPTH,
@@ -157,10 +168,15 @@ from netpen.brain.tasks import (
     curved_crosstrack,
     net_following_step,
     path_step,
+    search_references,
 )
 from netpen.brain.telemetry import TELEMETRY_KEYS
 from netpen.dvl_geometry import beam_points_d
 from netpen.frames import wrap_angle
+
+# a candidate plane this young (the filter's first clean fit, waiting for a second to confirm
+# it) stops the search's turn: the bow holds on it until the filter trusts it
+SEARCH_LOOK_S = 2.0
 
 # -- the phases a tick reports, by code: net following's, then the mission's (its own codes map
 # onto these), then reference tracking's (path following's are among them); the operator's are the
@@ -893,6 +909,32 @@ def reaction_offset_m(cmd, following) -> float:
 
 
 @njit
+def search_look(N, F, nav: NavParams, refs, leg_heading_rad, speed_mps, depth_m, t_s) -> None:
+    """The search's references (:func:`~netpen.brain.tasks.search_references`), except that a
+    candidate plane of the filter (a clean fit waiting for a second to confirm it) stops the turn:
+    the bow holds on the candidate's normal, without moving on, for :data:`SEARCH_LOOK_S`, so the
+    confirming ping comes from a net the turn would otherwise only sweep past.
+
+    Parameters
+    ----------
+    N, F : numpy.ndarray
+        The filter's state and the readings.
+    nav : NavParams
+        The navigation's parameters (without the filter: no candidates, the turn goes on).
+    refs : numpy.ndarray, shape (REF_SIZE,)
+        Written: the references.
+    leg_heading_rad, speed_mps, depth_m : float
+        The leg's heading (rad, NED), the speed through the water (m/s) and the depth (m).
+    t_s : float
+        Time, s.
+    """
+    if nav.kalman and N[N_HAVE_CAND] > 0 and t_s - N[N_CAND_T] < SEARCH_LOOK_S:
+        hold_references(refs, N[N_CAND_PSI], 0.0, depth_m)
+    else:
+        search_references(refs, leg_heading_rad, speed_mps, depth_m, F[F_YAW], t_s)
+
+
+@njit
 def mission_references(cmd, B, F, R, N, nav: NavParams, following, los_p, los_state, sea, speed_factor,
                        speed_scale, t_s, model, refs):  # fmt: skip
     """The references of the mission's mode: net following (at the mission's depth, speed scale
@@ -948,8 +990,8 @@ def mission_references(cmd, B, F, R, N, nav: NavParams, following, los_p, los_st
         )  # fmt: skip
         refs[REF_DEPTH_D] = cmd.depth_d_m
         return phase, distance, los_state
-    if cmd.mode == MODE_SEARCH:
-        hold_references(refs, cmd.heading_d_rad, cmd.surge_d_mps, cmd.depth_d_m)
+    if cmd.mode == MODE_SEARCH:  # the leg's heading, the bow turning round
+        search_look(N, F, nav, refs, cmd.heading_d_rad, cmd.surge_d_mps, cmd.depth_d_m, t_s)
     elif cmd.mode == MODE_ESCAPE:
         B[B_ESCAPE] = cmd.heading_d_rad
         hold_references(refs, cmd.heading_d_rad, 0.0, cmd.depth_d_m)
@@ -1264,6 +1306,8 @@ def tick_end(ctrl, nav: NavParams, sea_p, C, F, R, N, B, laws_state, sea, refs, 
     """
     remember_references(B, refs)
     safety_tick(ctrl.safety, C, F, R, N, nav, sea_p, sea, t_s, have_current, current_n_mps, current_e_mps)
+    if math.isnan(escape_rad):  # the heading the floor lets through (logged as psi_d)
+        refs[REF_PSI_D] = safety_heading(C, refs[REF_PSI_D])
     relative = refs[REF_RELATIVE] > 0.5
     u, v = front_feedback_velocity(F, relative)
     stale = front_velocity_stale(F, t_s, relative)
