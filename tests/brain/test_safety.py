@@ -9,9 +9,11 @@ from netpen.brain.actuation import ControlStage
 from netpen.brain.control import DOFS
 from netpen.brain.guidance import SpeedGovernorParams
 from netpen.brain.safety import (
+    AUTHORITY_DIRECTIONS,
     SAFETY_BREACH_M,
     SafetyParams,
     damping_n,
+    failure_row,
     holdable_speed_mps,
     nearest_return_m,
     safety_apply,
@@ -35,7 +37,7 @@ def params() -> SafetyParams:
 def test_model_is_the_brains_own(params):
     # M_11 = 90 + 54, M_22 = 90 + 72 (SPEC 2); reverse thrust is weaker than forward
     assert params.mass_kg == (144.0, 162.0)
-    ahead, astern = params.authority_n[0], params.authority_n[len(params.authority_n) // 2]
+    ahead, astern = params.authority_n[0], params.authority_n[AUTHORITY_DIRECTIONS // 2]
     assert astern < ahead
     assert astern == pytest.approx(4 * 75.0 * math.cos(math.pi / 4), rel=1e-6)  # 212 N
 
@@ -209,3 +211,17 @@ def test_manual_sticks_pass_through_the_floor(params):
     assert tau[0] == pytest.approx(b.bound_n)
     assert alloc.tau_achieved[0] <= b.bound_n + 1e-9
     assert stage.C[C_SAFE_ACTIVE] == 1.0
+
+
+def test_a_failed_thruster_lowers_the_away_authority_the_floor_counts_on(params):
+    # the front-starboard thruster (0) lost: the astern force is the three others' (the allocation
+    # the brain switches to), so the floor brakes with less and says the vehicle holds less
+    assert len(params.authority_n) == AUTHORITY_DIRECTIONS * (1 + 6)
+    assert failure_row(params, 0.0) == 0 and failure_row(params, 1.0) == 1 and failure_row(params, 4.0) == 3
+    healthy = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0)
+    failed = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0, failure_row(params, 1.0))
+    assert failed.away_n < healthy.away_n
+    assert failed.limit_mps < healthy.limit_mps
+    assert failed.margin_m < healthy.margin_m  # less deceleration: a longer stopping distance
+    vertical = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0, failure_row(params, 16.0))  # a vertical one
+    assert vertical.away_n == pytest.approx(healthy.away_n)

@@ -103,7 +103,9 @@ class SafetyParams(NamedTuple):
     mass_kg: tuple[float, float] = (144.0, 162.0)  # M_11, M_22 = M_RB + M_A of surge, sway
     damping_linear: tuple[float, float] = (250.0, 200.0)  # D_l of surge, sway (2.24)
     damping_quadratic: tuple[float, float] = (350.0, 350.0)  # D_q of surge, sway
-    authority_n: tuple = (1.0,) * AUTHORITY_DIRECTIONS  # max force along body angle 2 pi k / K, N
+    # max force along body angle 2 pi k / K, N: AUTHORITY_DIRECTIONS for the healthy allocator,
+    # then as many for each thruster failed alone (the allocation the brain switches to)
+    authority_n: tuple = (1.0,) * AUTHORITY_DIRECTIONS
 
 
 class SafetyBound(NamedTuple):
@@ -122,7 +124,7 @@ NO_BOUND = SafetyBound(math.nan, math.inf, math.nan, math.nan, math.nan, math.na
 
 
 @njit
-def authority_along_n(p: SafetyParams, angle_rad) -> float:
+def authority_along_n(p: SafetyParams, angle_rad, row: int = 0) -> float:
     """The allocator's horizontal force along a body direction, linear between samples.
 
     Parameters
@@ -131,6 +133,8 @@ def authority_along_n(p: SafetyParams, angle_rad) -> float:
         The floor's parameters (``authority_n``).
     angle_rad : float
         Body angle of the direction (0: ahead, pi/2: starboard), rad.
+    row : int, optional
+        Which allocation: 0 healthy, 1 + i thruster i failed (:func:`failure_row`).
 
     Returns
     -------
@@ -141,7 +145,34 @@ def authority_along_n(p: SafetyParams, angle_rad) -> float:
     x = (angle_rad % (2.0 * math.pi)) / (2.0 * math.pi) * k
     i = int(x) % k
     f = x - math.floor(x)
-    return (1.0 - f) * p.authority_n[i] + f * p.authority_n[(i + 1) % k]
+    base = row * k
+    return (1.0 - f) * p.authority_n[base + i] + f * p.authority_n[base + (i + 1) % k]
+
+
+@njit
+def failure_row(p: SafetyParams, failed_mask) -> int:
+    """The row of ``authority_n`` for the thrusters the ESC telemetry reports failed.
+
+    Parameters
+    ----------
+    p : SafetyParams
+        The floor's parameters.
+    failed_mask : float
+        Bit i set: thruster i failed.
+
+    Returns
+    -------
+    int
+        0 with none; 1 + i for the lowest failed thruster i (the allocation the brain switches to
+        handles one failure: :func:`netpen.brain.tick.brain_tick`); 0 where there is no such row.
+    """
+    mask = int(failed_mask)
+    if mask <= 0:
+        return 0
+    i = 0
+    while not (mask >> i) & 1:
+        i += 1
+    return i + 1 if (i + 2) * AUTHORITY_DIRECTIONS <= len(p.authority_n) else 0
 
 
 @njit
@@ -207,7 +238,7 @@ def stopping_distance_m(closing_mps, decel_mps2) -> float:
 
 
 @njit
-def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m) -> SafetyBound:
+def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m, row: int = 0) -> SafetyBound:
     """The bound (S.4) on the force toward the net.
 
     Parameters
@@ -224,6 +255,8 @@ def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m)
         c_n, the current onto the net, m/s.
     wave_m : float
         sigma_w, the measured wave excursion, m.
+    row : int, optional
+        The allocation's authority row (:func:`failure_row`; 0: healthy).
 
     Returns
     -------
@@ -231,7 +264,7 @@ def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m)
         The bound and what it was made of.
     """
     m, dl, dq = _along(p, alpha_rad)
-    full_away = authority_along_n(p, alpha_rad + math.pi)
+    full_away = authority_along_n(p, alpha_rad + math.pi, row)
     away = p.authority_fraction * full_away
     hold = damping_n(dl, dq, onto_mps) if onto_mps > 0.0 else 0.0
     a = max((away - hold) / m, SAFETY_MIN_DECEL_MPS2)  # (S.2)
@@ -244,7 +277,7 @@ def safety_bound(p: SafetyParams, d_m, alpha_rad, closing_mps, onto_mps, wave_m)
     # heading the floor turns to (squared up to a net near the bow, safety_heading_rad)
     alpha_hold = 0.0 if abs(wrap_angle(alpha_rad)) <= FACE_NET_MAX_RAD else alpha_rad
     _, dl_h, dq_h = _along(p, alpha_hold)
-    limit = holdable_speed_mps(dl_h, dq_h, authority_along_n(p, alpha_hold + math.pi))
+    limit = holdable_speed_mps(dl_h, dq_h, authority_along_n(p, alpha_hold + math.pi, row))
     return SafetyBound(alpha_rad, max(bound, -full_away), away, h, closing_mps, onto_mps, limit)
 
 

@@ -50,12 +50,12 @@ TELEMETRY_KEYS = (
     "tau_ff_y_n",
     "d_margin_m",  # the adaptive safety margin on d_d (guidance keeps d_d + this)
     "wave_period_s",  # the period the wave filter is tuned to (NaN: passing through)
-    "safety_active",  # 1 when the safety floor changed the demand (netpen.brain.safety; NaN: no net in sight)
+    "safety_active",  # 1: the floor changed the demand or required a push (netpen.brain.safety; NaN: no net)
     "safety_margin_m",  # its barrier h_s (S.1): distance beyond the floor less the stopping distance
     "safety_force_n",  # the force it moved away from the net along the normal (N)
     "safety_closing_mps",  # the closing speed toward the net it used
     "safety_onto_net_mps",  # the estimated current onto the net
-    "safety_limit_mps",  # the current onto the net the vehicle can hold (its away thrust against its damping)
+    "safety_limit_mps",  # the current onto the net it holds: away thrust vs damping, squared up to the net
     "safety_normal_rad",  # the net normal's heading toward the net
     *(f"s_{d}" for d in DOFS),  # sliding variables
     *(f"alpha_{d}" for d in DOFS),  # super-twisting gains

@@ -151,6 +151,7 @@ from netpen.brain.safety import (
     SAFETY_RAW_PINGS,
     SafetyParams,
     confirmed_return_m,
+    failure_row,
     nearest_return_m,
     normal_angle_rad,
     safety_bound,
@@ -1230,7 +1231,7 @@ def safety_tick(p: SafetyParams, C, F, R, N, nav: NavParams, sea_p, sea, t_s, ha
     normal = wrap_angle(psi + alpha)
     onto = current_n_mps * math.cos(normal) + current_e_mps * math.sin(normal) if have_current else 0.0
     C[C_SAFE_CURRENT_RAD] = math.atan2(current_e_mps, current_n_mps) if have_current else math.nan
-    b = safety_bound(p, d, alpha, closing, onto, wave_excursion_m(sea_p, sea))
+    b = safety_bound(p, d, alpha, closing, onto, wave_excursion_m(sea_p, sea), failure_row(p, C[C_FAILED]))
     safety_store(C, b)
     C[C_SAFE_NORMAL] = normal
     if onto > b.limit_mps:

@@ -92,8 +92,8 @@ METRICS: tuple[MetricInfo, ...] = (
     MetricInfo("collided", "Collided", "", "{}",
                "true when the clearance fell below metrics.collision_distance_m", "whole run"),
     MetricInfo("safety_active_fraction", "Safety floor active", "", "{:.1%}",
-               "share of the logged ticks where the safety floor changed the commanded force "
-               "(safety_active)", "whole run"),
+               "share of the logged ticks where the safety floor changed the commanded force or "
+               "required an away push (safety_active)", "whole run"),
     MetricInfo("current_beyond_s", "Current beyond the vehicle from", "s", "{:.1f}",
                "first time the brain's estimated current onto the net was beyond what its whole away "
                "thrust holds (safety_onto_net_mps > safety_limit_mps); NaN: never", "whole run"),

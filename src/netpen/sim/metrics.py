@@ -328,7 +328,8 @@ def safety_metrics(cols: dict) -> dict:
     Returns
     -------
     dict
-        ``safety_active_fraction`` (share of the logged ticks where the floor changed the demand),
+        ``safety_active_fraction`` (share of the logged ticks where the floor changed the demand or
+        required an away push),
         ``current_beyond_s`` (first time the brain's estimated current onto the net was beyond
         what its whole away thrust holds, s; NaN: never) and ``left_net_s`` (first tick of a
         leaving phase, ``abort`` or ``aborted``, s; NaN: never); all NaN where the log has no

@@ -737,13 +737,13 @@ def contact_context(scenario_toml: str) -> dict[str, Any]:
         net: 0 the bow, +-90 a side, 180 the stern), ``aspect`` (``"bow"`` within 45 deg, ``"stern"``
         beyond 135 deg, else ``"side"``), ``beams_max`` (the most DVL beams on the net in the
         :data:`CONTEXT_S` before), ``floor_saw_net`` (the safety floor had a net estimate then),
-        ``floor_acted`` (it changed the demand then), ``onto_net_mps`` and ``limit_mps`` (its
-        estimated current onto the net and the current its thrust holds, the largest then; NaN:
-        none), ``delivered`` (the mean share of the horizontal demand the allocation delivered then,
-        ``horizontal_scale``: below 1 the thrusters saturated and the whole horizontal demand, the
-        floor's push included, was scaled down), ``heading_alpha`` (the super-twisting heading
-        law's adaptive gain then, NaN for another law), ``peak_force_n`` and ``approach_speed_mps``
-        (the contact's).
+        ``floor_acted`` (it changed the demand or required a push then), ``onto_net_mps`` and
+        ``limit_mps`` (its estimated current onto the net and the current its thrust holds, the
+        largest then; NaN: none), ``delivered`` (the mean share of the horizontal demand the
+        allocation delivered then, ``horizontal_scale``: below 1 the thrusters saturated and the
+        demand beyond the floor's push, which is served first, was scaled down),
+        ``heading_alpha`` (the super-twisting heading law's adaptive gain then, NaN for another
+        law), ``peak_force_n`` and ``approach_speed_mps`` (the contact's).
     """
     from netpen.scenario import scenario_from_dict
     from netpen.sim.runner import simulate
