@@ -422,15 +422,20 @@ class ControlStage:
         # the safety floor's model: the brain's own mass, damping and authority along every direction
         angles = 2.0 * np.pi * np.arange(AUTHORITY_DIRECTIONS) / AUTHORITY_DIRECTIONS
         demands = 1e6 * np.stack([np.cos(angles), np.sin(angles), 0 * angles, 0 * angles], axis=1)
+
+        def table(allocate) -> tuple:
+            return tuple(float(np.hypot(*allocate(t).tau_achieved[:2])) for t in demands)
+
         # healthy, then each thruster failed alone (ArduSub mixes over every motor: no failures there)
-        allocations = [self._healthy_allocation] + [
-            self._healthy_allocation if self.ardusub is not None
-            else ThrustAllocator(vehicle.thrusters, failed=(i,)).allocate
-            for i in range(vehicle.thrusters.count)
-        ]  # fmt: skip
-        authority = tuple(
-            float(np.hypot(*alloc(t).tau_achieved[:2])) for alloc in allocations for t in demands
-        )
+        healthy = table(self._healthy_allocation)
+        n = vehicle.thrusters.count
+        if self.ardusub is not None:
+            failed = healthy * n
+        else:
+            failed = tuple(
+                x for i in range(n) for x in table(ThrustAllocator(vehicle.thrusters, failed=(i,)).allocate)
+            )
+        authority = healthy + failed
         self.safety = self._safety_settings._replace(
             mass_kg=(float(M[0, 0]), float(M[1, 1])), damping_linear=(float(D_l[0]), float(D_l[1])),
             damping_quadratic=(float(D_q[0]), float(D_q[1])), authority_n=authority,
