@@ -135,7 +135,7 @@ def test_the_pilot_gain_changes_in_flight():
     assert not stage.set_js_gain(0.5)
     fresh = _stage(vehicle, 0.5)
     np.testing.assert_array_equal(stage.authority_n, fresh.authority_n)
-    assert stage.safety.authority_n == fresh.safety.authority_n
+    np.testing.assert_array_equal(stage.safety.authority_n, fresh.safety.authority_n)
     assert stage.params.mix.js_gain == 0.5 and stage.escape_force_n == fresh.escape_force_n
     assert stage.C[0] == 12.5
     with pytest.raises(ValueError, match="js_gain"):
@@ -144,9 +144,10 @@ def test_the_pilot_gain_changes_in_flight():
     box = ControlStage(vehicle, {d: ("pid", {}) for d in DOFS}, SpeedGovernorParams())
     thrusters_authority = box.safety.authority_n
     box.use_mixer(ArduSubMixer(vehicle).kernel_params(0.5, 1.0))
-    assert box.safety.authority_n == fresh.safety.authority_n
+    np.testing.assert_array_equal(box.safety.authority_n, fresh.safety.authority_n)
     box.use_mixer(None)
-    assert box.params.mix.mode == 0 and box.safety.authority_n == thrusters_authority
+    assert box.params.mix.mode == 0
+    np.testing.assert_array_equal(box.safety.authority_n, thrusters_authority)
 
 
 def test_the_searched_share_agrees_with_the_closed_form(mixer):

@@ -37,7 +37,7 @@ def params() -> SafetyParams:
 def test_model_is_the_brains_own(params):
     # M_11 = 90 + 54, M_22 = 90 + 72 (SPEC 2); reverse thrust is weaker than forward
     assert params.mass_kg == (144.0, 162.0)
-    ahead, astern = params.authority_n[0], params.authority_n[AUTHORITY_DIRECTIONS // 2]
+    ahead, astern = params.authority_n[0, 0], params.authority_n[0, AUTHORITY_DIRECTIONS // 2]
     assert astern < ahead
     assert astern == pytest.approx(4 * 75.0 * math.cos(math.pi / 4), rel=1e-6)  # 212 N
 
@@ -216,8 +216,8 @@ def test_manual_sticks_pass_through_the_floor(params):
 def test_a_failed_thruster_lowers_the_away_authority_the_floor_counts_on(params):
     # the front-starboard thruster (0) lost: the astern force is the three others' (the allocation
     # the brain switches to), so the floor brakes with less and says the vehicle holds less
-    assert len(params.authority_n) == AUTHORITY_DIRECTIONS * (1 + 6)
-    assert failure_row(params, 0.0) == 0 and failure_row(params, 1.0) == 1 and failure_row(params, 4.0) == 3
+    assert params.authority_n.shape == (1 << 6, AUTHORITY_DIRECTIONS)  # a row per failure mask
+    assert failure_row(params, 0.0) == 0 and failure_row(params, 1.0) == 1 and failure_row(params, 4.0) == 4
     healthy = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0)
     failed = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0, failure_row(params, 1.0))
     assert failed.away_n < healthy.away_n
@@ -225,3 +225,16 @@ def test_a_failed_thruster_lowers_the_away_authority_the_floor_counts_on(params)
     assert failed.margin_m < healthy.margin_m  # less deceleration: a longer stopping distance
     vertical = safety_bound(params, 3.0, 0.0, 0.2, 0.2, 0.0, failure_row(params, 16.0))  # a vertical one
     assert vertical.away_n == pytest.approx(healthy.away_n)
+
+
+def test_two_failed_thrusters_leave_the_authority_of_the_two_left(params):
+    # front-port (1) and rear-starboard (2) lost: the two left both push along (1, -1)/sqrt(2) in
+    # {b}, so toward 45 deg starboard-ahead, square to that line, nothing is left (either
+    # failure alone still gives 100 N there); ahead, only their 75 N each at 45 deg
+    starboard_ahead, ahead = AUTHORITY_DIRECTIONS // 8, 0
+    both = params.authority_n[failure_row(params, 6.0)]
+    assert both[starboard_ahead] == pytest.approx(0.0, abs=1e-9)
+    for alone in (2.0, 4.0):
+        assert params.authority_n[failure_row(params, alone), starboard_ahead] == pytest.approx(100.0)
+    assert both[ahead] == pytest.approx(2 * 100.0 * math.cos(math.pi / 4), rel=1e-6)  # forward 100 N each
+    assert params.authority_n[failure_row(params, 63.0)].max() == 0.0  # every thruster lost

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 from netpen._jit import njit
-from netpen.brain.allocation import Allocation, ArduSubAllocation, ThrustAllocator, allocate_into
+from netpen.brain.allocation import Allocation, ArduSubAllocation, allocate_into, allocators_by_failure
 from netpen.brain.ardusub_mix import MixParams, allocate_ardusub_into, unused_mix_params
 from netpen.brain.control import PID, STA_THESIS, ControlLaw, ControlState, control_step, make_controller
 from netpen.brain.guidance import GovernorParams, SpeedGovernorParams, governor_params, governor_step
@@ -399,7 +399,9 @@ class ControlStage:
             dof: make_controller(kind, dof, overrides, vehicle)
             for dof, (kind, overrides) in controllers.items()
         }
-        self.allocator = ThrustAllocator(vehicle.thrusters)
+        # [m]: the allocation without the thrusters of failure mask m ([0]: healthy)
+        self.allocators_by_failure = allocators_by_failure(vehicle.thrusters)
+        self.allocator = self.allocators_by_failure[0]
         self._healthy = self.allocator  # without failures: the authorities' allocation
         self._governor = governor_params(governor)
         self._safety_settings = safety or SafetyParams()
@@ -424,18 +426,14 @@ class ControlStage:
         demands = 1e6 * np.stack([np.cos(angles), np.sin(angles), 0 * angles, 0 * angles], axis=1)
 
         def table(allocate) -> tuple:
-            return tuple(float(np.hypot(*allocate(t).tau_achieved[:2])) for t in demands)
+            # the delivered force's component along the demand (off it where thrusters are lost)
+            return tuple(max(0.0, float(allocate(t).tau_achieved[:2] @ t[:2]) / 1e6) for t in demands)
 
-        # healthy, then each thruster failed alone (ArduSub mixes over every motor: no failures there)
-        healthy = table(self._healthy_allocation)
-        n = vehicle.thrusters.count
+        # a row per failure mask, [0] healthy (ArduSub mixes over every motor: the healthy row only)
         if self.ardusub is not None:
-            failed = healthy * n
+            authority = np.array([table(self._healthy_allocation)])
         else:
-            failed = tuple(
-                x for i in range(n) for x in table(ThrustAllocator(vehicle.thrusters, failed=(i,)).allocate)
-            )
-        authority = healthy + failed
+            authority = np.array([table(a.allocate) for a in self.allocators_by_failure])
         self.safety = self._safety_settings._replace(
             mass_kg=(float(M[0, 0]), float(M[1, 1])), damping_linear=(float(D_l[0]), float(D_l[1])),
             damping_quadratic=(float(D_q[0]), float(D_q[1])), authority_n=authority,
@@ -512,7 +510,7 @@ class ControlStage:
 
     def reset(self) -> None:
         """Restore the allocation without failures, full speed, the laws and the held thrust."""
-        self.allocator = ThrustAllocator(self.vehicle.thrusters)
+        self.allocator = self.allocators_by_failure[0]
         for c in self.controllers.values():
             c.reset()
         self.C = control_state()
@@ -553,7 +551,7 @@ class ControlStage:
         """
         if failed == self.allocator.failed:
             return False
-        self.allocator = ThrustAllocator(self.vehicle.thrusters, failed=failed)
+        self.allocator = self.allocators_by_failure[sum(1 << i for i in failed)]
         return True
 
     def direct(self, fractions: np.ndarray) -> tuple[np.ndarray, Allocation]:

@@ -314,3 +314,39 @@ class ArduSubAllocation:
             achieved,
         )
         return Allocation(forces, commands, achieved, s_h, s_v, s_x)
+
+
+def failed_thrusters(failed_mask: int) -> tuple[int, ...]:
+    """The 0-based thruster indices in an ESC failure mask (bit i set: thruster i failed).
+
+    Parameters
+    ----------
+    failed_mask : int
+        The mask.
+
+    Returns
+    -------
+    tuple of int
+        The failed thrusters, ascending.
+    """
+    return tuple(i for i in range(int(failed_mask).bit_length()) if (int(failed_mask) >> i) & 1)
+
+
+def allocators_by_failure(thrusters: ThrusterConfig) -> tuple[ThrustAllocator, ...]:
+    """One allocator per set of failed thrusters, indexed by its failure mask.
+
+    Entry 0 is the healthy allocation; entry m has the thrusters of mask m removed. What the brain
+    switches to when its ESC telemetry reports a failure, whatever the number of failed thrusters
+    (2^n allocators: 64 for six thrusters, 256 for eight, ~0.3 ms each).
+
+    Parameters
+    ----------
+    thrusters : ThrusterConfig
+        Thruster geometry and limits.
+
+    Returns
+    -------
+    tuple of ThrustAllocator
+        ``[m]``: the allocator without the thrusters of mask ``m``.
+    """
+    return tuple(ThrustAllocator(thrusters, failed=failed_thrusters(m)) for m in range(1 << thrusters.count))

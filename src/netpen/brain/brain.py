@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from netpen.brain.actuation import C_HSCALE, ControlStage
-from netpen.brain.allocation import ThrustAllocator
 from netpen.brain.ardusub_mix import MixParams
 from netpen.brain.control import DOFS
 from netpen.brain.current_estimate import WaterCurrentEstimate
@@ -302,8 +301,7 @@ class Brain:
             if sup is not None
             else mission_plan(MissionParams(), CameraConfig(), g.distance_m, g.direction)
         )
-        thrusters = cfg.vehicle.thrusters
-        a = ThrustAllocator(thrusters)
+        a = self.control.allocators_by_failure[0]
         pf = self.path_following
         # a placeholder path for the other tasks (brain_tick reads it only when following a path)
         path = (pf or PathReferences(g, Path([[0.0, 0.0], [1.0, 0.0]]), 0.0, self.dt_s)).record
@@ -313,7 +311,7 @@ class Brain:
             self.sea.params, self.current.params, sup is not None, cfg.task == "reference_tracking",
             self._schedule, cfg.task == "path_following", path, mission, plan, self.dt_s,
             (a.B_pinv, a.B, a.lo, a.hi),
-            np.stack([ThrustAllocator(thrusters, failed=(i,)).B_pinv for i in range(thrusters.count)]),
+            np.stack([failed.B_pinv for failed in self.control.allocators_by_failure]),
         )  # fmt: skip
 
     def records(self) -> TickRecords:

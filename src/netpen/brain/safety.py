@@ -69,6 +69,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from netpen._jit import njit
 from netpen.frames import wrap_angle
 
@@ -103,9 +105,9 @@ class SafetyParams(NamedTuple):
     mass_kg: tuple[float, float] = (144.0, 162.0)  # M_11, M_22 = M_RB + M_A of surge, sway
     damping_linear: tuple[float, float] = (250.0, 200.0)  # D_l of surge, sway (2.24)
     damping_quadratic: tuple[float, float] = (350.0, 350.0)  # D_q of surge, sway
-    # max force along body angle 2 pi k / K, N: AUTHORITY_DIRECTIONS for the healthy allocator,
-    # then as many for each thruster failed alone (the allocation the brain switches to)
-    authority_n: tuple = (1.0,) * AUTHORITY_DIRECTIONS
+    # [m, k]: max force along body angle 2 pi k / K, N (K = AUTHORITY_DIRECTIONS), of the allocation
+    # without the thrusters of failure mask m (the one the brain switches to; row 0 healthy)
+    authority_n: np.ndarray = np.ones((1, AUTHORITY_DIRECTIONS))
 
 
 class SafetyBound(NamedTuple):
@@ -145,8 +147,7 @@ def authority_along_n(p: SafetyParams, angle_rad, row: int = 0) -> float:
     x = (angle_rad % (2.0 * math.pi)) / (2.0 * math.pi) * k
     i = int(x) % k
     f = x - math.floor(x)
-    base = row * k
-    return (1.0 - f) * p.authority_n[base + i] + f * p.authority_n[base + (i + 1) % k]
+    return (1.0 - f) * p.authority_n[row, i] + f * p.authority_n[row, (i + 1) % k]
 
 
 @njit
@@ -163,16 +164,11 @@ def failure_row(p: SafetyParams, failed_mask) -> int:
     Returns
     -------
     int
-        0 with none; 1 + i for the lowest failed thruster i (the allocation the brain switches to
-        handles one failure: :func:`netpen.brain.tick.brain_tick`); 0 where there is no such row.
+        The mask itself, the row of the allocation the brain switches to; 0 (healthy) with none,
+        or where the table has that row only (ArduSub's mixer mixes over every motor).
     """
     mask = int(failed_mask)
-    if mask <= 0:
-        return 0
-    i = 0
-    while not (mask >> i) & 1:
-        i += 1
-    return i + 1 if (i + 2) * AUTHORITY_DIRECTIONS <= len(p.authority_n) else 0
+    return mask if 0 < mask < p.authority_n.shape[0] else 0
 
 
 @njit

@@ -286,9 +286,10 @@ class BrainSetup(NamedTuple):
     plan: MissionPlan
     dt_s: float  # the control period
     allocation: tuple  # the healthy allocation (B_pinv, B, lo, hi)
-    # the allocation without thruster i, [i] (ThrustAllocator(failed=(i,)).B_pinv): what the
-    # brain switches to when its ESC telemetry reports that thruster failed
-    single_failure_pinv: np.ndarray
+    # [m]: the allocation's B_pinv without the thrusters of failure mask m
+    # (allocation.allocators_by_failure): what the brain switches to when its ESC telemetry
+    # reports those thrusters failed ([0]: healthy)
+    failure_pinv: np.ndarray
 
 
 class TickRecords(NamedTuple):
@@ -1408,8 +1409,8 @@ def brain_tick(setup: BrainSetup, t_s, F, R, N, B, C, M, laws_state, los_state, 
             speed_scale, t_s, model, refs,
         )  # fmt: skip
     B_pinv, B_alloc, lo, hi = setup.allocation
-    if C[C_FAILED] > 0:  # the allocation without the thruster the ESC telemetry reports failed
-        B_pinv = setup.single_failure_pinv[int(math.log2(C[C_FAILED]))]
+    if C[C_FAILED] > 0:  # the allocation without the thrusters the ESC telemetry reports failed
+        B_pinv = setup.failure_pinv[int(C[C_FAILED])]
     have_current = not math.isnan(current.north_mps)
     cn, ce = (current.north_mps, current.east_mps) if have_current else (0.0, 0.0)
     laws_state, sea, nav_status = tick_end(
