@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from netpen.brain.control import PidController, PidGains
+from netpen.brain.safety import holdable_speed_mps
 from netpen.brain.sea import (
     NotchState,
     SeaParams,
     SeaState,
     feedforward_n,
-    hold_speed_mps,
     margin_target_m,
     notch_coefficients,
     notch_step,
@@ -122,7 +122,7 @@ def test_feedforward_removes_the_currents_steady_state_integral_load():
 
 def test_the_margin_follows_what_the_thrust_can_hold():
     p = SeaParams(adaptive_distance=True, max_margin_m=1.0, **ARGUS)
-    u_hold = hold_speed_mps(250.0, 350.0, 0.8 * 212.1)
+    u_hold = holdable_speed_mps(250.0, 350.0, 0.8 * 212.1)
     assert 250 * u_hold + 350 * u_hold**2 == pytest.approx(0.8 * 212.1)
     calm = SeaState()
     assert margin_target_m(p, calm, 0.0, 0.0, 0.0, 8.0) == 0.0

@@ -154,7 +154,7 @@ def test_the_floor_metrics_and_the_approach_speed():
         "safety_limit_mps": np.full(t.size, 0.45),
         "phase": np.where(t >= 6.0, "abort", "follow").astype(object),
     }
-    m = safety_metrics(cols)
+    m = safety_metrics(cols, 5.0)
     assert m["safety_active_fraction"] == pytest.approx(0.2)
     assert m["current_beyond_s"] == pytest.approx(5.0) and m["left_net_s"] == pytest.approx(6.0)
     closing = Clearance(np.maximum(2.0 - 0.25 * t, 0.3), np.zeros(t.size, int), ("side wall",))

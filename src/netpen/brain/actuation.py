@@ -57,7 +57,10 @@ from netpen.brain.safety import (
     AUTHORITY_DIRECTIONS,
     SafetyBound,
     SafetyParams,
+    authority_along_n,
     damping_n,
+    failure_row,
+    leave_push_s,
     safety_apply,
     safety_heading_rad,
     safety_push,
@@ -108,7 +111,8 @@ C_SAFE_PINGS = (
 )
 C_SAFE_PING_TS = 31  # and their times, s [3]
 C_SAFE_CURRENT_RAD = 34  # the direction the estimated current flows toward, rad, NED (NaN: none)
-C_SIZE = 35
+C_SAFE_PINNED_T = 35  # since when inside the barrier at full thrust, not opening it, s (NaN: not)
+C_SIZE = 36
 
 
 def control_state() -> np.ndarray:
@@ -326,8 +330,13 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     s3 = ControlState(s3.integral, s3_next.last_command, s3_next.s, s3.alpha, s3.v) if search else s3_next
     # the floor under every task: the laws' anti-windup sees what it let through, its push served first
     push_x, push_y = safety_enforce(C, tau)
-    if escaping:  # the escape's own push is away from the net; its turn comes before anything else
-        push_x = push_y = 0.0
+    if escaping:
+        # the escape's own push away from the net comes first, at most the share of the authority
+        # along it the floor counts on, so the bow's turn (served next) cannot starve it
+        row = failure_row(p.safety, C[C_FAILED])
+        cap = p.safety.authority_fraction * authority_along_n(p.safety, escape_rad - psi_rad, row)
+        scale = min(1.0, cap / p.escape_force_n) if p.escape_force_n > 0.0 else 0.0
+        push_x, push_y = scale * tau[0], scale * tau[1]
     if blind_hold and push_x == 0.0 and push_y == 0.0:  # the hold against the current comes first too
         push_x, push_y = tau[0], tau[1]
     first = sea and sea_p.surge_priority  # distance keeping first
@@ -437,6 +446,7 @@ class ControlStage:
         self.safety = self._safety_settings._replace(
             mass_kg=(float(M[0, 0]), float(M[1, 1])), damping_linear=(float(D_l[0]), float(D_l[1])),
             damping_quadratic=(float(D_q[0]), float(D_q[1])), authority_n=authority,
+            leave_push_s=leave_push_s(float(M[0, 0]), float(D_l[0]), float(D_q[0]), self.escape_force_n),
         )  # fmt: skip
         self.params = ControlParams(
             tuple(self.controllers[d].law for d in ORDER), self._governor, self.escape_force_n,

@@ -21,7 +21,7 @@ four-thruster layout shares its thrusters between surge and sway, so what is lef
 the diamond |X| / X_max + |Y| / Y_max <= 1, with ``reserve`` of each axis's authority in the
 direction demanded (the rest is the waves'). The along-net speed is then the desired one,
 U_d times the current speed-up of :func:`netpen.brain.sea.speed_factor`, or the speed whose
-sway damping is the sway force left (:func:`netpen.brain.sea.hold_speed_mps`) when that is
+sway damping is the sway force left (:func:`netpen.brain.safety.holdable_speed_mps`) when that is
 less.
 
 The lap, the steps and the rest (:func:`predict_mission`)
@@ -57,7 +57,8 @@ from typing import NamedTuple
 import numpy as np
 
 from netpen.brain.mission import EventCode
-from netpen.brain.sea import hold_speed_mps, speed_factor
+from netpen.brain.safety import holdable_speed_mps
+from netpen.brain.sea import speed_factor
 
 
 class VehicleTiming(NamedTuple):
@@ -133,7 +134,7 @@ def along_net_speed_mps(v: VehicleTiming, sea, net_heading_rad, sign: float, cur
         share = max(0.0, 1.0 - abs(x) / x_max) if x_max > 0.0 else 0.0
         y_port = v.authority_y_n if math.isnan(v.authority_port_y_n) else v.authority_port_y_n
         y_left = v.reserve * (v.authority_y_n if sign > 0 else y_port) * share  # a vectored layout's diamond
-        fastest = along + hold_speed_mps(v.damping_linear_v, v.damping_quadratic_v, y_left)
+        fastest = along + holdable_speed_mps(v.damping_linear_v, v.damping_quadratic_v, y_left)
         if along > wanted:  # the current alone carries it faster: the sway holds it back
             fastest = max(fastest, wanted)
         out[i] = max(0.0, min(wanted, fastest))
@@ -182,7 +183,7 @@ def lap_time_s(v: VehicleTiming, sea, radius_m: float, sign: float, current_n: f
 
 def heave_speed_mps(v: VehicleTiming) -> float:
     """The vertical speed the heave authority holds against the damping (2.24), m/s."""
-    return hold_speed_mps(v.damping_linear_w, v.damping_quadratic_w, v.authority_z_n)
+    return holdable_speed_mps(v.damping_linear_w, v.damping_quadratic_w, v.authority_z_n)
 
 
 def vertical_time_s(v: VehicleTiming, mission, bands_m, depth_now_m: float) -> tuple[float, float, float]:

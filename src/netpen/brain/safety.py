@@ -108,6 +108,8 @@ class SafetyParams(NamedTuple):
     # [m, k]: max force along body angle 2 pi k / K, N (K = AUTHORITY_DIRECTIONS), of the allocation
     # without the thrusters of failure mask m (the one the brain switches to; row 0 healthy)
     authority_n: np.ndarray = np.ones((1, AUTHORITY_DIRECTIONS))
+    # how long a task that leaves the net blind pushes away before it holds station (leave_push_s)
+    leave_push_s: float = 12.0
 
 
 class SafetyBound(NamedTuple):
@@ -188,6 +190,34 @@ def damping_n(dl, dq, v_mps) -> float:
         The force, N.
     """
     return dl * v_mps + dq * v_mps * abs(v_mps)
+
+
+# how far a task that leaves the net blind pushes away from it before it holds station, m: well
+# past the floor and the stopping distance, well short of the far side of a pen (20 m and more)
+LEAVE_CLEAR_M = 5.0
+
+
+def leave_push_s(mass_kg: float, dl: float, dq: float, escape_force_n: float) -> float:
+    """How long the escape push takes a vehicle :data:`LEAVE_CLEAR_M` from the net, by the brain's
+    own model: the distance at the steady speed the push holds through the water (2.24), plus the
+    time constant M / D_l of reaching it.
+
+    Parameters
+    ----------
+    mass_kg : float
+        M_11 = M_RB + M_A of surge, kg.
+    dl, dq : float
+        Linear and quadratic damping of surge, N s/m and N s^2/m^2.
+    escape_force_n : float
+        The escape push, N.
+
+    Returns
+    -------
+    float
+        The time, s (infinite without a push).
+    """
+    speed = holdable_speed_mps(dl, dq, escape_force_n)
+    return LEAVE_CLEAR_M / speed + mass_kg / dl if speed > 0.0 else math.inf
 
 
 @njit

@@ -61,6 +61,7 @@ from typing import NamedTuple
 
 from netpen._jit import njit
 from netpen.brain.current_estimate import water_velocity_ne
+from netpen.brain.safety import holdable_speed_mps
 
 
 class SeaParams(NamedTuple):
@@ -308,27 +309,6 @@ def notch_step(coef, x: float, st: NotchState):
 
 
 @njit
-def hold_speed_mps(d_linear: float, d_quadratic: float, force_n: float) -> float:
-    """The relative speed u whose damping D_l u + D_q u^2 (2.24) is ``force_n``.
-
-    Parameters
-    ----------
-    d_linear, d_quadratic : float
-        Linear (N s/m) and quadratic (N s^2/m^2) damping of the DOF.
-    force_n : float
-        Force, N (>= 0).
-
-    Returns
-    -------
-    float
-        u >= 0, m/s.
-    """
-    if d_quadratic <= 0.0:
-        return force_n / d_linear
-    return (-d_linear + math.sqrt(d_linear * d_linear + 4.0 * d_quadratic * force_n)) / (2.0 * d_quadratic)
-
-
-@njit
 def margin_target_m(p: SeaParams, st: SeaState, current_n: float, current_e: float, net_heading_rad: float,
                     period_s: float) -> float:  # fmt: skip
     """The margin on d_d the sea asks for facing the net now and ahead (module docstring).
@@ -351,7 +331,7 @@ def margin_target_m(p: SeaParams, st: SeaState, current_n: float, current_e: flo
     float
         Target margin in [0, ``max_margin_m``], m.
     """
-    u_hold = hold_speed_mps(p.damping_linear_u, p.damping_quadratic_u, p.reserve * p.reverse_authority_n)
+    u_hold = holdable_speed_mps(p.damping_linear_u, p.damping_quadratic_u, p.reserve * p.reverse_authority_n)
     wave = 2.0 * math.sqrt(max(st.spectrum.m0, 0.0))
     side = 1.0 if p.starboard else -1.0
     worst = 0.0

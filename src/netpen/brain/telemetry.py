@@ -56,6 +56,7 @@ TELEMETRY_KEYS = (
     "safety_closing_mps",  # the closing speed toward the net it used
     "safety_onto_net_mps",  # the estimated current onto the net
     "safety_limit_mps",  # the current onto the net it holds: away thrust vs damping, squared up to the net
+    "safety_pinned_s",  # how long inside its barrier at full thrust without opening it (0: not; NaN: no net)
     "safety_normal_rad",  # the net normal's heading toward the net
     *(f"s_{d}" for d in DOFS),  # sliding variables
     *(f"alpha_{d}" for d in DOFS),  # super-twisting gains

@@ -31,6 +31,7 @@ from netpen.brain.actuation import (
     C_FF_Y,
     C_HSCALE,
     C_SAFE_ACTIVE,
+    C_SAFE_ALPHA,
     C_SAFE_BEYOND_T,
     C_SAFE_CLOSING,
     C_SAFE_CURRENT_RAD,
@@ -42,6 +43,7 @@ from netpen.brain.actuation import (
     C_SAFE_ONTO,
     C_SAFE_PING_TS,
     C_SAFE_PINGS,
+    C_SAFE_PINNED_T,
     C_SAFE_RATE,
     C_SAFE_T_LAST,
     C_SPEED_SCALE,
@@ -62,6 +64,7 @@ from netpen.brain.current_estimate import (
 from netpen.brain.estimator import (
     N_CAND_PSI,
     N_CAND_T,
+    N_FROZEN,
     N_HAVE_CAND,
     N_REJECT_RUN,
     N_REJECTED,
@@ -202,6 +205,8 @@ THRUSTERS_REPORT_FAILURE, THRUSTERS_HEALTHY, ESCAPE_THRUSTERS_FAILED, THRUSTERS_
 )  # fmt: skip
 # net following leaves the net as the inspection's escape does: its ascent lead and surface
 LEAVE_LEAD_M, LEAVE_SURFACE_M = MissionParams().ascend_lead_m, MissionParams().surface_depth_m
+# net following leaves a net it has lost for this long (the inspection's lost-net timeout)
+LEAVE_LOST_S = MissionParams().lost_net_timeout_s
 HIT_MAX_AGE_S = 1.0  # the safety floor trusts beam hits this young (five pings at 5 Hz)
 
 # -- the tick state: one float array, a name for every slot ---------------------------------------
@@ -221,9 +226,11 @@ B_NOTES = B_LAST_REFS + REF_SIZE  # the queued notes, NOTES_MAX rows of (t_s, co
 NOTES_MAX = 8  # (identical notes are queued once: a tick sees at most a few)
 (
     B_UNSEEN_T, B_UNSEEN_PSI,  # since when net following has no estimate (s; NaN: it has), the heading then
-    B_LEFT_T, B_LEFT_DEPTH,  # when net following left the net beyond the vehicle (s; NaN: not), the depth
-) = range(B_NOTES + 3 * NOTES_MAX, B_NOTES + 3 * NOTES_MAX + 4)  # fmt: skip
-B_SIZE = B_NOTES + 3 * NOTES_MAX + 4
+    # when net following left the net (s; NaN: not), the heading it left on (rad, NED), until when
+    # it pushes away (s; infinite: to the surface), and whether it has reached the surface (0/1)
+    B_LEFT_T, B_LEFT_HEADING, B_PUSH_UNTIL, B_SURFACED,
+) = range(B_NOTES + 3 * NOTES_MAX, B_NOTES + 3 * NOTES_MAX + 6)  # fmt: skip
+B_SIZE = B_NOTES + 3 * NOTES_MAX + 6
 
 # -- the slots of a telemetry row (TELEMETRY_KEYS) this module fills ------------------------------
 (
@@ -247,6 +254,7 @@ T_SAFE_ACTIVE, T_SAFE_MARGIN, T_SAFE_FORCE, T_SAFE_CLOSING, T_SAFE_ONTO, T_SAFE_
         "safety_limit_mps", "safety_normal_rad",
     )
 )  # fmt: skip
+T_SAFE_PINNED = TELEMETRY_KEYS.index("safety_pinned_s")
 T_S = tuple(TELEMETRY_KEYS.index(f"s_{d}") for d in CONTROL_ORDER)  # by control_tick's DOF order
 T_ALPHA = tuple(TELEMETRY_KEYS.index(f"alpha_{d}") for d in CONTROL_ORDER)
 
@@ -600,6 +608,52 @@ def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea,
 
 
 @njit
+def current_beyond(C, t_s, for_s) -> bool:
+    """Whether the estimated current onto the net has been beyond what the whole away thrust
+    holds for ``for_s`` (:func:`safety_tick`'s measure).
+
+    Parameters
+    ----------
+    C : numpy.ndarray
+        The control stage (the floor's memory).
+    t_s : float
+        Time, s.
+    for_s : float
+        How long, s.
+
+    Returns
+    -------
+    bool
+        True when it has.
+    """
+    return math.isfinite(C[C_SAFE_BEYOND_T]) and t_s - C[C_SAFE_BEYOND_T] >= for_s
+
+
+@njit
+def sea_beyond(C, t_s, for_s) -> bool:
+    """Whether the sea has been beyond the vehicle for ``for_s``: the estimated current beyond its
+    away thrust (:func:`current_beyond`), or the vehicle pinned inside the floor's barrier at full
+    thrust, not opening it (:func:`safety_tick`), whatever its model says it holds.
+
+    Parameters
+    ----------
+    C : numpy.ndarray
+        The control stage (the floor's memory).
+    t_s : float
+        Time, s.
+    for_s : float
+        How long, s.
+
+    Returns
+    -------
+    bool
+        True when it has.
+    """
+    pinned = math.isfinite(C[C_SAFE_PINNED_T]) and t_s - C[C_SAFE_PINNED_T] >= for_s
+    return pinned or current_beyond(C, t_s, for_s)
+
+
+@njit
 def downstream_rad(C, toward_net_rad) -> float:
     """Where the sea beyond the vehicle leaves from: the estimated current's direction, so the
     escape (its opposite) heads upstream, bow into the current, where the vehicle's strongest
@@ -624,12 +678,14 @@ def downstream_rad(C, toward_net_rad) -> float:
 @njit
 def net_task_references(B, C, F, R, N, nav: NavParams, safety_p: SafetyParams, following, los_p, los_state,
                         sea, speed_factor, speed_scale, t_s, model, refs):  # fmt: skip
-    """The net-following task's references: :func:`net_references`, unless the sea is beyond the
-    vehicle, where it leaves the net as the inspection's escape does (upstream,
-    :func:`downstream_rad`).
+    """The net-following task's references: :func:`net_references`, unless it must leave the net,
+    which it does as the inspection's escape does (upstream, :func:`downstream_rad`).
 
-    Beyond the vehicle is the safety floor's measure (:func:`safety_tick`: the estimated current
-    onto the net beyond what the whole away thrust holds) for ``safety_p.beyond_s``. From then
+    It leaves when the sea is beyond the vehicle for ``safety_p.beyond_s`` by the safety floor's
+    measure (:func:`safety_tick`: the estimated current onto the net beyond what the whole away
+    thrust holds, or the vehicle pinned inside the barrier at full thrust), and when it is blind
+    near the net: the DVL frozen, or the net lost (no fit) for :data:`LEAVE_LOST_S` after its
+    ``net_timeout_s`` (the inspection leaves on both too). From then
     on the escape pushes away from the net along its normal while the bow turns away
     (``B[B_ESCAPE]``, the control stage's escape force) and the depth reference leads the depth
     up by the inspection's ``ascend_lead_m`` (phase "abort"); at the surface (shallower than
@@ -659,14 +715,30 @@ def net_task_references(B, C, F, R, N, nav: NavParams, safety_p: SafetyParams, f
         The LOS law's new state.
     """
     if math.isnan(B[B_LEFT_T]):
-        beyond_t = C[C_SAFE_BEYOND_T]
-        if not (safety_p.enabled and math.isfinite(beyond_t) and t_s - beyond_t >= safety_p.beyond_s):
+        have, t_fit, _, heading, _, _ = net_estimate(R, N, nav, t_s)
+        blind = have and (N[N_FROZEN] > 0.0 or t_s - t_fit > following.net_timeout_s + LEAVE_LOST_S)
+        beyond = safety_p.enabled and sea_beyond(C, t_s, safety_p.beyond_s)
+        if not (blind or beyond):
             return net_references(B, F, R, N, nav, following, los_p, los_state, sea, speed_factor,
                                   speed_scale, t_s, 1.0, 0.0, model, refs)  # fmt: skip
-        B[B_LEFT_T], B[B_LEFT_DEPTH] = t_s, F[F_DEPTH]
-        B[B_ESCAPE] = wrap_angle(downstream_rad(C, C[C_SAFE_NORMAL]) + math.pi)
-    hold_references(refs, B[B_ESCAPE], 0.0, max(0.0, F[F_DEPTH] - LEAVE_LEAD_M))
-    surfaced = F[F_DEPTH] < LEAVE_SURFACE_M
+        B[B_LEFT_T], B[B_SURFACED] = t_s, 0.0
+        toward_net = heading if math.isnan(C[C_SAFE_NORMAL]) else C[C_SAFE_NORMAL]
+        # beyond the vehicle: upstream, bow into the current. Blind in a sea it holds: straight away
+        # from the net it was at (upstream may run along that net), backing off with the bow (the
+        # DVL) on the net, so the floor sees it again the moment the DVL does
+        if beyond:
+            B[B_LEFT_HEADING] = B[B_ESCAPE] = wrap_angle(downstream_rad(C, toward_net) + math.pi)
+        else:
+            B[B_LEFT_HEADING], B[B_ESCAPE] = toward_net, wrap_angle(toward_net + math.pi)
+        # beyond the vehicle the push is what holds it off the downstream wall: to the surface;
+        # blind, far enough from the net (it would carry the vehicle across the pen)
+        B[B_PUSH_UNTIL] = math.inf if beyond else t_s + safety_p.leave_push_s
+    if B[B_SURFACED] == 0.0 and F[F_DEPTH] < LEAVE_SURFACE_M:
+        B[B_SURFACED] = 1.0
+    if B[B_SURFACED] > 0.0 or t_s >= B[B_PUSH_UNTIL]:  # hold station, bow on the heading it left on
+        B[B_ESCAPE] = math.nan
+    surfaced = B[B_SURFACED] > 0.0
+    hold_references(refs, B[B_LEFT_HEADING], 0.0, 0.0 if surfaced else max(0.0, F[F_DEPTH] - LEAVE_LEAD_M))
     return (NET_ABORTED if surfaced else NET_ABORT), math.nan, los_state
 
 
@@ -816,8 +888,7 @@ def inspection_notes(B, F, R, N, C, nav: NavParams, current_p, safety_p, abort_o
     elif kind == REPORT_CHANGED:
         mission, n = mission_note(mission, t_s, CURRENT_CHANGED, speed, toward, was, events, n)
     failed_mask = C[C_FAILED]
-    beyond_t = C[C_SAFE_BEYOND_T]
-    if have and safety_p.enabled and math.isfinite(beyond_t) and t_s - beyond_t >= safety_p.beyond_s:
+    if have and safety_p.enabled and current_beyond(C, t_s, safety_p.beyond_s):
         toward_deg = float(round(math.degrees(C[C_SAFE_NORMAL])) % 360)
         mission, n = mission_escape(mission, t_s, downstream_rad(C, heading), ESCAPE_CURRENT, C[C_SAFE_ONTO],
                                     toward_deg, C[C_SAFE_LIMIT], events, n)  # fmt: skip
@@ -1150,6 +1221,10 @@ def telemetry_row(tel, t_s, F, R, N, C, nav: NavParams, d_d_m, yaw_bias_rad, ref
     )  # fmt: skip
     tel[T_SAFE_CLOSING], tel[T_SAFE_ONTO] = C[C_SAFE_CLOSING], C[C_SAFE_ONTO]
     tel[T_SAFE_LIMIT], tel[T_SAFE_NORMAL] = C[C_SAFE_LIMIT], C[C_SAFE_NORMAL]
+    if math.isnan(C[C_SAFE_ALPHA]):
+        tel[T_SAFE_PINNED] = math.nan
+    else:
+        tel[T_SAFE_PINNED] = 0.0 if math.isnan(C[C_SAFE_PINNED_T]) else t_s - C[C_SAFE_PINNED_T]
     tel[T_D_FIT] = fit_distance_m(R, N, nav)
     if nav.kalman:
         tel[T_NAV_AGE] = t_s - N[N_TFIT] if math.isfinite(N[N_TFIT]) else math.nan
@@ -1216,7 +1291,7 @@ def safety_tick(p: SafetyParams, C, F, R, N, nav: NavParams, sea_p, sea, t_s, ha
         d = min(d, raw)
     if not math.isfinite(d):
         safety_store(C, NO_BOUND)
-        C[C_SAFE_BEYOND_T] = C[C_SAFE_D_LAST] = C[C_SAFE_RATE] = math.nan
+        C[C_SAFE_BEYOND_T] = C[C_SAFE_PINNED_T] = C[C_SAFE_D_LAST] = C[C_SAFE_RATE] = math.nan
         return
     if math.isfinite(C[C_SAFE_D_LAST]) and t_s > C[C_SAFE_T_LAST]:  # the distance's rate, low-passed
         dt = t_s - C[C_SAFE_T_LAST]
@@ -1240,6 +1315,13 @@ def safety_tick(p: SafetyParams, C, F, R, N, nav: NavParams, sea_p, sea, t_s, ha
             C[C_SAFE_BEYOND_T] = t_s
     else:
         C[C_SAFE_BEYOND_T] = math.nan
+    # pinned: inside the barrier, the last allocation saturated, and the distance not opening (the
+    # low-passed rate): whatever the model says the vehicle holds, this sea it does not
+    if b.margin_m < 0.0 and C[C_HSCALE] < 1.0 and not C[C_SAFE_RATE] < 0.0:
+        if math.isnan(C[C_SAFE_PINNED_T]):
+            C[C_SAFE_PINNED_T] = t_s
+    else:
+        C[C_SAFE_PINNED_T] = math.nan
 
 
 @njit

@@ -96,7 +96,9 @@ METRICS: tuple[MetricInfo, ...] = (
                "required an away push (safety_active)", "whole run"),
     MetricInfo("current_beyond_s", "Current beyond the vehicle from", "s", "{:.1f}",
                "first time the brain's estimated current onto the net was beyond what its whole away "
-               "thrust holds (safety_onto_net_mps > safety_limit_mps); NaN: never", "whole run"),
+               "thrust holds (safety_onto_net_mps > safety_limit_mps), or the vehicle had been pinned "
+               "inside the floor's barrier at full thrust for the floor's beyond_s (safety_pinned_s); "
+               "NaN: never", "whole run"),
     MetricInfo("left_net_s", "Left the net at", "s", "{:.1f}",
                "first tick of a leaving phase (abort: the escape to the surface); NaN: never",
                "whole run"),

@@ -240,6 +240,33 @@ FOLLOWING_PHASES = ("follow", "hold")  # the mission's and net following's track
 LEAVING_PHASES = ("abort", "aborted")  # leaving the net (the sea beyond the vehicle), and left it
 
 
+def sea_beyond_rows(cols: dict, beyond_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where the log shows the sea beyond the vehicle by the brain's safety floor
+    (:func:`netpen.brain.tick.sea_beyond`): the estimated current onto the net beyond what its away
+    thrust holds, or the vehicle pinned inside the floor's barrier at full thrust for the floor's
+    ``beyond_s``.
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns (``safety_onto_net_mps``, ``safety_limit_mps``, ``safety_pinned_s``).
+    beyond_s : float
+        The floor's ``beyond_s`` (the scenario's ``[safety]``), s.
+
+    Returns
+    -------
+    current, pinned : numpy.ndarray of bool
+        Per row: the current beyond the vehicle; pinned at least ``beyond_s`` (all False where the
+        log has no such columns).
+    """
+    n = len(cols["t_s"])
+    onto = np.asarray(cols.get("safety_onto_net_mps", np.full(n, np.nan)), float)
+    limit = np.asarray(cols.get("safety_limit_mps", np.full(n, np.nan)), float)
+    pinned_s = np.asarray(cols.get("safety_pinned_s", np.full(n, np.nan)), float)
+    current = np.nan_to_num(onto - limit, nan=-1.0) > 0
+    return current, np.nan_to_num(pinned_s) >= beyond_s
+
+
 def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
     """The supervisor's outcome (from its typed events), and the mission's time in all and per depth band.
 
@@ -316,7 +343,7 @@ def first_time_s(t_s: np.ndarray, mask: np.ndarray) -> float:
     return float(t_s[hits[0]]) if hits.size else math.nan
 
 
-def safety_metrics(cols: dict) -> dict:
+def safety_metrics(cols: dict, beyond_s: float) -> dict:
     """What the brain's safety floor did over the whole run, from its telemetry columns.
 
     Parameters
@@ -331,20 +358,19 @@ def safety_metrics(cols: dict) -> dict:
         ``safety_active_fraction`` (share of the logged ticks where the floor changed the demand or
         required an away push),
         ``current_beyond_s`` (first time the brain's estimated current onto the net was beyond
-        what its whole away thrust holds, s; NaN: never) and ``left_net_s`` (first tick of a
-        leaving phase, ``abort`` or ``aborted``, s; NaN: never); all NaN where the log has no
-        safety columns.
+        what its whole away thrust holds, or the vehicle had been pinned inside the floor's
+        barrier at full thrust for ``beyond_s``, :func:`sea_beyond_rows`, s; NaN: never) and
+        ``left_net_s`` (first tick of a leaving phase, ``abort`` or ``aborted``, s; NaN: never);
+        all NaN where the log has no safety columns.
     """
     t = np.asarray(cols["t_s"], float)
     if "safety_active" not in cols or not t.size:
         return {"safety_active_fraction": math.nan, "current_beyond_s": math.nan, "left_net_s": math.nan}
     active = np.nan_to_num(np.asarray(cols["safety_active"], float)) >= 0.5
-    beyond = np.nan_to_num(
-        np.asarray(cols["safety_onto_net_mps"], float) - np.asarray(cols["safety_limit_mps"], float), nan=-1.0
-    )
+    current, pinned = sea_beyond_rows(cols, beyond_s)
     return {
         "safety_active_fraction": float(np.mean(active)),
-        "current_beyond_s": first_time_s(t, beyond > 0.0),
+        "current_beyond_s": first_time_s(t, current | pinned),
         "left_net_s": first_time_s(t, np.isin(cols["phase"], LEAVING_PHASES)),
     }
 
@@ -419,7 +445,7 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
         "min_true_distance_m": min_d,
         "collided": bool(contacts),  # closer than the limit, or touching the net, at some time
         "contacts": contacts,
-        **safety_metrics(cols),
+        **safety_metrics(cols, s.safety.beyond_s),
         "along_net_distance_m": along,
         "laps": laps_completed(cols, net, side, settled),
         "mean_abs_thrust_n": float(np.mean(np.abs(thrust[settled]))) if settled.any() else math.nan,

@@ -116,9 +116,11 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
             why = [p for p in foreseeable_problems(s) if p.startswith("dvl.max_range_m")]
             lost = f"the net was lost: followed {following:.0%} of the scored time"
             reasons.append((FAILED, lost + (f" ({why[0]})" if why else "")))
-    beyond = beyond_the_vehicle(cols)
+    beyond = beyond_the_vehicle(cols, s.safety.beyond_s)
     if beyond is not None:
         reasons.append((WARNING, beyond))
+    elif s.task == "net_following" and (blind := left_blind(cols)) is not None:
+        reasons.append((WARNING, blind))
     saturated = metrics.get("thrust_saturation_fraction", 0.0)
     if saturated > SATURATION_WARNING:
         reasons.append((WARNING, f"thrusters saturated {saturated:.0%} of the time"))
@@ -132,41 +134,83 @@ def run_verdict(metrics: dict, s, cols: dict) -> tuple[str, str, list[str]]:
     return status, f"{status.upper()}: " + "; ".join(texts), texts
 
 
-def beyond_the_vehicle(cols: dict) -> str | None:
-    """The sea beyond the vehicle, from the brain's safety floor columns: the estimated current
-    onto the net against the current its away thrust holds (brain/safety.py), and when the
-    mission left the net (its first escape or abort tick after that).
+def beyond_the_vehicle(cols: dict, beyond_s: float) -> str | None:
+    """The sea beyond the vehicle, from the brain's safety floor columns
+    (:func:`netpen.sim.metrics.sea_beyond_rows`): the estimated current onto the net against the
+    current its away thrust holds (brain/safety.py), or the vehicle pinned inside the floor's
+    barrier at full thrust, and when the task left the net (its first leaving tick after that).
 
     Parameters
     ----------
     cols : dict of numpy.ndarray
-        The log's columns (``safety_onto_net_mps``, ``safety_limit_mps``, ``safety_normal_rad``,
-        ``t_s``, ``phase``).
+        The log's columns (``safety_onto_net_mps``, ``safety_limit_mps``, ``safety_pinned_s``,
+        ``safety_normal_rad``, ``t_s``, ``phase``).
+    beyond_s : float
+        The floor's ``beyond_s`` (the scenario's ``[safety]``), s.
 
     Returns
     -------
     str or None
         E.g. "current 0.70 m/s toward 000 deg beyond the vehicle's 0.43 m/s: left the net at
-        52.3 s"; None when the current never was beyond it (or the floor is off).
+        52.3 s", or "current 0.46 m/s toward 150 deg onto the net beyond the vehicle: held inside the
+        floor at full thrust for 5 s (its model holds 0.50 m/s): left the net at 270.4 s"; None when the sea
+        never was beyond it (or the floor is off).
     """
+    from netpen.sim.metrics import LEAVING_PHASES, sea_beyond_rows
+
     if "safety_onto_net_mps" not in cols or "safety_limit_mps" not in cols:
+        return None
+    current, pinned = sea_beyond_rows(cols, beyond_s)
+    if not (current.any() or pinned.any()):
         return None
     onto = np.asarray(cols["safety_onto_net_mps"], float)
     limit = np.asarray(cols["safety_limit_mps"], float)
-    beyond = np.nan_to_num(onto - limit, nan=-1.0) > 0
-    if not beyond.any():
-        return None
+    normal = np.asarray(cols["safety_normal_rad"], float)
     t = np.asarray(cols["t_s"], float)
-    worst = int(np.argmax(np.where(beyond, onto - limit, -np.inf)))
-    toward_deg = round(math.degrees(float(np.asarray(cols["safety_normal_rad"], float)[worst]))) % 360
-    text = f"current {onto[worst]:.2f} m/s toward {toward_deg:03.0f} deg"
-    text += f" beyond the vehicle's {limit[worst]:.2f} m/s"
-    first = int(np.argmax(beyond))
+    if current.any():
+        worst = int(np.argmax(np.where(current, onto - limit, -np.inf)))
+        text = f"current {onto[worst]:.2f} m/s toward {round(math.degrees(normal[worst])) % 360:03.0f} deg"
+        text += f" beyond the vehicle's {limit[worst]:.2f} m/s"
+        first = int(np.argmax(current))
+    else:
+        first = int(np.argmax(pinned))
+        pinned_s = float(np.asarray(cols["safety_pinned_s"], float)[first])
+        toward_deg = round(math.degrees(normal[first])) % 360
+        text = f"current {onto[first]:.2f} m/s toward {toward_deg:03.0f} deg onto the net beyond the"
+        text += f" vehicle: held inside the floor at full thrust for {pinned_s:.0f} s (its model holds"
+        text += f" {limit[first]:.2f} m/s)"
     phase = np.asarray(cols.get("phase", []), dtype=object)
-    left = [i for i in range(first, len(phase)) if phase[i] in ("abort", "aborted")]
+    left = [i for i in range(first, len(phase)) if phase[i] in LEAVING_PHASES]
     if left:
         return text + f": left the net at {t[left[0]]:.1f} s"
     return text + f" from {t[first]:.1f} s: nothing to leave the net with (no mission)"
+
+
+def left_blind(cols: dict) -> str | None:
+    """Net following's leave when it went blind near the net: the DVL frozen, or the net lost.
+
+    Parameters
+    ----------
+    cols : dict of numpy.ndarray
+        The log's columns (``phase``, ``nav_status``, ``t_s``).
+
+    Returns
+    -------
+    str or None
+        E.g. "the DVL froze: left the net at 300.4 s"; None when the task did not leave blind.
+    """
+    from netpen.sim.metrics import LEAVING_PHASES
+
+    if "nav_status" not in cols or "phase" not in cols:
+        return None
+    phase, status = np.asarray(cols["phase"], dtype=object), np.asarray(cols["nav_status"], dtype=object)
+    left = np.flatnonzero(np.isin(phase, LEAVING_PHASES))
+    if not left.size:
+        return None
+    why = {"dvl_frozen": "the DVL froze", "lost": "the net lost (no fit)"}.get(str(status[left[0]]))
+    if why is None:
+        return None
+    return f"{why}: left the net at {float(np.asarray(cols['t_s'], float)[left[0]]):.1f} s"
 
 
 def contact_text(c: dict) -> str:
