@@ -76,26 +76,6 @@ def path_crosstrack_m(distance_m: float, desired_m: float, starboard: bool) -> f
     return distance_m - desired_m if starboard else desired_m - distance_m
 
 
-def crosstrack_from_distance(distance_m: float, desired_m: float, direction: Direction) -> float:
-    """:func:`path_crosstrack_m` for a travel direction given by name (7.11).
-
-    Parameters
-    ----------
-    distance_m : float
-        Estimated distance d to the net plane, m.
-    desired_m : float
-        Desired distance d_d, m.
-    direction : {"starboard", "port"}
-        Direction of travel.
-
-    Returns
-    -------
-    float
-        Crosstrack y_e, m, path frame (positive right of travel).
-    """
-    return path_crosstrack_m(distance_m, desired_m, direction == "starboard")
-
-
 @njit
 def feedforward_term_m(psi_d_rad: float, psi_f_rad: float, rho_m: float, starboard: bool) -> float:
     """The term (7.12) adds to the path-frame crosstrack.
@@ -121,32 +101,6 @@ def feedforward_term_m(psi_d_rad: float, psi_f_rad: float, rho_m: float, starboa
     """
     term = rho_m * math.sin(wrap_angle(psi_d_rad - psi_f_rad))
     return term if starboard else -term
-
-
-def feedforward_crosstrack(
-    y_e_m: float, psi_d_rad: float, psi_f_rad: float, rho_m: float, direction: Direction
-) -> float:
-    """(7.12) in the path frame: y_e + :func:`feedforward_term_m`.
-
-    Parameters
-    ----------
-    y_e_m : float
-        Crosstrack from the distance (7.11), m, path frame.
-    psi_d_rad : float
-        Desired heading on the current plane's normal, rad, NED.
-    psi_f_rad : float
-        Heading of the future plane's normal, rad, NED.
-    rho_m : float
-        Feedforward distance rho, m.
-    direction : {"starboard", "port"}
-        Direction of travel.
-
-    Returns
-    -------
-    float
-        Crosstrack with feedforward, m, path frame.
-    """
-    return y_e_m + feedforward_term_m(psi_d_rad, psi_f_rad, rho_m, direction == "starboard")
 
 
 @njit
@@ -601,8 +555,11 @@ class CrabbingLos:
 
 
 class NetFollowingGuidance:
-    """Net following: psi_d on the net normal (7.1), crosstrack from the distance (7.11)
-    or with feedforward from the future plane (7.12), velocities from CrabbingLos.
+    """Net following's LOS law and its heading relative to the path tangent alpha (7.1).
+
+    Owns the :class:`CrabbingLos` whose record and state
+    :func:`netpen.brain.tasks.net_following_step` runs, with alpha = side angle plus the
+    look-ahead yaw toward the direction of travel.
 
     Parameters
     ----------
@@ -637,51 +594,6 @@ class NetFollowingGuidance:
     def reset(self) -> None:
         """Reset the LOS law's state."""
         self.los.reset()
-
-    def step(
-        self,
-        distance_m: float,
-        net_heading_rad: float,
-        psi_rad: float,
-        dt_s: float = 0.1,
-        speed_scale: float = 1.0,
-        future_heading_rad: float | None = None,
-        velocity_error=(0.0, 0.0),
-    ) -> References:
-        """References for the current net estimate; ``speed_scale`` in [0, 1] scales U_d.
-
-        Parameters
-        ----------
-        distance_m : float
-            Estimated distance d to the net plane, m.
-        net_heading_rad : float
-            Heading that faces the net along its normal, rad, NED (psi_d of (7.1) before the
-            look-ahead yaw).
-        psi_rad : float
-            Current heading psi, rad, NED.
-        dt_s : float, optional
-            Time step, s.
-        speed_scale : float, optional
-            Scale in [0, 1] on the along-path speed.
-        future_heading_rad : float or None, optional
-            Normal heading of the future plane for the feedforward (7.12), rad, NED; None: none.
-        velocity_error : tuple of float, optional
-            (u - u_d, v - v_d), m/s, body frame, for the supervisor (7.14).
-
-        Returns
-        -------
-        References
-            Heading, surge, sway and depth references plus the crosstrack y_e (m).
-        """
-        p = self.params
-        y_e = crosstrack_from_distance(distance_m, p.distance_m, p.direction)
-        if p.feedforward_rho_m > 0 and future_heading_rad is not None:
-            y_e = feedforward_crosstrack(
-                y_e, net_heading_rad, future_heading_rad, p.feedforward_rho_m, p.direction
-            )
-        psi_d = wrap_angle(net_heading_rad + self.yaw_bias_rad)  # (7.1)
-        u_d, v_d = self.los.step(psi_rad, psi_d, y_e, dt_s, speed_scale, velocity_error)
-        return References(psi_d, u_d, v_d, p.depth_m, y_e, relative_velocity=p.relative_velocity)
 
     def hover(self, psi_d_rad: float) -> References:
         """References with no net in sight: hold heading and depth, no horizontal motion.
