@@ -1,4 +1,4 @@
-"""PID laws (8.1)-(8.3) and anti-windup."""
+"""The control laws (8.1)-(8.28) against their equations, Table 10.3.1, and anti-windup."""
 
 import math
 
@@ -6,16 +6,24 @@ import numpy as np
 import pytest
 
 from netpen.brain.control import (
+    PID,
+    SMC,
+    STA_SHTESSEL,
+    STA_THESIS,
     THESIS_PID_GAINS,
     THESIS_SMC_GAINS,
     THESIS_STA_GAINS,
+    ControlLaw,
+    ControlState,
     DofError,
     PidController,
     PidGains,
     SmcController,
     StaController,
+    control_step,
     make_controller,
     restoring_heave_estimate,
+    sta_beta,
 )
 from netpen.vehicle_config import load_vehicle_config
 
@@ -157,3 +165,173 @@ def test_antiwindup_under_a_force_limit_keeps_velocity_on_target(kind):
             applied = force
         u += dt * (force - 250 * u - 350 * abs(u) * u) / m
     assert u == pytest.approx(u_d, abs=0.01)
+
+
+# -- the laws against their equations, through the compiled step the brain runs ----------------
+
+
+def _step(law, state, error, error_rate=0.0, ref_accel=0.0, dt_s=0.1):
+    """One unsaturated tick of :func:`control_step` (no delivered force reported)."""
+    return control_step(law, state, error, error_rate, ref_accel, dt_s, 0.0, False)
+
+
+PID_LAW = ControlLaw(PID, 1.0, kp=2.0, ki=0.5, kd=0.3, inertia=10.0)
+
+
+def test_pid_step_is_8_1_by_hand():
+    """(8.1): tau = -kp e - ki int(e) - kd e_dot + M_ii psi_dd_d. kp = 2, ki = 0.5, kd = 0.3,
+    M_ii = 10; ki int(e) = 0.7 before the tick, e = 1.2, e_dot = -0.4, psi_dd_d = 0.05, dt = 0.1:
+    ki int(e) <- 0.7 + 0.1 * 0.5 * 1.2 = 0.76 and tau = -2.4 - 0.76 + 0.12 + 0.5 = -2.54."""
+    tau, state = _step(PID_LAW, ControlState(integral=0.7), 1.2, -0.4, 0.05)
+    assert state.integral == pytest.approx(0.76, abs=1e-12)
+    assert tau == pytest.approx(-2.54, abs=1e-12)
+    assert state.last_command == tau
+
+
+def test_pid_integral_accumulates_the_error_8_2():
+    """(8.2)-(8.3), the PI laws: after n ticks of a constant error e the integral term is
+    ki n dt e and tau = -kp e - ki n dt e (kp = 2, ki = 0.5, e = -0.4, 5 ticks of 0.2 s)."""
+    law, state = ControlLaw(PID, 1.0, kp=2.0, ki=0.5), ControlState()
+    for _ in range(5):
+        tau, state = _step(law, state, -0.4, dt_s=0.2)
+    assert state.integral == pytest.approx(0.5 * 5 * 0.2 * -0.4, abs=1e-12)
+    assert tau == pytest.approx(0.8 + 0.2, abs=1e-12)
+
+
+def test_pid_back_calculation_by_hand():
+    """Anti-windup of (8.1)-(8.3): delivered 3 N of a 5 N command, T_t = 0.5 s: the integral
+    takes dt (ki e - (3 - 5) / T_t) = 0.1 (0.6 + 4) on top of 0.7."""
+    law = PID_LAW._replace(antiwindup_time_s=0.5)
+    _, state = control_step(law, ControlState(integral=0.7, last_command=5.0), 1.2, 0.0, 0.0, 0.1, 3.0, True)
+    assert state.integral == pytest.approx(0.7 + 0.1 * (0.6 + 4.0), abs=1e-12)
+
+
+SMC_PD = ControlLaw(SMC, 1.0, lam=1.5, k_s=20.0, k_d=4.0, phi=0.5, bias_n=3.0)
+
+
+def test_smc_pd_step_is_8_6_8_7_by_hand():
+    """(8.6)-(8.7): s = -lambda e - e_dot, tau = k_d s + k_s sat(s / phi) + g^_z. lambda = 1.5,
+    k_d = 4, k_s = 20, phi = 0.5, g^_z = 3 N; e = 0.1, e_dot = 0.05: s = -0.2 and
+    tau = -0.8 - 8 + 3 = -5.8 (inside the boundary layer)."""
+    tau, state = _step(SMC_PD, ControlState(), 0.1, 0.05)
+    assert state.s == pytest.approx(-0.2, abs=1e-12)
+    assert tau == pytest.approx(-5.8, abs=1e-12)
+
+
+def test_smc_switching_term_saturates_at_k_s():
+    """(8.5)/(8.7) beyond the boundary layer: e = -1, e_dot = 0.2: s = 1.3 > phi, sat = 1 and
+    tau = 4 * 1.3 + 20 + 3 = 28.2."""
+    tau, state = _step(SMC_PD, ControlState(), -1.0, 0.2)
+    assert state.s == pytest.approx(1.3, abs=1e-12)
+    assert tau == pytest.approx(28.2, abs=1e-12)
+
+
+def test_smc_pi_surface_8_8_8_9_by_hand():
+    """(8.8)-(8.9): s = -lambda int(e) - e, tau = k_d s + k_s sat(s / phi). lambda = 0.5, k_d = 5,
+    k_s = 500, phi = 2; int(e) = 0.4, e = 0.3, dt = 0.1: int(e) <- 0.43, s = -0.515 and
+    tau = 5 s + 250 s = -131.325."""
+    law = ControlLaw(SMC, 1.0, lam=0.5, k_s=500.0, k_d=5.0, phi=2.0, integral_surface=True)
+    tau, state = _step(law, ControlState(integral=0.4), 0.3, error_rate=7.0)  # e_dot is not in (8.8)
+    assert state.integral == pytest.approx(0.43, abs=1e-12)
+    assert state.s == pytest.approx(-0.515, abs=1e-12)
+    assert tau == pytest.approx(-131.325, abs=1e-9)
+
+
+def test_smc_pd_and_pi_forms_by_dof():
+    """(8.4)-(8.9): heading and depth slide on the PD surface, surge and sway on the PI surface;
+    only depth carries g^_z (8.7)."""
+    forms = {dof: make_controller("smc", dof, {}, VEHICLE) for dof in ("heading", "depth", "surge", "sway")}
+    assert {dof: c.law.integral_surface for dof, c in forms.items()} == {
+        "heading": False, "depth": False, "surge": True, "sway": True,
+    }  # fmt: skip
+    assert forms["heading"].law.bias_n == 0.0 and forms["surge"].law.bias_n == 0.0
+    assert forms["depth"].law.bias_n == pytest.approx(VEHICLE.buoyancy_n - VEHICLE.weight_n)
+
+
+def test_restoring_heave_estimate_is_buoyancy_less_weight():
+    """(8.7)'s g^_z = B - W (g_z = -(W - B) in (2.24)): W from the estimated mass when given,
+    an explicit g_z wins."""
+    g = THESIS_SMC_GAINS["depth"]
+    assert restoring_heave_estimate(g, 882.0, 891.0, 9.81) == pytest.approx(9.0)
+    assert restoring_heave_estimate(g.with_overrides(mass_estimate_kg=85.0), 882.0, 891.0, 9.81) == (
+        pytest.approx(891.0 - 85.0 * 9.81)
+    )
+    assert restoring_heave_estimate(g.with_overrides(g_z_n=-4.0), 882.0, 891.0, 9.81) == -4.0
+
+
+STA_LAW = ControlLaw(STA_THESIS, 1.0, lam=0.7, epsilon=0.3, gamma=0.5, omega=2.0, alpha_m=0.1, use_rate=True)
+
+
+def test_sta_step_is_8_25_to_8_28_by_hand():
+    """(8.25)-(8.28) one tick: lambda = 0.7, epsilon = 0.3, gamma = 0.5, omega = 2, alpha_m = 0.1;
+    alpha = 1.5, v = 0.2; e = 0.3, e_dot = 0.06, dt = 0.1. s = e + e_dot = 0.36 (8.28) > alpha_m, so
+    alpha_dot = omega sqrt(gamma / 2) = 1 (8.26) and alpha <- 1.6; beta = 2 * 0.3 * 1.6 + 0.7 +
+    4 * 0.09 = 2.02 (8.27); v <- 0.2 - 0.1 * 2.02 = -0.002; tau = -1.6 sqrt(0.36) + v = -0.962."""
+    tau, state = _step(STA_LAW, ControlState(alpha=1.5, v=0.2), 0.3, 0.06)
+    assert state.s == pytest.approx(0.36, abs=1e-12)
+    assert state.alpha == pytest.approx(1.6, abs=1e-12)
+    assert sta_beta(STA_LAW, state.alpha) == pytest.approx(2.02, abs=1e-12)
+    assert state.v == pytest.approx(-0.002, abs=1e-12)
+    assert tau == pytest.approx(-0.962, abs=1e-12)
+
+
+def test_sta_is_odd_in_the_sliding_variable():
+    """(8.25)-(8.26) with s = -0.36: the gain grows on |s| > alpha_m whatever the sign of s, v
+    rises by dt beta and tau = +1.6 * 0.6 + 0.402 = 1.362."""
+    tau, state = _step(STA_LAW, ControlState(alpha=1.5, v=0.2), -0.3, -0.06)
+    assert state.alpha == pytest.approx(1.6, abs=1e-12)
+    assert state.v == pytest.approx(0.402, abs=1e-12)
+    assert tau == pytest.approx(1.362, abs=1e-12)
+
+
+def test_sta_gain_holds_inside_the_band():
+    """(8.26): |s| = 0.09 <= alpha_m = 0.1 gives alpha_dot = 0; tau = -1.5 sqrt(0.09) + v with
+    v = 0.2 - 0.1 (2 * 0.3 * 1.5 + 0.7 + 0.36) = 0.004."""
+    tau, state = _step(STA_LAW, ControlState(alpha=1.5, v=0.2), 0.05, 0.04)
+    assert state.alpha == 1.5
+    assert state.v == pytest.approx(0.004, abs=1e-12)
+    assert tau == pytest.approx(-0.45 + 0.004, abs=1e-12)
+
+
+def test_sta_velocity_sliding_variable_is_the_error():
+    """(8.28): s_u = u~ (no rate term for surge and sway): e = 0.25 with e_dot = 5 gives s = 0.25,
+    and tau = -alpha sqrt(0.25) + v."""
+    law = STA_LAW._replace(use_rate=False)
+    tau, state = _step(law, ControlState(alpha=1.5, v=0.2), 0.25, 5.0)
+    assert state.s == 0.25
+    v = 0.2 - 0.1 * (2 * 0.3 * 1.6 + 0.7 + 4 * 0.3**2)
+    assert tau == pytest.approx(-1.6 * 0.5 + v, abs=1e-12)
+
+
+def test_sta_sliding_variables_by_dof():
+    """(8.28): s = x~ + x~_dot for heading and depth, s = x~ for surge and sway."""
+    uses = {
+        dof: make_controller("sta", dof, {}, VEHICLE).law.use_rate
+        for dof in ("heading", "depth", "surge", "sway")
+    }
+    assert uses == {"heading": True, "depth": True, "surge": False, "sway": False}
+
+
+def test_sta_integral_term_v_is_constant_on_the_surface():
+    """(8.25): v_dot = -beta sgn(s) vanishes at s = 0, so the law delivers exactly v there: the
+    steady state of a constant disturbance."""
+    tau, state = _step(STA_LAW, ControlState(alpha=1.5, v=-7.5), 0.4, -0.4)
+    assert state.s == 0.0
+    assert (tau, state.v) == (-7.5, -7.5)
+
+
+def test_sta_beta_8_27_by_hand():
+    """(8.27) with distinct numbers: epsilon = 0.3, lambda = 0.7, alpha = 2: beta = 1.2 + 0.7 + 0.36;
+    Shtessel's beta = 2 epsilon alpha = 1.2."""
+    assert sta_beta(STA_LAW, 2.0) == pytest.approx(2.26, abs=1e-12)
+    assert sta_beta(STA_LAW._replace(law=STA_SHTESSEL), 2.0) == pytest.approx(1.2, abs=1e-12)
+
+
+def test_shtessel_gain_shrinks_inside_the_band_and_grows_at_its_floor():
+    """Shtessel, Taleb & Plestan: alpha_dot = omega sqrt(gamma / 2) sgn(|s| - mu) above alpha_min,
+    eta at it. mu = 0.1, omega sqrt(gamma / 2) = 1, dt = 0.1: |s| = 0.05 takes alpha 1.5 -> 1.4;
+    |s| = 0.5 takes it to 1.6; at the floor alpha = alpha_min = 1 it grows by dt eta = 0.03."""
+    law = STA_LAW._replace(law=STA_SHTESSEL, alpha_min=1.0, eta=0.3)
+    assert _step(law, ControlState(alpha=1.5), 0.05, 0.0)[1].alpha == pytest.approx(1.4, abs=1e-12)
+    assert _step(law, ControlState(alpha=1.5), 0.5, 0.0)[1].alpha == pytest.approx(1.6, abs=1e-12)
+    assert _step(law, ControlState(alpha=1.0), 0.05, 0.0)[1].alpha == pytest.approx(1.03, abs=1e-12)
