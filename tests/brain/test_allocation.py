@@ -5,10 +5,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netpen.brain.allocation import ThrustAllocator
+from netpen.brain.allocation import ThrustAllocator, allocate_into
 from netpen.vehicle_config import load_vehicle_config
 
-ALLOC = ThrustAllocator(load_vehicle_config("argus-mini").thrusters)
+VEHICLE = load_vehicle_config("argus-mini")
+ALLOC = ThrustAllocator(VEHICLE.thrusters)
 
 
 def test_feasible_demand_is_met_exactly():
@@ -111,3 +112,113 @@ def test_no_push_is_the_allocation_bit_for_bit():
     for kw in ({}, {"yaw_first": True}, {"sway_share": 0.3}):
         a, b = ALLOC.allocate(tau, **kw), ALLOC.allocate(tau, push_xy=(0.0, 0.0), **kw)
         assert np.array_equal(a.forces_n, b.forces_n)
+
+
+# -- (2.29) against the equations, through the compiled allocation the brain runs ------------------
+COS45 = np.cos(np.pi / 4)
+YAW_ARM_M = (0.30 + 0.22) * COS45  # a thruster at (+-0.30, +-0.22) m pushing at 45 deg
+
+
+def _allocate(tau, allocator=ALLOC, yaw_first=False, sway_share=1.0, push=(0.0, 0.0)):
+    """:func:`allocate_into` as the brain calls it: (forces, commands, achieved, s_h, s_v, s_x)."""
+    n = allocator.B_pinv.shape[0]
+    forces, commands, achieved = np.empty(n), np.empty(n), np.empty(4)
+    s_h, s_v, s_x = allocate_into(
+        np.asarray(tau, float), allocator.B_pinv, allocator.B, allocator.lo, allocator.hi, yaw_first,
+        sway_share, push[0], push[1], forces, commands, achieved,
+    )  # fmt: skip
+    return forces, commands, achieved, s_h, s_v, s_x
+
+
+def test_yaw_arm_of_the_vectored_layout():
+    """The N row of B: a thruster at (0.30, 0.22) m pushing at 45 deg has the arm
+    0.30 sin 45 + 0.22 cos 45 = 0.3677 m (the assumed Argus Mini layout, SPEC §2)."""
+    assert pytest.approx((0.30 + 0.22) * COS45) == YAW_ARM_M
+    np.testing.assert_allclose(np.abs(ALLOC.B[3, :4]), YAW_ARM_M, atol=1e-4)
+
+
+def test_pseudo_inverse_splits_each_dof_evenly_by_hand():
+    """(2.29) unweighted: pure surge X gives every horizontal thruster X / (4 cos 45), pure yaw N
+    gives them +-N / (4 arm), pure heave Z gives each vertical thruster Z / 2."""
+    forces, *_ = _allocate([100.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(forces, [100.0 / (4 * COS45)] * 4 + [0.0, 0.0], atol=1e-9)
+    forces, *_ = _allocate([0.0, 0.0, 0.0, 10.0])
+    np.testing.assert_allclose(np.abs(forces[:4]), 10.0 / (4 * YAW_ARM_M), atol=1e-9)
+    forces, *_ = _allocate([0.0, 0.0, 30.0, 0.0])
+    np.testing.assert_allclose(forces, [0.0] * 4 + [15.0, 15.0], atol=1e-9)
+
+
+def test_weighted_pseudo_inverse_minimises_the_weighted_thrust():
+    """(2.29) with weights W: f = W^-1 B^T (B W^-1 B^T)^-1 tau meets tau exactly and minimises
+    f^T W f, so (Lagrange) W f lies in the row space of B; the unweighted solution does not."""
+    weights = np.array([1.0, 2.0, 3.0, 4.0, 1.0, 2.5])
+    weighted = ThrustAllocator(VEHICLE.thrusters, weights=weights)
+    tau = np.array([40.0, -25.0, 10.0, 5.0])
+    forces, _, achieved, *_ = _allocate(tau, weighted)
+    np.testing.assert_allclose(achieved, tau, atol=1e-9)
+    multipliers = np.linalg.lstsq(weighted.B.T, weights * forces, rcond=None)[0]
+    np.testing.assert_allclose(weighted.B.T @ multipliers, weights * forces, atol=1e-9)
+    plain, *_ = _allocate(tau)
+    assert weights @ forces**2 < weights @ plain**2 - 1.0
+
+
+def test_a_failed_thruster_gets_no_thrust():
+    """(2.29) without thruster 2: its column leaves B, and the rest still meet a feasible tau."""
+    degraded = ThrustAllocator(VEHICLE.thrusters, failed=(1,))
+    tau = np.array([30.0, 10.0, -20.0, 2.0])
+    forces, _, achieved, *_ = _allocate(tau, degraded)
+    assert forces[1] == 0.0
+    np.testing.assert_allclose(achieved, tau, atol=1e-9)
+
+
+@pytest.mark.parametrize("surge, limit", [(1000.0, 100.0), (-1000.0, -75.0)])
+def test_saturation_scale_by_hand(surge, limit):
+    """Saturation: pure surge X beyond the thrusters is scaled by s = limit (4 cos 45) / X, so the
+    delivered surge is 4 cos 45 times the forward (100 N) or reverse (75 N) limit."""
+    forces, _, achieved, s_h, s_v, s_x = _allocate([surge, 0.0, 0.0, 0.0])
+    assert s_h == pytest.approx(limit * 4 * COS45 / surge, abs=1e-12) and s_x == s_h
+    assert achieved[0] == pytest.approx(4 * COS45 * limit, abs=1e-9)
+    np.testing.assert_allclose(forces[:4], limit, atol=1e-9)
+    assert s_v == 1.0
+
+
+def test_vertical_scale_by_hand():
+    """The vertical demand alone: Z = 500 N down on two 100 N thrusters is scaled by 0.4, and a
+    rising 500 N on their 75 N reverse by 0.3."""
+    assert _allocate([0.0, 0.0, 500.0, 0.0])[4] == pytest.approx(0.4, abs=1e-12)
+    assert _allocate([0.0, 0.0, -500.0, 0.0])[4] == pytest.approx(0.3, abs=1e-12)
+
+
+def test_what_the_push_leaves_sets_the_horizontal_scale():
+    """The push first, then the common scale of the rest: push 50 N of a 1000 N surge puts
+    50 / (4 cos 45) N on each thruster; the rest (950 N) fits into 100 N less that, s = (100 - 50 /
+    (4 cos 45)) / (950 / (4 cos 45)) = (400 cos 45 - 50) / 950 of it."""
+    _, _, achieved, s_h, *_ = _allocate([1000.0, 0.0, 0.0, 0.0], push=(50.0, 0.0))
+    assert s_h == pytest.approx((400.0 * COS45 - 50.0) / 950.0, abs=1e-12)
+    assert achieved[0] == pytest.approx(400.0 * COS45, abs=1e-9)
+
+
+def test_yaw_first_delivers_at_most_the_yaw_authority():
+    """Yaw first beyond the thrusters: N = 300 N m is scaled to the reverse limit on the
+    thrusters pushing backwards, N_max = 4 * 75 N * arm, and no force is added on top."""
+    forces, _, achieved, *_ = _allocate([0.0, 0.0, 0.0, 300.0], yaw_first=True)
+    assert achieved[3] == pytest.approx(4 * 75.0 * YAW_ARM_M, abs=1e-9)
+    np.testing.assert_allclose(np.abs(forces[:4]), 75.0, atol=1e-9)
+
+
+def test_surge_priority_scales_by_hand():
+    """Surge priority (kappa = 0): X = -250 N alone is scaled by s_x = 75 * 4 cos 45 / 250; with
+    no sway left to serve the reported horizontal scale is s_x too."""
+    *_, s_h, _, s_x = _allocate([-250.0, 0.0, 0.0, 0.0], sway_share=0.0)
+    assert s_x == pytest.approx(300.0 * COS45 / 250.0, abs=1e-12)
+    assert s_h == s_x
+
+
+def test_commands_invert_the_quadratic_thrust_curve_by_hand():
+    """f = k |n| n (SPEC §2): 25 N forward is n = sqrt(25 / 100) = 0.5; a rising 18.75 N on a
+    vertical thruster's 75 N reverse is n = -0.5."""
+    forces, commands, *_ = _allocate([0.0, 0.0, -37.5, 0.0])
+    np.testing.assert_allclose(forces[4:], -18.75, atol=1e-12)
+    np.testing.assert_allclose(commands[4:], -0.5, atol=1e-12)
+    _, commands, *_ = _allocate([100.0 * COS45, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(commands[:4], 0.5, atol=1e-12)
