@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from netpen.vision.evaluate import view_pose
+from netpen.study.detector_evaluation import view_pose
 from netpen.world.camera import CameraParams, NetCamera
 from netpen.world.damage import random_damage
 from netpen.world.nets import cage_net

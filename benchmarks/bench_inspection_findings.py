@@ -69,7 +69,7 @@ def _add_pr_curve(res, out: Path, frames: int) -> None:
     """The detector's PR curve into the run folder, and the report written again to show it."""
     from netpen.report.html import write_report
     from netpen.sim.build import build_world
-    from netpen.vision.evaluate import evaluate
+    from netpen.study.detector_evaluation import evaluate
 
     pr = evaluate(frames, out)
     print(f"detector alone, {frames} frames: AP {pr['ap']:.3f}, recall {pr['recall']:.2f}, "

@@ -101,7 +101,7 @@ def _mesh_warnings(s: Scenario) -> list[str]:
         _fail(f"net.path: {exc}")
 
 
-# what the end-of-run table shows (labels, units and limits: sim/metric_info.py)
+# what the end-of-run table shows (labels, units and limits: netpen/metric_info.py)
 SUMMARY_KEYS = (
     "crosstrack_true_max_abs_m",
     "crosstrack_true_rms_m",
@@ -242,7 +242,7 @@ def _run(
         except ScenarioError as exc:
             _fail(str(exc).replace("<with_changes>", "command line"))
     out_dir = out if out is not None else Path("runs") / s.name
-    from netpen.sim.metric_info import BY_KEY, format_value, limit_text
+    from netpen.metric_info import BY_KEY, format_value, limit_text
     from netpen.sim.runner import previous_run_files, require_extras, simulate  # heavy: only to run
     from netpen.sim.verdict import foreseeable_problems
 
@@ -611,7 +611,7 @@ def detect(
 
     require("cv2", "netpen detect", "vision")  # the detector is OpenCV's: say so before any work
     if evaluate > 0:
-        from netpen.vision.evaluate import evaluate as run_evaluation
+        from netpen.study.detector_evaluation import evaluate as run_evaluation
 
         res = run_evaluation(evaluate, out)
         console.print(

@@ -14,8 +14,14 @@ import math
 from pydantic import ValidationError
 
 from netpen.brain.operator import COMMANDS, MISSION_OWNS, SETTINGS, OperatorCommand
-from netpen.operator_limits import LimitError, OperatorLimits, check_setting, operator_limits
-from netpen.scenario import GuidanceSpec, Scenario, _format_error
+from netpen.operator_limits import (
+    LimitError,
+    OperatorLimits,
+    check_setting,
+    operator_limits,
+    standoff_slant_range_m,
+)
+from netpen.schema_errors import format_error
 
 
 class OperatorCommandError(ValueError):
@@ -23,7 +29,7 @@ class OperatorCommandError(ValueError):
 
 
 def validate(
-    kind: str, value, scenario: Scenario, source: str = "operator", limits: OperatorLimits | None = None
+    kind: str, value, scenario, source: str = "operator", limits: OperatorLimits | None = None
 ) -> OperatorCommand:
     """Check a command against the scenario's schema and the run's limits; its canonical form.
 
@@ -92,11 +98,14 @@ def validate(
         if not math.isfinite(value):
             raise OperatorCommandError(f"{field}: must be finite (got {_show(value)})")
     name = field.split(".")[1]
-    try:  # the guidance table alone: no recursion when a scenario checks its own schedule
-        guidance = GuidanceSpec.model_validate({**scenario.guidance.model_dump(), name: value})
+    # the guidance table alone (no recursion when a scenario checks its own schedule), validated
+    # by its own schema class: the schema imports this module, so this module does not import it
+    guidance_spec = type(scenario.guidance)
+    try:
+        guidance = guidance_spec.model_validate({**scenario.guidance.model_dump(), name: value})
     except ValidationError as err:
         raise OperatorCommandError(
-            _format_error(err.errors()[0], "").removeprefix(": ").replace(name, field, 1)
+            format_error(err.errors()[0], "").removeprefix(": ").replace(name, field, 1)
         ) from None
     changed = scenario.model_copy(update={"guidance": guidance})
     if kind == "set_distance":
@@ -118,10 +127,8 @@ def _show(value, max_chars: int = 40) -> str:
     return text if len(text) <= max_chars else text[: max_chars - 3] + "..."
 
 
-def _check_distance(s: Scenario) -> None:
+def _check_distance(s) -> None:
     """A following distance the DVL can see and the mission's safety limit allows."""
-    from netpen.sim.verdict import standoff_slant_range_m
-
     d = s.guidance.distance_m
     slant = standoff_slant_range_m(s)
     if slant > s.dvl.max_range_m:

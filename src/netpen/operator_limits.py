@@ -14,7 +14,7 @@ distance (``set_distance``)
     at least the safety floor (``[safety] min_distance_m``, which the brain's safety layer
     enforces; during an inspection also beyond
     ``mission.min_distance_m``); at most what the DVL's beams reach
-    (:func:`netpen.sim.verdict.standoff_slant_range_m` within ``dvl.max_range_m``) and, when a
+    (:func:`standoff_slant_range_m` within ``dvl.max_range_m``) and, when a
     camera looks at the net (an inspection, or ``camera.images``), its useful range.
 speed (``set_speed``)
     at most the along-net speed the brain's own vehicle reaches at full sway authority
@@ -121,6 +121,26 @@ def distance_floor_m(scenario) -> tuple[float, str]:
     """
     floor = scenario.safety.min_distance_m
     return float(floor), f"safety.min_distance_m = {floor:g} m"
+
+
+def standoff_slant_range_m(s) -> float:
+    """Slant range along a beam to a net straight ahead at the desired distance d_d.
+
+    The DVL sits ``p_dvl_x`` ahead of the CO, so the net is d_d - p_dvl_x ahead of it along the
+    boresight, and a beam tilted by gamma reaches it at (d_d - p_dvl_x) / cos(gamma), (6.1).
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario (its vehicle, ``guidance.distance_m`` and ``dvl.beam_angle_deg``).
+
+    Returns
+    -------
+    float
+        Slant range, m.
+    """
+    p_dvl_x = float(s.vehicle.config().p_dvl_b_m[0])
+    return (s.guidance.distance_m - p_dvl_x) / math.cos(math.radians(s.dvl.beam_angle_deg))
 
 
 def axis_force_n(vehicle, axis: int, sign: float) -> float:

@@ -19,6 +19,8 @@ from typing import Annotated, Any, Literal
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from netpen.operator_input import OperatorCommandError, validate
+from netpen.schema_errors import format_error
 from netpen.vehicle_config import (
     VEHICLE_DIR,
     VehicleConfig,
@@ -1085,8 +1087,6 @@ class Scenario(_Model):
 
     @model_validator(mode="after")
     def _check(self):
-        from netpen.operator_input import OperatorCommandError, validate
-
         for i, action in enumerate(self.operator):
             try:
                 validate(action.command, action.value, self)
@@ -1245,32 +1245,6 @@ def compiled_engine_unsupported(s: Scenario) -> str | None:
     return None
 
 
-def _format_error(err: dict, source: str) -> str:
-    loc = [str(p) for p in err["loc"]]
-    # a discriminated union puts its tag in the path ("net.cage.moorings"): drop it
-    if len(loc) >= 2 and loc[0] == "net" and loc[1] in ("wall", "basin", "cage", "mesh"):
-        del loc[1]
-    field = ".".join(loc)
-    typ = err["type"]
-    got = err.get("input")
-    msg = err["msg"]
-    if typ == "extra_forbidden":
-        msg = "unknown key"
-    elif typ == "value_error":
-        msg = msg.removeprefix("Value error, ")
-        if ": " in msg:  # our validators name the field themselves
-            sub, msg = msg.split(": ", 1)
-            field = f"{field}.{sub}" if field else sub
-    elif typ == "finite_number":
-        msg = "must be a finite number"
-    elif typ == "union_tag_invalid":
-        field, msg = "net.kind", "must be one of 'wall', 'basin', 'cage', 'mesh'"
-    elif typ == "missing":
-        msg = "required key is missing"
-    detail = "" if typ in ("missing", "extra_forbidden") or isinstance(got, dict) else f" (got {got!r})"
-    return f"{source}: {field}: {msg}{detail}"
-
-
 def _reject_non_finite(data: Any, path: str = "") -> None:
     """TOML allows nan and inf; a scenario does not."""
     if isinstance(data, float) and not math.isfinite(data):
@@ -1320,7 +1294,7 @@ def scenario_from_dict(
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(_format_error(exc.errors()[0], source)) from None
+        raise ScenarioError(format_error(exc.errors()[0], source)) from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

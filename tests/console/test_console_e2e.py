@@ -36,9 +36,8 @@ pytest.importorskip("uvicorn")
 playwright_api = pytest.importorskip("playwright.sync_api")
 
 from netpen.console import Console  # noqa: E402
-from netpen.console.screenshot import launch_chromium  # noqa: E402
 from netpen.live import run_live  # noqa: E402
-from netpen.report.chromium import chromium_executable  # noqa: E402
+from netpen.report.chromium import chromium_executable, launch_chromium  # noqa: E402
 from netpen.scenario import default_scenario  # noqa: E402
 from netpen.sil import read_truth_log  # noqa: E402
 from netpen.sil.process import start_sil, stop_sil  # noqa: E402

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from netpen.devices.ardusub import ardusub_authority_n, vehicle_authority_n
+from netpen.devices.ardusub import ardusub_authority_n
+from netpen.sil.mixer import vehicle_authority_n
 from netpen.vehicle_config import available_vehicles, load_vehicle_config
 from netpen.world.vehicle import vehicle_model
 

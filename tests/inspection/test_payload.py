@@ -7,7 +7,7 @@ import pytest
 
 from netpen.inspection.payload import InspectionPayload, PayloadConfig, on_net
 from netpen.messages import AttitudeMessage, DepthMessage
-from netpen.vision.evaluate import view_pose
+from netpen.study.detector_evaluation import view_pose
 from netpen.world import damage as dmg
 from netpen.world.camera import CameraParams, NetCamera
 from netpen.world.nets import wall_net

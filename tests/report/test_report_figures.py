@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import netpen
+from netpen.metric_info import BY_KEY
 from netpen.report.figures import FIGURE_NAMES, make_figures
 from netpen.sim.build import build_net
-from netpen.sim.metric_info import BY_KEY
 from netpen.sim.metrics import commanded_heading_metrics
 
 SCENARIO = netpen.default_scenario().with_changes(duration_s=40.0, **{"metrics.settle_s": 0.0})

@@ -15,9 +15,9 @@ import pytest
 import netpen
 import netpen.sim.build
 import netpen.sim.log
+from netpen.metric_info import METRICS, format_value, limit_text
 from netpen.report.chromium import HEADLESS_FLAGS, chromium_executable
 from netpen.report.html import events_html, load_events, metrics_table_html, verdict_html
-from netpen.sim.metric_info import METRICS, format_value, limit_text
 
 CHROMIUM = chromium_executable()
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")

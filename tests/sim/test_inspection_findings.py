@@ -11,8 +11,8 @@ import json
 import pytest
 
 import netpen
+from netpen.metric_info import METRICS
 from netpen.scenario import default_inspection_scenario
-from netpen.sim.metric_info import METRICS
 
 HOLES = [
     (30.5, 3.0, 0.35, 0.3),

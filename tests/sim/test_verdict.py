@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 import netpen
 from netpen.cli import app
-from netpen.sim.metric_info import METRICS, format_value
+from netpen.metric_info import METRICS, format_value
 
 runner = CliRunner()
 

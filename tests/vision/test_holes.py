@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from netpen.inspection.netmap import Chart, Footprint, Sighting, merge_sightings
+from netpen.study.detector_evaluation import pr_curve, run_frames, view_pose
 from netpen.vision import DetectorParams, detect_holes, detect_images
-from netpen.vision.evaluate import pr_curve, run_frames, view_pose
 from netpen.vision.holes import analyse
 from netpen.world.camera import CameraParams, NetCamera
 from netpen.world.damage import FishSchool, Fouling, Hole, NetDamage, Rope

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from netpen.vision.evaluate import view_pose
+from netpen.study.detector_evaluation import view_pose
 from netpen.world import damage as dmg
 from netpen.world.camera import CameraParams, NetCamera, _wall_hit
 from netpen.world.damage import Hole, NetDamage

@@ -75,8 +75,8 @@ whole path is :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for`, what ``netpen li
 "Authority" is what ArduSub's mixer delivers at full stick on one axis:
 :func:`ardusub_authority_n` computes it from the vehicle file and ArduSub's motor factors
 (BlueROV2 Heavy: 127.6 N in X and Y, 160.8 N in Z, 30.2 N m in N), slightly more than
-netpen's allocator authority (:func:`vehicle_authority_n`), which also balances the other
-moments.
+netpen's allocator authority (:func:`netpen.sil.mixer.vehicle_authority_n`), which also
+balances the other moments.
 
 Robustness
 ----------
@@ -122,7 +122,6 @@ __all__ = [
     "mode_number",
     "stick_to_axis_command",
     "stick_to_force_fraction",
-    "vehicle_authority_n",
 ]
 
 # ArduSub flight modes by ``custom_mode`` (ArduSub/mode.h).
@@ -471,28 +470,6 @@ def ardusub_authority_n(vehicle, frame: str = "vectored_6dof") -> np.ndarray:
             delivered.append(abs(float((T @ thrust)[row])))
         out.append(min(delivered))
     return np.array(out)
-
-
-def vehicle_authority_n(vehicle) -> np.ndarray:
-    """Thrust authority [X, Y, Z, N] of a netpen vehicle, the weaker direction per axis.
-
-    The normaliser for :meth:`ArduSubClient.send_body_force`, from the brain's own allocator
-    (:func:`netpen.brain.control.thrust_authority`) so the client and the brain agree on what
-    "full authority" means.
-
-    Parameters
-    ----------
-    vehicle : VehicleConfig
-        The vehicle.
-
-    Returns
-    -------
-    numpy.ndarray, shape (4,)
-        Authority in surge, sway, heave (N) and yaw (N m), in {b}.
-    """
-    from netpen.brain.control import thrust_authority
-
-    return np.array([thrust_authority(vehicle, dof) for dof in ("surge", "sway", "depth", "heading")])
 
 
 # --------------------------------------------------------------------------- state records
@@ -1031,8 +1008,9 @@ class ArduSubClient:
         authority_n : sequence of 4 floats
             The vehicle's thrust authority per axis in the same units, all
             positive: :func:`ardusub_authority_n` (what ArduSub's mixer delivers
-            at full stick, the faithful choice) or :func:`vehicle_authority_n`
-            (netpen's allocator, which balances moments and so is a little lower).
+            at full stick, the faithful choice) or
+            :func:`netpen.sil.mixer.vehicle_authority_n` (netpen's allocator, which balances
+            moments and so is a little lower).
             The per-axis mapping (:func:`force_fraction_to_stick`) is exact one axis at a
             time; for combined demands send the sticks of
             :meth:`netpen.sil.mixer.ArduSubMixer.sticks_for` with :meth:`send_manual_control`.

@@ -3,7 +3,7 @@
 Works offline: plotly.js is embedded (no CDN) and the PNG figures are inlined
 as data URIs. From the top: the verdict (a status badge with its word and
 symbol, never colour alone), the metrics with their units and the limits they
-are judged by (``sim/metric_info.py``), the interactive 3-D scene (the net, the
+are judged by (:mod:`netpen.metric_info`), the interactive 3-D scene (the net, the
 trajectory coloured by the true crosstrack error, DVL hits), mission time in all
 and per band, contacts, the mission timeline, the time plots, the events
 (phase transitions apart from notes), coverage and every value of metrics.json.
@@ -26,6 +26,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from netpen.frames import rotation_from_euler
+from netpen.metric_info import METRICS, format_value, limit_text, within_limit
 from netpen.report.figures import (
     ALERT_PHASES,
     CROSSTRACK_CMAP,
@@ -37,7 +38,6 @@ from netpen.report.figures import (
     tracking_mask,
 )
 from netpen.report.findings import FINDINGS_PNGS, findings_html
-from netpen.sim.metric_info import METRICS, format_value, limit_text, within_limit
 from netpen.world.nets import Net
 
 # verdict badges in Okabe-Ito colours, each with its own symbol and word so the status

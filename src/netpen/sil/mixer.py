@@ -97,7 +97,13 @@ from netpen.devices.ardusub import (
 )
 from netpen.vehicle_config import VehicleConfig
 
-__all__ = ["AXIS_WRENCH_ROWS", "FV_COUPLING_K_DEFAULT", "ArduSubMixer", "StickSolution"]
+__all__ = [
+    "AXIS_WRENCH_ROWS",
+    "FV_COUPLING_K_DEFAULT",
+    "ArduSubMixer",
+    "StickSolution",
+    "vehicle_authority_n",
+]
 
 AXIS_WRENCH_ROWS = (0, 1, 2, 5)
 """Rows of the 6-DOF wrench [X Y Z K M N] that the demand axes [X, Y, Z, N] drive."""
@@ -116,6 +122,29 @@ _HORIZONTAL_AXES = (0, 1, 3)  # its yaw/forward/lateral group
 _SPAN_TOLERANCE = 1e-9  # |T_r - M F^T| / |T_r| above which the factors do not span the wrench rows
 _SCALE_ROUND_OFF = 1e-9  # a limit exceeded by less than this share is the solve's round-off
 _SWAY_SHARE_BISECTIONS = 14  # the sway share that fits, to 2^-14 (6e-5) of the sway demand
+
+
+def vehicle_authority_n(vehicle) -> np.ndarray:
+    """Thrust authority [X, Y, Z, N] of a netpen vehicle, the weaker direction per axis.
+
+    A normaliser for :meth:`netpen.devices.ardusub.ArduSubClient.send_body_force`, from the
+    brain's own allocator (:func:`netpen.brain.control.thrust_authority`) so the client and the
+    brain agree on what "full authority" means. It lives here, not in the driver, because a
+    driver does not import the brain.
+
+    Parameters
+    ----------
+    vehicle : VehicleConfig
+        The vehicle.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+        Authority in surge, sway, heave (N) and yaw (N m), in {b}.
+    """
+    from netpen.brain.control import thrust_authority
+
+    return np.array([thrust_authority(vehicle, dof) for dof in ("surge", "sway", "depth", "heading")])
 
 
 def _thrust_curve(forward_n: float, reverse_n: float, command: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ span closer than the collision distance or touching the net, with the surface,
 whether it passed through, and the net's peak contact force, penetration and
 place) and ``collided``. The safety floor's own record (from the brain's telemetry columns):
 ``safety_active_fraction``, ``current_beyond_s`` and ``left_net_s``. What each metric means:
-``metric_info.py``.
+:mod:`netpen.metric_info`.
 
 The contact force is not a log column (the log's columns are a fixed schema): it is
 a function of the state, so :func:`net_contact` recomputes it from the logged truth
@@ -350,7 +350,7 @@ def safety_metrics(cols: dict) -> dict:
 
 
 def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> dict:
-    """The figures of merit of a run from its log (meanings and units: :mod:`netpen.sim.metric_info`).
+    """The figures of merit of a run from its log (meanings and units: :mod:`netpen.metric_info`).
 
     Tracking metrics cover t >= ``metrics.settle_s`` (for an inspection, only while the mission
     follows the net); safety metrics cover the whole run, against every surface of the net.

@@ -12,30 +12,11 @@ import math
 
 import numpy as np
 
-from netpen.sim.metric_info import COVERAGE_TARGET, FOLLOWING_TARGET, SATURATION_WARNING
+from netpen.metric_info import COVERAGE_TARGET, FOLLOWING_TARGET, SATURATION_WARNING
+from netpen.operator_limits import standoff_slant_range_m
 
 OK, WARNING, FAILED, NOT_SCORED = "ok", "warning", "failed", "not scored"
 _RANK = {OK: 0, WARNING: 1, NOT_SCORED: 2, FAILED: 3}
-
-
-def standoff_slant_range_m(s) -> float:
-    """Slant range along a beam to a net straight ahead at the desired distance d_d.
-
-    The DVL sits ``p_dvl_x`` ahead of the CO, so the net is d_d - p_dvl_x ahead of it along the
-    boresight, and a beam tilted by gamma reaches it at (d_d - p_dvl_x) / cos(gamma), (6.1).
-
-    Parameters
-    ----------
-    s : Scenario
-        The scenario (its vehicle, ``guidance.distance_m`` and ``dvl.beam_angle_deg``).
-
-    Returns
-    -------
-    float
-        Slant range, m.
-    """
-    p_dvl_x = float(s.vehicle.config().p_dvl_b_m[0])
-    return (s.guidance.distance_m - p_dvl_x) / math.cos(math.radians(s.dvl.beam_angle_deg))
 
 
 def foreseeable_problems(s) -> list[str]:

@@ -22,5 +22,8 @@ shared executor (a process pool, Dask or Ray):
 - :mod:`netpen.study.robustness` -- tables a robustness campaign's results
   (``python -m netpen.study.robustness DIR``).
 
+The hole detector's evaluation on rendered frames with a known answer (``netpen detect
+--evaluate``): :mod:`netpen.study.detector_evaluation`.
+
 Importing this package imports none of them.
 """

@@ -7,6 +7,10 @@ fish. A finding matches a hole when its centre lies in the hole's image box grow
 quarter of its size (at least 10 px); each hole matches at most one finding. Over all
 findings sorted by confidence this gives the precision-recall curve and the average
 precision (area under the interpolated curve).
+
+The frames are rendered with the world's camera over planted damage, so the answer is the
+world's truth: the evaluation is a study of the detector, not part of :mod:`netpen.vision`,
+which sees only images.
 """
 
 from __future__ import annotations

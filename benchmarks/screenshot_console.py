@@ -1,6 +1,6 @@
 """Photograph the console against ``netpen sil`` (docs/img/console-*.png).
 
-    .venv/bin/python -m netpen.console.screenshot [--out docs/img] [--rate 4] [--follow-s 70]
+    .venv/bin/python benchmarks/screenshot_console.py [--out docs/img] [--rate 4] [--follow-s 70]
 
 Starts ``netpen sil`` in its own process on ephemeral loopback ports, flies the default
 scenario's brain against it with ``run_live(viewers=[Console(port=0)])`` in a thread, opens
@@ -8,7 +8,8 @@ the page in headless Chromium (Playwright, the system's ``chromium``) and saves
 ``console-following.png`` once net following has run ``--follow-s`` simulated seconds,
 ``console-hold.png`` after a click on "hold" and a depth below the net's foot (refused with its
 reason), then ``console-aborted.png`` after "abort to surface" and a "resume" (refused until
-the operator re-arms). Everything stops by itself.
+the operator re-arms). Everything stops by itself. The README and docs/console.md show the
+three pictures.
 """
 
 from __future__ import annotations
@@ -20,33 +21,10 @@ import time
 from pathlib import Path
 
 from netpen.console.server import Console
-from netpen.report.chromium import HEADLESS_FLAGS, chromium_executable
+from netpen.report.chromium import launch_chromium
 from netpen.sil.process import start_sil, stop_sil
 
-
-def launch_chromium(playwright):
-    """Headless Chromium from the system (no ``playwright install``), with the report's flags.
-
-    Parameters
-    ----------
-    playwright : playwright.sync_api.Playwright
-        A started Playwright.
-
-    Returns
-    -------
-    playwright.sync_api.Browser
-        The browser.
-
-    Raises
-    ------
-    RuntimeError
-        No Chromium on PATH.
-    """
-    exe = chromium_executable()
-    if exe is None:
-        raise RuntimeError("no chromium on PATH")
-    args = [f for f in HEADLESS_FLAGS if f != "--headless"]  # Playwright adds its own headless switch
-    return playwright.chromium.launch(executable_path=exe, args=args, headless=True)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     from netpen.scenario import default_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("docs/img"))
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "img")
     ap.add_argument("--rate", type=float, default=4.0)
     ap.add_argument("--follow-s", type=float, default=70.0, help="simulated seconds of net following first")
     args = ap.parse_args(argv)
@@ -133,8 +111,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote console-following.png, console-hold.png and console-aborted.png in {args.out}")
     return 0
 
-
-__all__ = ["launch_chromium", "main"]
 
 if __name__ == "__main__":
     raise SystemExit(main())

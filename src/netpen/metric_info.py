@@ -5,6 +5,9 @@ read this table, so a metric's name, unit and limit appear the same everywhere.
 A limit is a function of the scenario (e.g. the collision distance) returning
 ``(comparison, value)``, with comparison ``">="`` or ``"<="``; ``None`` means the metric
 is reported, not judged.
+
+The table sits beside the schema, not in the simulator, because the schema's documentation
+(:mod:`netpen.scenario_reference`) renders it as well: it imports nothing from netpen.
 """
 
 from __future__ import annotations
