@@ -20,6 +20,7 @@ from netpen.brain import (
     frontend,
     guidance,
     mission,
+    mission_reaction,
     navigation,
     net_map,
     net_navigation,
@@ -73,6 +74,7 @@ SHARED = {
     "sea_tick": sea.sea_tick,  # the wave filter on the distance, the adaptive margin
     "sea_control": sea.sea_control,  # the wave filter on the feedback, current feedforward
     "mission_step": mission.mission_step,  # the mission supervisor
+    "reaction_step": mission_reaction.reaction_step,  # its reaction to a finding
     "current_update": current_estimate.current_update,  # the water-current estimate
 }
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from netpen.brain.current_estimate import REPORT_CHANGED, REPORT_FIRST, WaterCurrentEstimate
-from netpen.brain.mission import EventCode, describe
+from netpen.brain.mission_events import EventCode, describe
 
 
 def _feed(est, t0, t1, current_n, yaw, rng):

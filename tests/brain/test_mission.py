@@ -12,30 +12,29 @@ import numpy as np
 import pytest
 
 from netpen._jit import JIT_ENABLED, numba
-from netpen.brain.mission import (
+from netpen.brain.mission import mission_note, mission_step
+from netpen.brain.mission_camera import CameraConfig
+from netpen.brain.mission_events import (
     ESCAPING,
     EVENT_DTYPE,
     MAX_EVENTS_PER_TICK,
+    EventCode,
+    MissionEvent,
+    describe,
+)
+from netpen.brain.mission_plan import depth_bands, depth_ramp, mission_plan
+from netpen.brain.mission_records import (
     MODES,
     NAV_OK,
     NAV_STATUSES,
     PHASE_CODES,
     PHASES,
-    CameraConfig,
-    EventCode,
-    MissionEvent,
     MissionInputs,
     MissionParams,
     MissionState,
-    MissionSupervisor,
     compiled_params,
-    depth_bands,
-    depth_ramp,
-    describe,
-    mission_note,
-    mission_plan,
-    mission_step,
 )
+from netpen.brain.mission_supervisor import MissionSupervisor
 from netpen.brain.references import REF_PSI_D, REF_PSI_RATE_D, REF_SIZE, REF_U_D, REF_V_D
 from netpen.brain.tasks import SEARCH_YAW_RATE_RADPS, expanding_square_leg, search_references
 from netpen.frames import wrap_angle

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from netpen.brain.mission import MissionParams
+from netpen.brain.mission_records import MissionParams
 from netpen.brain.mission_timing import (
     VehicleTiming,
     along_net_speed_mps,
@@ -107,7 +107,7 @@ def test_fastest_on_the_default_inspection_flies_the_fixed_mission():
 
 
 def test_depth_bands_metric_lists_the_bands_in_the_order_flown():
-    from netpen.brain.mission import EventCode, MissionEvent
+    from netpen.brain.mission_events import EventCode, MissionEvent
     from netpen.sim.metrics import mission_metrics
 
     cols = {"t_s": np.array([0.0, 10.0, 20.0, 30.0]), "mission_band": np.array([1, 1, 2, 2])}

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import netpen
-from netpen.brain.mission import EventCode
+from netpen.brain.mission_events import EventCode
 from netpen.brain.operator import MANUAL_TIMEOUT_S, SURFACE_DEPTH_M
 from netpen.operator_input import OperatorCommandError, validate
 from netpen.scenario import ScenarioError, default_inspection_scenario

@@ -6,7 +6,7 @@ import pytest
 
 import netpen
 from netpen.brain.allocation import ThrustAllocator, allocators_by_failure, failed_thrusters
-from netpen.brain.mission import EVENT_DTYPE
+from netpen.brain.mission_events import EVENT_DTYPE
 from netpen.brain.references import REF_SIZE
 from netpen.brain.telemetry import TELEMETRY_KEYS
 from netpen.brain.tick import brain_tick

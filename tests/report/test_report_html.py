@@ -184,7 +184,7 @@ def test_mission_time_shows_predicted_against_actual():
     assert not any("end" in (tr.name or "") for tr in timeline_figure(cols, [3.0, 12.0], (), plain).data)
 
 
-# an inspection's prediction events, as the mission supervisor words them (brain/mission.py)
+# an inspection's prediction events, as the mission supervisor words them (brain/mission_events.py)
 PREDICTION_TEXTS = [
     "53.9 s (follow continues): mission predicted: 2959 s (571 s a lap, 0.25 m/s)",
     "668.0 s follow -> step_depth: lap done; to band 2 at 5.2 m",
@@ -198,7 +198,7 @@ PREDICTION_TEXTS = [
 
 @pytest.mark.parametrize("source", ["events.jsonl", "metrics"])
 def test_timeline_marks_every_reprediction(tmp_path, source):
-    from netpen.brain.mission import EventCode
+    from netpen.brain.mission_events import EventCode
     from netpen.report.html import PREDICTION_STYLE, mission_predictions, timeline_figure
 
     metrics = {"mission_events": PREDICTION_TEXTS, "mission_time_s": 2828.0}

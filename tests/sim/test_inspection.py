@@ -9,7 +9,7 @@ import pytest
 import netpen
 from netpen.brain.estimator import EstimatorParams
 from netpen.brain.frontend import VELOCITY_TIMEOUT_S
-from netpen.brain.mission import MissionParams
+from netpen.brain.mission_records import MissionParams
 from netpen.frames import wrap_angle
 from netpen.scenario import compiled_engine_unsupported, default_inspection_scenario
 from netpen.vehicle_config import load_vehicle_config

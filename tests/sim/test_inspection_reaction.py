@@ -15,21 +15,20 @@ import numpy as np
 import pytest
 
 import netpen
-from netpen.brain.mission import (
-    EVENT_DTYPE,
+from netpen.brain.mission import mission_step
+from netpen.brain.mission_events import EVENT_DTYPE, EventCode
+from netpen.brain.mission_plan import MissionPlan
+from netpen.brain.mission_reaction import mission_alert
+from netpen.brain.mission_records import (
     FOLLOW,
     NAV_OK,
     REACT_BACK,
     REACT_CLOSE,
     REACT_STOP,
-    EventCode,
     MissionInputs,
     MissionParams,
-    MissionPlan,
     MissionState,
     compiled_params,
-    mission_alert,
-    mission_step,
 )
 from netpen.scenario import ScenarioError, default_inspection_scenario
 

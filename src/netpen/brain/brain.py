@@ -10,7 +10,9 @@ Each job has its module:
 - :mod:`netpen.brain.net_navigation`: one net estimate for the raw fit and the Kalman filter;
 - :mod:`netpen.brain.tasks`: the references of net following and path following
   (reference tracking reads a :class:`~netpen.brain.references.ReferenceSchedule`);
-- :mod:`netpen.brain.mission`: the inspection's supervisor (glued in here);
+- :mod:`netpen.brain.mission`: the inspection's supervisor (glued in here), with its reaction
+  to a finding (:mod:`netpen.brain.mission_reaction`) and its Python owner
+  (:mod:`netpen.brain.mission_supervisor`);
 - :mod:`netpen.brain.actuation`: control with its overrides, allocation, the governor;
 - :mod:`netpen.brain.telemetry`: what it reports;
 - :mod:`netpen.brain.operator`: what an operator may command (:meth:`Brain.command`);
@@ -39,18 +41,11 @@ from netpen.brain.frontend import (
     front_velocity_stale,
 )
 from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams
-from netpen.brain.mission import (
-    MODE_FOLLOW,
-    CameraConfig,
-    EventCode,
-    MissionEvent,
-    MissionParams,
-    MissionState,
-    MissionSupervisor,
-    compiled_params,
-    describe,
-    mission_plan,
-)
+from netpen.brain.mission_camera import CameraConfig
+from netpen.brain.mission_events import EventCode, MissionEvent, describe
+from netpen.brain.mission_plan import mission_plan
+from netpen.brain.mission_records import MODE_FOLLOW, MissionParams, MissionState, compiled_params
+from netpen.brain.mission_supervisor import MissionSupervisor
 from netpen.brain.mission_timing import MissionTimer
 from netpen.brain.net_navigation import NetNavigation
 from netpen.brain.operator import ASCENT_RATE_MPS, MANUAL_TIMEOUT_S, SURFACE_DEPTH_M, OperatorCommand

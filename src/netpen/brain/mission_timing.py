@@ -56,7 +56,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from netpen.brain.mission import EventCode
+from netpen.brain.mission_events import EventCode
 from netpen.brain.sea import hold_speed_mps, speed_factor
 
 

@@ -61,7 +61,7 @@ most current it can with the net in the forward DVL's view. That squared-up hold
 stronger forward thrust, but the forward-looking DVL would lose the net while turning and
 after, and a turn near the net sweeps the stern toward it. The floor keeps its eyes on the net;
 where the reverse thrust cannot hold the current, the mission's escape turns the bow upstream
-and leaves with forward thrust (:data:`~netpen.brain.mission.EventCode.ESCAPE_CURRENT`).
+and leaves with forward thrust (:data:`~netpen.brain.mission_events.EventCode.ESCAPE_CURRENT`).
 """
 
 from __future__ import annotations

@@ -70,5 +70,5 @@ class BrainOutput:
 
     command: ThrusterCommand
     telemetry: dict[str, float | str]
-    events: tuple = field(default_factory=tuple)  # netpen.brain.mission.MissionEvent
+    events: tuple = field(default_factory=tuple)  # netpen.brain.mission_events.MissionEvent
     done: bool = False

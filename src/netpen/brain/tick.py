@@ -100,7 +100,10 @@ from netpen.brain.frontend import (
     front_water_track,
 )
 from netpen.brain.guidance import LosParams, feedforward_term_m, path_crosstrack_m
-from netpen.brain.mission import (
+from netpen.brain.mission import mission_abort, mission_escape, mission_note, mission_step
+from netpen.brain.mission_events import EventCode
+from netpen.brain.mission_plan import MissionPlan
+from netpen.brain.mission_records import (
     FOLLOW,
     MODE_BACK_OFF,
     MODE_ESCAPE,
@@ -108,20 +111,14 @@ from netpen.brain.mission import (
     MODE_SEARCH,
     PHASES,
     STEP_DEPTH,
-    EventCode,
     MissionInputs,
     MissionParams,
-    MissionPlan,
-    mission_abort,
-    mission_escape,
-    mission_note,
-    mission_step,
 )
-from netpen.brain.mission import NAV_COASTING as MISSION_NAV_COASTING
-from netpen.brain.mission import NAV_DVL_FROZEN as MISSION_NAV_DVL_FROZEN
-from netpen.brain.mission import NAV_LOST as MISSION_NAV_LOST
-from netpen.brain.mission import NAV_OK as MISSION_NAV_OK
-from netpen.brain.mission import NAV_SEARCHING as MISSION_NAV_SEARCHING
+from netpen.brain.mission_records import NAV_COASTING as MISSION_NAV_COASTING
+from netpen.brain.mission_records import NAV_DVL_FROZEN as MISSION_NAV_DVL_FROZEN
+from netpen.brain.mission_records import NAV_LOST as MISSION_NAV_LOST
+from netpen.brain.mission_records import NAV_OK as MISSION_NAV_OK
+from netpen.brain.mission_records import NAV_SEARCHING as MISSION_NAV_SEARCHING
 from netpen.brain.navigation import FIT_D_FUTURE, FIT_D_PAST, FIT_PSI_FUTURE, FIT_PSI_PAST
 from netpen.brain.net_map import MapParams, map_add_ping, map_nearest, map_propagate
 from netpen.brain.net_navigation import (
@@ -322,7 +319,7 @@ def queue_note(B, t_s, code, argument) -> None:
     t_s : float
         The message's time, s.
     code : int
-        An :class:`~netpen.brain.mission.EventCode`.
+        An :class:`~netpen.brain.mission_events.EventCode`.
     argument : float
         Its first template field (NaN: none).
     """

@@ -26,7 +26,7 @@ the net, depth); the alert goes out once the candidate is ``lead_m`` ahead of th
 once it has passed more than ``behind_m`` behind it, and only when its depth lies inside the
 camera's vertical field of view from ``inspection_distance_m`` (the close look could not see it
 otherwise: it stays a finding without a look). The mission may still refuse the alert (its safety
-gate, :func:`netpen.brain.mission.mission_alert`). A detection within ``merge_radius_m`` of a
+gate, :func:`netpen.brain.mission_reaction.mission_alert`). A detection within ``merge_radius_m`` of a
 candidate is the same finding: it never triggers a second look (within a lap: odometry is not
 closed until the end). While the mission looks (phase ``react_look``) frames are taken every
 ``frame_interval_s``; when the look ends the payload sends its verdict
@@ -61,7 +61,7 @@ MAX_PENDING = 3  # frames waiting for the detector before the loop waits for it
 
 # phases in which psi_n_est_rad is the net normal and the odometry runs
 NET_PHASES = ("follow", "step_depth", "back_off", "react_stop", "react_close", "react_look", "react_back")
-LOOK_PHASE = "react_look"  # the mission's confirming look (netpen.brain.mission)
+LOOK_PHASE = "react_look"  # the mission's confirming look (netpen.brain.mission_reaction)
 
 
 @dataclass(frozen=True)

@@ -307,7 +307,7 @@ def mission_predictions(events: list[dict], metrics: dict | None = None) -> list
         ``kind`` ("predicted" or "repredicted"), ``t_s`` (when it was made, s; NaN when
         unknown), ``end_s`` (the predicted mission time, s) and ``lap`` (laps done before it).
     """
-    from netpen.brain.mission import EventCode
+    from netpen.brain.mission_events import EventCode
 
     out = []
     for e in events:

@@ -11,7 +11,9 @@ from netpen.brain.brain import Brain, BrainConfig
 from netpen.brain.control import DOFS
 from netpen.brain.estimator import EstimatorParams
 from netpen.brain.guidance import GuidanceParams, SpeedGovernorParams, SupervisorParams
-from netpen.brain.mission import CameraConfig, MissionParams, depth_bands
+from netpen.brain.mission_camera import CameraConfig
+from netpen.brain.mission_plan import depth_bands
+from netpen.brain.mission_records import MissionParams
 from netpen.brain.paths import Path
 from netpen.brain.references import ReferenceSchedule, Signal
 from netpen.brain.safety import SafetyParams

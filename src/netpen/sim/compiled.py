@@ -35,7 +35,7 @@ import numpy as np
 from netpen._jit import njit
 from netpen.brain.estimator import NAV_STATUS
 from netpen.brain.frontend import front_attitude, front_depth, front_navigation_velocity, front_position
-from netpen.brain.mission import EVENT_DTYPE, events_from_rows
+from netpen.brain.mission_events import EVENT_DTYPE, events_from_rows
 from netpen.brain.references import REF_SIZE
 from netpen.brain.telemetry import TELEMETRY_KEYS
 from netpen.brain.tick import PHASE_ABORTED, PHASE_DONE, PHASE_NAMES, brain_tick, on_dvl, on_thruster_status

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from netpen.brain.mission import CameraConfig
+from netpen.brain.mission_camera import CameraConfig
 from netpen.frames import rotation_from_euler
 from netpen.world.nets import Net
 

@@ -246,7 +246,7 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
     Parameters
     ----------
     events : list
-        The mission supervisor's typed events (``netpen.brain.mission``), in order; each has
+        The mission supervisor's typed events (``netpen.brain.mission_events``), in order; each has
         ``t_s``, ``from_phase``, ``to_phase``, ``reason`` and ``code``.
     bands : list of float
         Depths of the mission's bands as planned, m (listed in ``depth_bands_m`` in the order
@@ -265,7 +265,7 @@ def mission_metrics(events: list, bands: list[float], cols: dict) -> dict:
         prediction when the first lap began) and ``repredicted_mission_time_s`` (after the first
         lap), s.
     """
-    from netpen.brain.mission import EventCode
+    from netpen.brain.mission_events import EventCode
 
     final = events[-1].to_phase if events else ""
     abort = next((e for e in events if e.to_phase == "abort"), None)
