@@ -71,6 +71,9 @@ from netpen.frames import wrap_angle
 ORDER = ("surge", "sway", "depth", "heading")  # = [X, Y, Z, N]
 HELD_AVERAGE_S = 20.0  # the held thrust's averaging time: the current's share, not the waves'
 BACK_OFF_PUSH_N = 30.0  # added astern while coasting with a reference astern
+# the share of the authority along the escape served before its turn: half, so neither the push
+# (a saturated heading law) nor the turn (the push) starves the other
+ESCAPE_PUSH_SHARE = 0.5
 BACK_OFF_SPEED_MPS = -0.2  # the surge reference while the mission backs off from the net
 
 
@@ -331,10 +334,10 @@ def control_tick(p: ControlParams, C, laws_state, refs, search, dt_s, psi_rad, r
     # the floor under every task: the laws' anti-windup sees what it let through, its push served first
     push_x, push_y = safety_enforce(C, tau)
     if escaping:
-        # the escape's own push away from the net comes first, at most the share of the authority
-        # along it the floor counts on, so the bow's turn (served next) cannot starve it
+        # the escape's own push away from the net comes first, at most ESCAPE_PUSH_SHARE of the
+        # authority along it, so the bow's turn (served next) and the push share the thrust
         row = failure_row(p.safety, C[C_FAILED])
-        cap = p.safety.authority_fraction * authority_along_n(p.safety, escape_rad - psi_rad, row)
+        cap = ESCAPE_PUSH_SHARE * authority_along_n(p.safety, escape_rad - psi_rad, row)
         scale = min(1.0, cap / p.escape_force_n) if p.escape_force_n > 0.0 else 0.0
         push_x, push_y = scale * tau[0], scale * tau[1]
     if blind_hold and push_x == 0.0 and push_y == 0.0:  # the hold against the current comes first too

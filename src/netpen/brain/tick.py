@@ -549,7 +549,7 @@ def velocity_error(B, F) -> tuple[float, float]:
 
 @njit
 def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea, speed_factor, speed_scale,
-                   t_s, along_scale, distance_offset_m, model, refs):  # fmt: skip
+                   t_s, along_scale, distance_offset_m, model, refs, search_after_s=math.inf):  # fmt: skip
     """Net following's references for this tick (:func:`~netpen.brain.tasks.net_following_step`)
     from the estimate, the sea laws' distance and the speed scales.
 
@@ -581,6 +581,9 @@ def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea,
         The python brain's other net models (:data:`~netpen.brain.tasks.PLANE`: the plane).
     refs : numpy.ndarray, shape (REF_SIZE,)
         Written: the references.
+    search_after_s : float, optional
+        With no fit for longer than this, s, the estimate counts as none: the task searches
+        (infinite: it hovers facing the last net, "lost").
 
     Returns
     -------
@@ -592,6 +595,7 @@ def net_references(B, F, R, N, nav: NavParams, following, los_p, los_state, sea,
         The LOS law's new state.
     """
     have, t_fit, d, heading, _, fresh = net_estimate(R, N, nav, t_s)
+    have = have and t_s - t_fit <= search_after_s
     if have:
         B[B_UNSEEN_T] = math.nan
     elif math.isnan(B[B_UNSEEN_T]):  # the net out of view from now: wait, then search from this heading
@@ -681,8 +685,10 @@ def net_task_references(B, C, F, R, N, nav: NavParams, safety_p: SafetyParams, f
     It leaves when the sea is beyond the vehicle for ``safety_p.beyond_s`` by the safety floor's
     measure (:func:`safety_tick`: the estimated current onto the net beyond what the whole away
     thrust holds, or the vehicle pinned inside the barrier at full thrust), and when it is blind
-    near the net: the DVL frozen, or the net lost (no fit) for :data:`LEAVE_LOST_S` after its
-    ``net_timeout_s`` (the inspection leaves on both too). From then
+    near the net: the DVL frozen, or dark (not one ping) with the net lost (no fit) for
+    :data:`LEAVE_LOST_S` after its ``net_timeout_s`` (the inspection leaves on both too). A net
+    lost that long while the DVL pings (out of its range) is searched for from where the vehicle
+    is, the bow turning, as when there never was one. From then
     on the escape pushes away from the net along its normal while the bow turns away
     (``B[B_ESCAPE]``, the control stage's escape force) and the depth reference leads the depth
     up by the inspection's ``ascend_lead_m`` (phase "abort"); at the surface (shallower than
@@ -711,13 +717,15 @@ def net_task_references(B, C, F, R, N, nav: NavParams, safety_p: SafetyParams, f
     los_state : LosState
         The LOS law's new state.
     """
+    lost_s = following.net_timeout_s + LEAVE_LOST_S  # a net lost this long: search, or leave blind
     if math.isnan(B[B_LEFT_T]):
         have, t_fit, _, heading, _, _ = net_estimate(R, N, nav, t_s)
-        blind = have and (N[N_FROZEN] > 0.0 or t_s - t_fit > following.net_timeout_s + LEAVE_LOST_S)
+        dark = not t_s - F[F_HITS_T] <= LEAVE_LOST_S  # not one ping for as long (NaN: never one)
+        blind = have and (N[N_FROZEN] > 0.0 or (t_s - t_fit > lost_s and dark))
         beyond = safety_p.enabled and sea_beyond(C, t_s, safety_p.beyond_s)
         if not (blind or beyond):
             return net_references(B, F, R, N, nav, following, los_p, los_state, sea, speed_factor,
-                                  speed_scale, t_s, 1.0, 0.0, model, refs)  # fmt: skip
+                                  speed_scale, t_s, 1.0, 0.0, model, refs, lost_s)  # fmt: skip
         B[B_LEFT_T], B[B_SURFACED] = t_s, 0.0
         toward_net = heading if math.isnan(C[C_SAFE_NORMAL]) else C[C_SAFE_NORMAL]
         # beyond the vehicle: upstream, bow into the current. Blind in a sea it holds: straight away
@@ -727,12 +735,15 @@ def net_task_references(B, C, F, R, N, nav: NavParams, safety_p: SafetyParams, f
             B[B_LEFT_HEADING] = B[B_ESCAPE] = wrap_angle(downstream_rad(C, toward_net) + math.pi)
         else:
             B[B_LEFT_HEADING], B[B_ESCAPE] = toward_net, wrap_angle(toward_net + math.pi)
-        # beyond the vehicle the push is what holds it off the downstream wall: to the surface;
-        # blind, far enough from the net (it would carry the vehicle across the pen)
+        # beyond the vehicle the push upstream is what holds it off the downstream wall, at the
+        # surface too (the floor, bow upstream, bounds it off the far wall); blind, it lasts until
+        # the vehicle is clear of the net or at the surface (it would carry it across the pen)
         B[B_PUSH_UNTIL] = math.inf if beyond else t_s + safety_p.leave_push_s
     if B[B_SURFACED] == 0.0 and F[F_DEPTH] < LEAVE_SURFACE_M:
         B[B_SURFACED] = 1.0
-    if B[B_SURFACED] > 0.0 or t_s >= B[B_PUSH_UNTIL]:  # hold station, bow on the heading it left on
+        if math.isfinite(B[B_PUSH_UNTIL]):
+            B[B_PUSH_UNTIL] = t_s
+    if t_s >= B[B_PUSH_UNTIL]:  # hold station, bow on the heading it left on
         B[B_ESCAPE] = math.nan
     surfaced = B[B_SURFACED] > 0.0
     hold_references(refs, B[B_LEFT_HEADING], 0.0, 0.0 if surfaced else max(0.0, F[F_DEPTH] - LEAVE_LEAD_M))

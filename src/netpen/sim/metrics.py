@@ -350,7 +350,9 @@ def safety_metrics(cols: dict, beyond_s: float) -> dict:
     ----------
     cols : dict of numpy.ndarray
         The log's columns (``safety_active``, ``safety_onto_net_mps``, ``safety_limit_mps``,
-        ``phase``, ``t_s``).
+        ``safety_pinned_s``, ``phase``, ``t_s``).
+    beyond_s : float
+        The floor's ``beyond_s`` (the scenario's ``[safety]``), s.
 
     Returns
     -------
@@ -403,10 +405,14 @@ def compute_metrics(cols: dict, s: Scenario, net: Net, wall_time_s: float) -> di
     if s.task == "inspection":  # score the tracking only while the mission follows the net
         settled &= np.isin(cols["phase"], FOLLOWING_PHASES)
     elif s.task == "net_following":
-        # the settle time counts from when the search found the net; leaving it is not tracking
-        searched = np.flatnonzero(cols["phase"] == "search")
-        if searched.size:
-            settled &= t >= t[searched[-1]] + s.metrics.settle_s
+        # the settle time counts from when the first search found the net (a later search, for a
+        # net lost on the way, is time not following it); leaving it is not tracking
+        searching = cols["phase"] == "search"
+        if searching.any():
+            first = int(np.argmax(searching))
+            after = np.flatnonzero(~searching[first:])
+            end = first + (int(after[0]) if after.size else int(searching.size - first))
+            settled &= t >= t[end - 1] + s.metrics.settle_s
         settled &= ~np.isin(cols["phase"], LEAVING_PHASES)
     d_true = cols["d_true_m"]
     speed = np.hypot(cols["u_mps"], cols["v_mps"])
