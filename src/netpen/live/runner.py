@@ -1577,7 +1577,9 @@ def run_live(
         _write_events(link, events_written, events_f, say)
         events_f.close()
         log.close()
-        summary.update(_summary(pipe, n_ticks, overruns, skipped, max_late))
+        # the ticks flown are the log's rows (a signal between a tick's row and its count is no
+        # tick lost or gained)
+        summary.update(_summary(pipe, log.rows, overruns, skipped, max_late))
         summary.update(
             {
                 "armed_by_us": armed_by_us,

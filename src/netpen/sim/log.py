@@ -97,7 +97,10 @@ class RunLog:
         self.batch_rows = batch_rows
         self.flush_interval_s = flush_interval_s
         self._columns: list[str] | None = None
-        self._buffer: dict[str, list] = {}
+        # buffered rows, each one tuple appended in one step: a signal between two bytecodes
+        # leaves a row in whole or not at all, never a column longer than the others
+        self._rows: list[tuple] = []
+        self._written_rows = 0
         self._batches: list[pa.RecordBatch] = []
         self._schema: pa.Schema | None = None
         self._sink = None
@@ -118,15 +121,17 @@ class RunLog:
         """
         if self._columns is None:
             self._columns = list(row)
-            self._buffer = {k: [] for k in self._columns}
             self._schema = pa.schema(
                 [pa.field(k, pa.string() if isinstance(v, str) else pa.float64()) for k, v in row.items()]
             )
-        for k in self._columns:
-            self._buffer[k].append(row[k])
-        n = len(self._buffer[self._columns[0]])
-        if n >= self.batch_rows or time.monotonic() - self._last_flush > self.flush_interval_s:
+        self._rows.append(tuple(row[k] for k in self._columns))
+        if len(self._rows) >= self.batch_rows or time.monotonic() - self._last_flush > self.flush_interval_s:
             self.flush()
+
+    @property
+    def rows(self) -> int:
+        """int: The rows appended so far (written and buffered)."""
+        return self._written_rows + len(self._rows)
 
     def append_columns(self, columns: dict) -> None:
         """Append many rows at once, as columns; written at once (after any buffered rows).
@@ -139,7 +144,6 @@ class RunLog:
         """
         if self._columns is None:
             self._columns = list(columns)
-            self._buffer = {k: [] for k in self._columns}
             self._schema = pa.schema(
                 [
                     pa.field(k, pa.string() if isinstance(v, list) else pa.float64())
@@ -152,6 +156,7 @@ class RunLog:
 
     def _write(self, batch: pa.RecordBatch) -> None:
         self._batches.append(batch)
+        self._written_rows += batch.num_rows
         self._last_flush = time.monotonic()
         if self.out_dir is not None:
             if self._writer is None:
@@ -162,10 +167,12 @@ class RunLog:
 
     def flush(self) -> None:
         """Write the buffered rows as one batch (nothing when the buffer is empty)."""
-        if not self._columns or not self._buffer[self._columns[0]]:
+        if not self._rows:
             return
-        batch = pa.RecordBatch.from_pydict(self._buffer, schema=self._schema)
-        self._buffer = {k: [] for k in self._columns}
+        rows, self._rows = self._rows, []
+        batch = pa.RecordBatch.from_pydict(
+            {k: [r[i] for r in rows] for i, k in enumerate(self._columns)}, schema=self._schema
+        )
         self._write(batch)
 
     def close(self) -> pa.Table:
